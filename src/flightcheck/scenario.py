@@ -136,6 +136,8 @@ class Scenario:
     popups: tuple[Popup, ...] = ()
     sim: SimSettings = field(default_factory=SimSettings)
     expect: Expect = field(default_factory=Expect)
+    # [airframe] table: card fields overridden for every vehicle (e.g. max_bank_deg), for studies
+    airframe_overrides: tuple[tuple[str, float], ...] = ()
     source_path: str = ""  # the file it was loaded from ("" when built in code)
 
     def vehicle(self, vehicle_id: str) -> Vehicle:
