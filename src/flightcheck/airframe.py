@@ -1,17 +1,31 @@
-"""Airframes: the performance and autopilot figures of each aircraft type → ``Airframe`` records.
+"""Airframe cards: ``aircraft/<name>/airframe.toml`` → ``Airframe`` records.
 
-For now a small built-in table (``c172x``); the flight issue replaces it with the cards in
-``aircraft/<name>/airframe.toml``. ``get_airframe`` is the one entry point either way.
+A card names a JSBSim model (one bundled with the jsbsim package, or ``<name>/<name>.xml`` kept in
+the card's own folder, JSBSim's aircraft layout) and gives what the planner, the autopilot and
+the checks need: speeds, bank and roll-rate limits, the turn-rate limit (derived as g·tanφ/V when
+the card gives none), range, the trim altitude band, autopilot gains and tracking limits.
+Parsing is strict: an unknown key or a bad value is an ``AirframeError`` naming the card and key.
+
+Cards are looked up in the directories of ``$FLIGHTCHECK_AIRCRAFT_PATH`` (``os.pathsep``
+separated), then in the repository's ``aircraft/``. ``get_airframe`` caches what it read.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
+import os
+import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 from .errors import InputError
 
 G_MPS2 = 9.80665
+_REPO_AIRCRAFT = Path(__file__).resolve().parents[2] / "aircraft"
 
 
 class AirframeError(InputError):
@@ -20,6 +34,8 @@ class AirframeError(InputError):
 
 @dataclass(frozen=True)
 class Airframe:
+    """One aircraft type. Every numeric field may be overridden by a scenario's ``[airframe]``."""
+
     name: str
     cruise_mps: float
     min_speed_mps: float
@@ -27,6 +43,38 @@ class Airframe:
     max_bank_deg: float
     range_m: float
     turn_rate_limit_dps_given: float | None = None  # from the card; None → derived
+    # --- model ---
+    model: str = "c172x"  # JSBSim model name
+    model_dir: str = ""  # folder holding <model>/<model>.xml; "" = jsbsim's bundled aircraft
+    # --- limits ---
+    roll_rate_limit_dps: float = 15.0
+    turn_reserve: float = 0.2  # fraction of the turn capability the planner leaves for tracking
+    trim_alt_min_m: float = 0.0
+    trim_alt_max_m: float = 3000.0
+    stall_alpha_deg: float = 16.0
+    # --- tracking limits the checks apply once a segment is captured ---
+    max_xtrack_leg_m: float = 25.0
+    max_xtrack_arc_m: float = 50.0
+    # --- autopilot gains (see docs/flight.md) ---
+    l1_period_s: float = 18.0
+    l1_damping: float = 0.75
+    roll_kp: float = 2.0  # aileron per rad of bank error
+    roll_ki: float = 0.2  # aileron per rad·s
+    roll_kd: float = 0.5  # aileron per rad/s of roll rate
+    yaw_kbeta: float = 4.0  # rudder per rad of sideslip
+    yaw_kibeta: float = 2.0  # rudder per rad·s of sideslip
+    yaw_kr: float = 0.5  # rudder per rad/s of washed-out yaw rate
+    pitch_kp: float = 3.0  # elevator per rad of pitch error
+    pitch_ki: float = 0.5  # elevator per rad·s of pitch error
+    pitch_kd: float = 1.0  # elevator per rad/s of pitch rate
+    alt_kp: float = 0.25  # climb rate (m/s) per m of altitude error
+    climb_kp: float = 0.03  # pitch (rad) per m/s of climb-rate error
+    climb_ki: float = 0.01  # pitch (rad) per m of climb-rate error integral
+    max_climb_mps: float = 4.0
+    max_pitch_deg: float = 15.0
+    speed_kp: float = 0.08  # throttle per m/s
+    speed_ki: float = 0.02  # throttle per m
+    toa_min_time_s: float = 10.0  # below this time to go, the ToA law holds its last command
 
     def turn_rate_limit_dps(self, speed_mps: float) -> float:
         """Turn-rate limit at ``speed_mps``: the card's value, else g·tan(φmax)/V."""
@@ -35,32 +83,198 @@ class Airframe:
         return math.degrees(G_MPS2 * math.tan(math.radians(self.max_bank_deg)) / speed_mps)
 
     def min_turn_radius_m(self, speed_mps: float) -> float:
-        """Smallest turn radius at ``speed_mps`` allowed by both the bank and turn-rate limits."""
+        """Smallest radius the planner may use at ``speed_mps``.
+
+        The radius both the bank and the turn-rate limits allow, enlarged so the arc needs only
+        ``1 − turn_reserve`` of the turn capability: the autopilot keeps the rest to correct
+        cross-track error without exceeding either limit.
+        """
         omega = math.radians(self.turn_rate_limit_dps(speed_mps))
         r_bank = speed_mps**2 / (G_MPS2 * math.tan(math.radians(self.max_bank_deg)))
-        return max(speed_mps / omega, r_bank)
+        return max(speed_mps / omega, r_bank) / (1.0 - self.turn_reserve)
+
+    def max_bank_rad(self, speed_mps: float, *, limit_turn_rate: bool = True) -> float:
+        """The bank the autopilot may command: min(max bank, bank giving the turn-rate limit)."""
+        phi = math.radians(self.max_bank_deg)
+        if limit_turn_rate and speed_mps > 0.0:
+            omega = math.radians(self.turn_rate_limit_dps(speed_mps))
+            phi = min(phi, math.atan(omega * speed_mps / G_MPS2))
+        return phi
+
+    @property
+    def model_path(self) -> str | None:
+        """The aircraft folder to hand JSBSim (``set_aircraft_path``), None for bundled models."""
+        return self.model_dir or None
 
 
-_BUILTIN = {
-    "c172x": Airframe(
-        name="c172x",
-        cruise_mps=55.0,
-        min_speed_mps=45.0,
-        max_speed_mps=62.0,
-        max_bank_deg=30.0,
-        range_m=1_000_000.0,
+# Card layout: table → keys (each an Airframe field, except the [model] names).
+_SECTIONS: dict[str, tuple[str, ...]] = {
+    "model": ("jsbsim", "dir"),
+    "performance": (
+        "cruise_mps",
+        "min_speed_mps",
+        "max_speed_mps",
+        "range_m",
+        "trim_alt_min_m",
+        "trim_alt_max_m",
+        "stall_alpha_deg",
+    ),
+    "limits": ("max_bank_deg", "roll_rate_limit_dps", "turn_rate_limit_dps", "turn_reserve"),
+    "tracking": ("max_xtrack_leg_m", "max_xtrack_arc_m"),
+    "autopilot": (
+        "l1_period_s",
+        "l1_damping",
+        "roll_kp",
+        "roll_ki",
+        "roll_kd",
+        "yaw_kbeta",
+        "yaw_kibeta",
+        "yaw_kr",
+        "pitch_kp",
+        "pitch_ki",
+        "pitch_kd",
+        "alt_kp",
+        "climb_kp",
+        "climb_ki",
+        "max_climb_mps",
+        "max_pitch_deg",
+        "speed_kp",
+        "speed_ki",
+        "toa_min_time_s",
     ),
 }
+_REQUIRED = ("cruise_mps", "min_speed_mps", "max_speed_mps", "range_m", "max_bank_deg")
+_ALIASES: dict[str, str] = {"turn_rate_limit_dps": "turn_rate_limit_dps_given"}
+_NUMERIC = tuple(
+    f.name for f in dataclasses.fields(Airframe) if f.name not in ("name", "model", "model_dir")
+)
+
+
+def search_path() -> tuple[Path, ...]:
+    """Directories searched for ``<name>/airframe.toml``, in order."""
+    env = os.environ.get("FLIGHTCHECK_AIRCRAFT_PATH", "")
+    dirs = [Path(p) for p in env.split(os.pathsep) if p]
+    return (*dirs, _REPO_AIRCRAFT)
 
 
 def known_airframes() -> tuple[str, ...]:
-    return tuple(sorted(_BUILTIN))
+    names = {
+        d.name
+        for base in search_path()
+        if base.is_dir()
+        for d in base.iterdir()
+        if (d / "airframe.toml").is_file()
+    }
+    return tuple(sorted(names))
+
+
+def card_path(name: str) -> Path:
+    for base in search_path():
+        path = base / name / "airframe.toml"
+        if path.is_file():
+            return path
+    known = ", ".join(known_airframes()) or "none"
+    raise AirframeError(f'unknown airframe "{name}" (known: {known})')
+
+
+def _number(path: Path, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise AirframeError(f"{path}: {key}: expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise AirframeError(f"{path}: {key}: must be finite")
+    return float(value)
+
+
+def parse_card(text: str, path: Path, name: str) -> Airframe:
+    """Parse and validate one card's TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise AirframeError(f"{path}: not valid TOML ({exc})") from None
+    values: dict[str, Any] = {"name": name}
+    for section, table in data.items():
+        if section not in _SECTIONS:
+            raise AirframeError(f"{path}: {section}: unknown table")
+        if not isinstance(table, dict):
+            raise AirframeError(f"{path}: {section}: expected a table")
+        for key, value in table.items():
+            if key not in _SECTIONS[section]:
+                raise AirframeError(f"{path}: {section}.{key}: unknown key")
+            if section == "model":
+                if not isinstance(value, str) or (key == "jsbsim" and not value):
+                    raise AirframeError(f"{path}: model.{key}: expected a non-empty string")
+                if key == "jsbsim":
+                    values["model"] = value
+                else:
+                    folder = (path.parent / value).resolve()
+                    if not folder.is_dir():
+                        raise AirframeError(f"{path}: model.dir: no folder {folder}")
+                    values["model_dir"] = str(folder)
+            else:
+                values[_ALIASES.get(str(key), str(key))] = _number(path, f"{section}.{key}", value)
+    for key in _REQUIRED:
+        if key not in values:
+            raise AirframeError(f"{path}: {key}: missing")
+    card = Airframe(**values)
+    _validate(card, str(path))
+    return card
+
+
+def _validate(card: Airframe, where: str) -> None:
+    def bad(key: str, what: str) -> AirframeError:
+        return AirframeError(f"{where}: {key}: {what}")
+
+    if not 0.0 < card.min_speed_mps <= card.cruise_mps <= card.max_speed_mps:
+        raise bad("performance", "needs 0 < min_speed_mps <= cruise_mps <= max_speed_mps")
+    if not 0.0 < card.max_bank_deg < 90.0:
+        raise bad("limits.max_bank_deg", "must be within (0, 90)")
+    if card.turn_rate_limit_dps_given is not None and card.turn_rate_limit_dps_given <= 0.0:
+        raise bad("limits.turn_rate_limit_dps", "must be > 0")
+    if not 0.0 <= card.turn_reserve < 1.0:
+        raise bad("limits.turn_reserve", "must be within [0, 1)")
+    if card.trim_alt_min_m >= card.trim_alt_max_m:
+        raise bad("performance.trim_alt_max_m", "must be above trim_alt_min_m")
+    for key in (
+        "range_m",
+        "roll_rate_limit_dps",
+        "stall_alpha_deg",
+        "l1_period_s",
+        "l1_damping",
+        "max_climb_mps",
+        "max_pitch_deg",
+        "max_xtrack_leg_m",
+        "max_xtrack_arc_m",
+    ):
+        if getattr(card, key) <= 0.0:
+            raise bad(key, "must be > 0")
+    if card.model_dir:
+        xml = Path(card.model_dir) / card.model / f"{card.model}.xml"
+        if not xml.is_file():
+            raise bad("model.dir", f"no JSBSim model {xml}")
+
+
+@functools.lru_cache(maxsize=64)
+def _load(path: str, name: str) -> Airframe:
+    p = Path(path)
+    return parse_card(p.read_text(encoding="utf-8"), p, name)
 
 
 def get_airframe(name: str) -> Airframe:
-    try:
-        return _BUILTIN[name]
-    except KeyError:
-        raise AirframeError(
-            f'unknown airframe "{name}" (known: {", ".join(known_airframes())})'
-        ) from None
+    """The card ``aircraft/<name>/airframe.toml`` (cached)."""
+    return _load(str(card_path(name)), name)
+
+
+def resolve_airframe(name: str, overrides: Mapping[str, float] | None = None) -> Airframe:
+    """The card with numeric fields overridden (a scenario's ``[airframe]`` table)."""
+    card = get_airframe(name)
+    if not overrides:
+        return card
+    values: dict[str, Any] = {}
+    for key, value in overrides.items():
+        field = _ALIASES.get(key, key)
+        if field not in _NUMERIC:
+            raise AirframeError(f"airframe.{key}: not an airframe field")
+        values[field] = _number(Path("airframe"), key, value) if value is not None else value
+    out = dataclasses.replace(card, **values)
+    _validate(out, "airframe")
+    return out

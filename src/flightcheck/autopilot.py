@@ -1,0 +1,367 @@
+"""The autopilot: path tracking, L1 guidance, inner loops and time-of-arrival control (no JSBSim).
+
+Structure (docs/flight.md): a ``PathTracker`` projects the position on the active plan segment
+(a ``Line`` or an ``Arc``, or the legs between turning-step waypoints with fly-by switching);
+nonlinear L1 guidance (Park, Deyst & How 2004) turns cross-track error and course error into a
+lateral acceleration, to which an arc adds its centripetal feed-forward V²/R; the bank command
+atan(a/g) is clipped to the airframe's bank and turn-rate limits and slewed at the roll-rate
+limit; a PID roll loop drives the ailerons, a sideslip-zeroing loop the rudder. Altitude is held
+through pitch (altitude → climb rate → pitch → elevator), airspeed through throttle, and the
+airspeed command comes from the time-of-arrival law. Everything is SI and scalar ``math``: it
+runs once per control step inside the flight loop.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from .airframe import G_MPS2, Airframe
+from .geometry import Arc, Line, Segment, Vec2
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap_pi(a: float) -> float:
+    """Angle wrapped into [−π, π)."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+def clip(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+# ---------------------------------------------------------------------------------------------
+# Guidance laws (pure functions)
+
+
+def l1_distance_m(groundspeed_mps: float, *, period_s: float, damping: float) -> float:
+    """L1 look-ahead distance ζ·T·V/π: the loop's period ``T`` and damping ``ζ`` set it."""
+    return max(damping * period_s * groundspeed_mps / math.pi, 1.0)
+
+
+def l1_lateral_accel(
+    *,
+    xtrack_m: float,
+    course_error_rad: float,
+    groundspeed_mps: float,
+    l1_m: float,
+    damping: float,
+) -> float:
+    """Park–Deyst–How lateral acceleration (m/s², + = turn right) towards a straight track.
+
+    ``xtrack_m`` is + right of track, ``course_error_rad`` + when the ground track points right
+    of the path. The reference point lies ``l1_m`` ahead on the track (intercept at most 45°,
+    as in ArduPilot's implementation); η is the angle from the velocity to it and
+    a = K·V²/L1·sin η with K = 4ζ² (K = 2 is Park's ζ = 1/√2).
+    """
+    ratio = clip(xtrack_m / l1_m, -math.sqrt(0.5), math.sqrt(0.5))
+    eta = clip(-math.asin(ratio) - course_error_rad, -math.pi / 2, math.pi / 2)
+    return 4.0 * damping * damping * groundspeed_mps**2 / l1_m * math.sin(eta)
+
+
+def bank_limit_rad(airframe: Airframe, airspeed_mps: float, *, limit_turn_rate: bool) -> float:
+    """min(max bank, bank that gives the turn-rate limit at this airspeed)."""
+    return airframe.max_bank_rad(max(airspeed_mps, 1.0), limit_turn_rate=limit_turn_rate)
+
+
+def slew(current: float, target: float, max_step: float) -> float:
+    """Move ``current`` towards ``target`` by at most ``max_step`` (the roll-rate limit)."""
+    return current + clip(target - current, -max_step, max_step)
+
+
+def toa_airspeed_mps(
+    *,
+    remaining_m: float,
+    time_to_go_s: float,
+    tailwind_mps: float,
+    min_mps: float,
+    max_mps: float,
+) -> float:
+    """Airspeed that covers ``remaining_m`` in ``time_to_go_s`` with this along-track wind."""
+    if time_to_go_s <= 0.0:
+        return max_mps
+    return clip(remaining_m / time_to_go_s - tailwind_mps, min_mps, max_mps)
+
+
+# ---------------------------------------------------------------------------------------------
+# Path tracking
+
+
+@dataclass(frozen=True)
+class TrackPoint:
+    """Where the vehicle is relative to the plan."""
+
+    segment: int  # index in the plan's segments (or waypoint legs)
+    s_m: float  # along the active segment
+    xtrack_m: float  # + right of track
+    course_rad: float  # track course at the projection (CW from north)
+    curvature_1pm: float  # + right turn, 0 on lines
+    remaining_m: float  # path length left to the end of the plan
+
+
+class PathTracker:
+    """Projects positions on the active segment and advances through the plan.
+
+    Arcs are followed incrementally (the swept angle is accumulated), so loiter arcs of more
+    than one turn are tracked exactly. With ``fly_by`` the segments are the legs between
+    waypoints and a leg is left ``anticipation`` metres before its end (fly-by turns).
+    """
+
+    def __init__(self, segments: Sequence[Segment], *, fly_by: bool = False) -> None:
+        keep = [i for i, s in enumerate(segments) if s.length_m > 1e-6]
+        segs = [segments[i] for i in keep]
+        self.plan_index: tuple[int, ...] = tuple(keep)  # tracker index → index in the plan
+        if not segs:
+            raise ValueError("a plan needs at least one segment of non-zero length")
+        self.segments: tuple[Segment, ...] = tuple(segs)
+        self.fly_by = fly_by
+        n = len(segs)
+        self._suffix = [0.0] * (n + 1)
+        for i in range(n - 1, -1, -1):
+            self._suffix[i] = self._suffix[i + 1] + segs[i].length_m
+        self.index = 0
+        self._s = 0.0
+        self._angle = math.nan  # last polar angle on an arc
+        self.finished = False
+
+    @staticmethod
+    def for_waypoints(waypoints: Sequence[Vec2]) -> PathTracker:
+        legs = [Line(a, b) for a, b in itertools.pairwise(waypoints)]
+        return PathTracker(legs, fly_by=True)
+
+    @property
+    def total_m(self) -> float:
+        return self._suffix[0]
+
+    def _project(self, seg: Segment, e: float, n: float, fresh: bool) -> tuple[float, float]:
+        """(s along, xtrack + right) of the point on ``seg``."""
+        if isinstance(seg, Line):
+            (x0, y0), (x1, y1) = seg.start_m, seg.end_m
+            length = seg.length_m
+            ux, uy = (x1 - x0) / length, (y1 - y0) / length
+            dx, dy = e - x0, n - y0
+            return dx * ux + dy * uy, dx * uy - dy * ux
+        arc: Arc = seg
+        cx, cy = arc.center_m
+        ang = math.atan2(n - cy, e - cx)
+        if fresh or math.isnan(self._angle):
+            s = arc.sign * wrap_pi(ang - arc.start_angle_rad) * arc.radius_m
+        else:
+            s = self._s + arc.sign * wrap_pi(ang - self._angle) * arc.radius_m
+        self._angle = ang
+        d = math.hypot(e - cx, n - cy)
+        # the centre is on the left of a left turn: outside the circle is right of track
+        return s, (d - arc.radius_m) * arc.sign
+
+    def update(self, east_m: float, north_m: float, *, anticipation_m: float = 0.0) -> TrackPoint:
+        seg = self.segments[self.index]
+        s, xt = self._project(seg, east_m, north_m, fresh=False)
+        while self.index + 1 < len(self.segments):
+            lead = anticipation_m if self.fly_by else 0.0
+            if s < seg.length_m - lead:
+                break
+            self.index += 1
+            seg = self.segments[self.index]
+            s, xt = self._project(seg, east_m, north_m, fresh=True)
+        self._s = s
+        if self.index + 1 == len(self.segments) and s >= seg.length_m:
+            self.finished = True
+        sc = clip(s, 0.0, seg.length_m)
+        if isinstance(seg, Arc):
+            course = seg.course_at(sc)
+            curvature = -seg.sign / seg.radius_m
+        else:
+            course, curvature = seg.course_rad, 0.0
+        remaining = max(seg.length_m - s, 0.0) + self._suffix[self.index + 1]
+        return TrackPoint(self.plan_index[self.index], s, xt, course, curvature, remaining)
+
+    def turn_angle_rad(self) -> float:
+        """Course change at the end of the active leg (fly-by anticipation)."""
+        if self.index + 1 >= len(self.segments):
+            return 0.0
+        a = self.segments[self.index].course_at(self.segments[self.index].length_m)
+        b = self.segments[self.index + 1].course_at(0.0)
+        return abs(wrap_pi(b - a))
+
+
+# ---------------------------------------------------------------------------------------------
+# The autopilot
+
+
+@dataclass
+class Sensors:
+    """What the autopilot reads each control step (SI, filled in place by the flight loop)."""
+
+    t_s: float = 0.0
+    east_m: float = 0.0
+    north_m: float = 0.0
+    alt_m: float = 0.0
+    v_north_mps: float = 0.0
+    v_east_mps: float = 0.0
+    v_down_mps: float = 0.0
+    airspeed_mps: float = 0.0
+    bank_rad: float = 0.0
+    pitch_rad: float = 0.0
+    roll_rate_rps: float = 0.0
+    pitch_rate_rps: float = 0.0
+    yaw_rate_rps: float = 0.0
+    beta_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class Trim:
+    """The trimmed state the loops work around."""
+
+    pitch_rad: float
+    throttle: float
+
+
+@dataclass
+class LoopState:
+    """Integrators and slewed commands (mutable controller memory)."""
+
+    bank_cmd_rad: float = 0.0
+    roll_int: float = 0.0
+    beta_int: float = 0.0
+    pitch_int: float = 0.0
+    climb_int: float = 0.0
+    speed_int: float = 0.0
+    airspeed_cmd_mps: float = 0.0
+    tailwind_mps: float = 0.0
+
+
+@dataclass(frozen=True)
+class Command:
+    aileron: float
+    elevator: float
+    rudder: float
+    throttle: float
+    bank_cmd_rad: float
+    airspeed_cmd_mps: float
+    alt_cmd_m: float
+    track: TrackPoint
+
+
+@dataclass
+class Autopilot:
+    """One vehicle's autopilot; call ``step`` once per control period ``dt_s``."""
+
+    airframe: Airframe
+    tracker: PathTracker
+    trim: Trim
+    alt_cmd_m: float
+    plan_speed_mps: float
+    dt_s: float
+    eta_s: float = math.inf  # planned arrival (absolute mission time); inf: no ToA control
+    limit_turn_rate: bool = True
+    state: LoopState = field(default_factory=LoopState)
+
+    def __post_init__(self) -> None:
+        self.state.airspeed_cmd_mps = self.plan_speed_mps
+
+    def replace_path(self, tracker: PathTracker, *, eta_s: float, speed_mps: float) -> None:
+        """Fly a new plan (a re-plan) from the current state."""
+        self.tracker, self.eta_s, self.plan_speed_mps = tracker, eta_s, speed_mps
+
+    def step(self, s: Sensors) -> Command:
+        af, st, dt = self.airframe, self.state, self.dt_s
+        vn, ve = s.v_north_mps, s.v_east_mps
+        vg = math.hypot(vn, ve)
+        va = max(s.airspeed_mps, 1.0)
+        course = math.atan2(ve, vn)
+
+        # --- lateral guidance ---
+        phi_max = bank_limit_rad(af, va, limit_turn_rate=self.limit_turn_rate)
+        anticip = 0.0
+        if self.tracker.fly_by:
+            radius = va * va / (G_MPS2 * math.tan(phi_max))
+            anticip = radius * math.tan(0.5 * self.tracker.turn_angle_rad())
+        tp = self.tracker.update(s.east_m, s.north_m, anticipation_m=anticip)
+        l1 = l1_distance_m(vg, period_s=af.l1_period_s, damping=af.l1_damping)
+        accel = tp.curvature_1pm * vg * vg + l1_lateral_accel(
+            xtrack_m=tp.xtrack_m,
+            course_error_rad=wrap_pi(course - tp.course_rad),
+            groundspeed_mps=vg,
+            l1_m=l1,
+            damping=af.l1_damping,
+        )
+        bank_target = clip(math.atan(accel / G_MPS2), -phi_max, phi_max)
+        st.bank_cmd_rad = slew(
+            st.bank_cmd_rad, bank_target, math.radians(af.roll_rate_limit_dps) * dt
+        )
+        st.bank_cmd_rad = clip(st.bank_cmd_rad, -phi_max, phi_max)
+
+        # roll loop → aileron (+ rolls right)
+        e_phi = st.bank_cmd_rad - s.bank_rad
+        st.roll_int = clip(st.roll_int + e_phi * dt, -0.5, 0.5)
+        aileron = clip(
+            af.roll_kp * e_phi + af.roll_ki * st.roll_int - af.roll_kd * s.roll_rate_rps, -1.0, 1.0
+        )
+        # sideslip loop → rudder (+ rudder gives + β, so oppose β); yaw damper on the yaw rate
+        # beyond that of a coordinated turn, r = g·sinφ/V
+        st.beta_int = clip(st.beta_int + s.beta_rad * dt, -0.2, 0.2)
+        r_turn = G_MPS2 * math.sin(s.bank_rad) / va
+        rudder = clip(
+            -af.yaw_kbeta * s.beta_rad
+            - af.yaw_kibeta * st.beta_int
+            + af.yaw_kr * (s.yaw_rate_rps - r_turn),
+            -1.0,
+            1.0,
+        )
+
+        # --- time of arrival → airspeed command ---
+        time_to_go = self.eta_s - s.t_s
+        if math.isfinite(time_to_go) and time_to_go > af.toa_min_time_s:
+            along = vn * math.cos(tp.course_rad) + ve * math.sin(tp.course_rad)
+            k = dt / 20.0  # 20 s low-pass on the along-track wind estimate
+            st.tailwind_mps += k * ((along - va * math.cos(s.beta_rad)) - st.tailwind_mps)
+            target = toa_airspeed_mps(
+                remaining_m=tp.remaining_m,
+                time_to_go_s=time_to_go,
+                tailwind_mps=st.tailwind_mps,
+                min_mps=af.min_speed_mps,
+                max_mps=af.max_speed_mps,
+            )
+            st.airspeed_cmd_mps = slew(st.airspeed_cmd_mps, target, 0.5 * dt)
+        elif not math.isfinite(time_to_go):
+            st.airspeed_cmd_mps = self.plan_speed_mps
+
+        # --- longitudinal: altitude → climb rate → pitch → elevator (+ nose down) ---
+        climb = -s.v_down_mps
+        climb_cmd = clip(
+            af.alt_kp * (self.alt_cmd_m - s.alt_m), -af.max_climb_mps, af.max_climb_mps
+        )
+        e_climb = climb_cmd - climb
+        st.climb_int = clip(st.climb_int + e_climb * dt, -10.0, 10.0)
+        theta_max = math.radians(af.max_pitch_deg)
+        theta_cmd = clip(
+            self.trim.pitch_rad + af.climb_kp * e_climb + af.climb_ki * st.climb_int,
+            -theta_max,
+            theta_max,
+        )
+        e_theta = theta_cmd - s.pitch_rad
+        st.pitch_int = clip(st.pitch_int + e_theta * dt, -0.3, 0.3)
+        elevator = clip(
+            -(af.pitch_kp * e_theta + af.pitch_ki * st.pitch_int - af.pitch_kd * s.pitch_rate_rps),
+            -1.0,
+            1.0,
+        )
+        # airspeed → throttle (PI around the trimmed throttle, integrator clamped)
+        e_v = st.airspeed_cmd_mps - va
+        st.speed_int = clip(st.speed_int + e_v * dt, -20.0, 20.0)
+        throttle = clip(
+            self.trim.throttle + af.speed_kp * e_v + af.speed_ki * st.speed_int, 0.0, 1.0
+        )
+        return Command(
+            aileron=aileron,
+            elevator=elevator,
+            rudder=rudder,
+            throttle=throttle,
+            bank_cmd_rad=st.bank_cmd_rad,
+            airspeed_cmd_mps=st.airspeed_cmd_mps,
+            alt_cmd_m=self.alt_cmd_m,
+            track=tp,
+        )

@@ -1,0 +1,725 @@
+"""One vehicle in JSBSim, and every vehicle of a mission: initial conditions, trim, loop, end.
+
+``fly_vehicle`` builds a JSBSim instance for one vehicle (outputs and banner silenced), sets the
+initial condition from the scenario (local [east, north] → latitude/longitude with pymap3d around
+``[origin]``, altitude above the origin, the plan's first course, the plan's airspeed), starts the
+engine, trims (a failed trim rebuilds the FDM and tries once more; it is never flown with NaN
+state), sets wind and turbulence, and flies the plan under ``autopilot.Autopilot``: JSBSim steps
+at ``sim.dt_s``, the autopilot runs every ``round(1 / (dt·control_hz))`` steps (40 Hz by default)
+and the trace samples every ``floor(control_hz / trace_hz)`` control steps (20 Hz by default).
+Pop-up SAM sites trigger ``mission.replan_vehicle`` from the current state. The run ends
+``arrived``, ``timeout`` (1.5 × ETA + 60 s), ``crashed``, ``diverged``, ``stalled``,
+``trim_failed`` or ``error`` — never an exception out of the loop.
+
+``fly_mission`` flies every vehicle, in spawned worker processes when there is more than one, and
+streams chunks of about one simulated second to ``on_chunk`` in the parent.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import queue as queue_mod
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import jsbsim_props as jp
+from .airframe import Airframe, resolve_airframe
+from .autopilot import Autopilot, PathTracker, Sensors, Trim, wrap_pi
+from .errors import InfeasibleError
+from .plan import MissionPlan, VehiclePlan
+from .scenario import Sam, Scenario, Vehicle
+from .trace import End, EndReason, Event, Trace
+
+ChunkCallback = Callable[[str, Trace], None]
+COLUMNS = Trace.column_names()
+_COL = {name: i for i, name in enumerate(COLUMNS)}
+
+# MIL-F-8785C turbulence: (severity index of JSBSim's milspec model, wind at 20 ft in m/s)
+TURBULENCE = {
+    "none": (0, 0.0),
+    "light": (3, 7.7),  # 15 kt, probability of exceedance 1e-2
+    "moderate": (4, 15.4),  # 30 kt, 1e-3
+    "severe": (6, 23.1),  # 45 kt, 1e-5
+}
+STALL_HOLD_S = 1.0  # alpha must stay past the stall this long to count as a stall
+STALL_SPEED_FRACTION = 0.6  # or the airspeed below this fraction of the card's minimum speed
+
+
+class TrimError(RuntimeError):
+    """The initial condition could not be trimmed."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Local frame
+
+
+class LocalFrame:
+    """WGS-84 geodetic ↔ local ENU around the scenario origin.
+
+    Initial conditions use pymap3d; the per-step conversion is the same closed form (geodetic →
+    ECEF → ENU rotation) written with ``math`` because it runs 40 times per simulated second.
+    """
+
+    A_M = 6378137.0
+    E2 = 6.69437999014e-3
+
+    def __init__(self, lat_deg: float, lon_deg: float, alt_m: float) -> None:
+        self.lat0, self.lon0, self.h0 = lat_deg, lon_deg, alt_m
+        phi, lam = math.radians(lat_deg), math.radians(lon_deg)
+        self._sp, self._cp = math.sin(phi), math.cos(phi)
+        self._sl, self._cl = math.sin(lam), math.cos(lam)
+        self._x0, self._y0, self._z0 = self._ecef(lat_deg, lon_deg, alt_m)
+
+    def _ecef(self, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
+        phi, lam = math.radians(lat_deg), math.radians(lon_deg)
+        sp, cp = math.sin(phi), math.cos(phi)
+        n = self.A_M / math.sqrt(1.0 - self.E2 * sp * sp)
+        return (
+            (n + alt_m) * cp * math.cos(lam),
+            (n + alt_m) * cp * math.sin(lam),
+            (n * (1.0 - self.E2) + alt_m) * sp,
+        )
+
+    def to_enu(self, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
+        x, y, z = self._ecef(lat_deg, lon_deg, alt_m)
+        dx, dy, dz = x - self._x0, y - self._y0, z - self._z0
+        east = -self._sl * dx + self._cl * dy
+        north = -self._sp * self._cl * dx - self._sp * self._sl * dy + self._cp * dz
+        up = self._cp * self._cl * dx + self._cp * self._sl * dy + self._sp * dz
+        return east, north, up
+
+    def to_geodetic(self, east_m: float, north_m: float, up_m: float) -> tuple[float, float, float]:
+        import pymap3d
+
+        lat, lon, alt = pymap3d.enu2geodetic(east_m, north_m, up_m, self.lat0, self.lon0, self.h0)
+        return float(lat), float(lon), float(alt)
+
+
+# ---------------------------------------------------------------------------------------------
+# JSBSim instance
+
+
+def _silence_jsbsim() -> None:
+    os.environ.setdefault("JSBSIM_DEBUG", "0")
+    import jsbsim
+
+    jsbsim.FGJSBBase().debug_lvl = 0
+
+
+def build_fdm(airframe: Airframe, dt_s: float) -> Any:
+    """A fresh JSBSim FDM with the airframe's model loaded, outputs off, step ``dt_s``."""
+    _silence_jsbsim()
+    import jsbsim
+
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    if airframe.model_path:
+        fdm.set_aircraft_path(airframe.model_path)
+    if not fdm.load_model(airframe.model):
+        raise TrimError(f'JSBSim could not load model "{airframe.model}"')
+    fdm.disable_output()  # the model's CSV file and sockets
+    fdm.set_dt(dt_s)
+    return fdm
+
+
+@dataclass(frozen=True)
+class InitialCondition:
+    lat_deg: float
+    lon_deg: float
+    alt_msl_m: float
+    terrain_m: float
+    heading_rad: float
+    airspeed_mps: float
+
+    def describe(self) -> str:
+        return (
+            f"{self.alt_msl_m - self.terrain_m:.0f} m, {self.airspeed_mps:.1f} m/s, "
+            f"heading {math.degrees(self.heading_rad) % 360:.0f}°"
+        )
+
+
+def _trim_once(
+    airframe: Airframe, ic: InitialCondition, dt_s: float, wind: Any, seed: int
+) -> tuple[Any, jp.Properties]:
+    fdm = build_fdm(airframe, dt_s)
+    props = jp.Properties(fdm)
+    props.set(jp.SIM_RANDOM_SEED, float(seed))
+    if props.has(jp.ATMOS_RANDOM_SEED):
+        props.set(jp.ATMOS_RANDOM_SEED, float(seed))
+    props.set(jp.IC_TERRAIN_M, ic.terrain_m)
+    props.set(jp.IC_LAT_DEG, ic.lat_deg)  # position before altitude and speed
+    props.set(jp.IC_LON_DEG, ic.lon_deg)
+    props.set(jp.IC_ALT_M, ic.alt_msl_m)
+    props.set(jp.IC_TAS_MPS, ic.airspeed_mps)
+    props.set(jp.IC_HEADING_RAD, ic.heading_rad)
+    props.set(jp.IC_GAMMA_RAD, 0.0)
+    _set_wind(props, wind, turbulence=False)
+    if not fdm.run_ic():
+        raise TrimError("run_ic failed")
+    props.set(jp.SET_RUNNING, -1.0)
+    props.set(jp.MIXTURE_CMD, 1.0)
+    props.set(jp.THROTTLE_CMD, 0.6)
+    try:
+        props.set(jp.DO_SIMPLE_TRIM, 1.0)
+    except Exception as exc:  # jsbsim raises its TrimFailureError (a RuntimeError) here
+        raise TrimError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+    state = [
+        props.get(p)
+        for p in (
+            jp.TAS_MPS,
+            jp.PITCH_RAD,
+            jp.BANK_RAD,
+            jp.ALPHA_RAD,
+            jp.THROTTLE_CMD,
+            jp.PITCH_TRIM_CMD,
+        )
+    ]
+    if not all(math.isfinite(v) for v in state):
+        raise TrimError("trim left a non-finite state")
+    if abs(state[0] - ic.airspeed_mps) > 0.05 * ic.airspeed_mps:
+        raise TrimError(f"trimmed airspeed {state[0]:.1f} m/s")
+    if math.degrees(state[3]) > airframe.stall_alpha_deg or not 0.0 <= state[4] <= 1.0:
+        raise TrimError("trim out of the flight envelope")
+    return fdm, props
+
+
+def trim(
+    airframe: Airframe, ic: InitialCondition, dt_s: float, wind: Any, seed: int
+) -> tuple[Any, jp.Properties]:
+    """Trimmed FDM; after a failure the FDM is rebuilt from scratch and trimmed once more."""
+    try:
+        return _trim_once(airframe, ic, dt_s, wind, seed)
+    except TrimError:
+        return _trim_once(airframe, ic, dt_s, wind, seed)
+
+
+def _set_wind(props: jp.Properties, wind: Any, *, turbulence: bool) -> None:
+    """Steady wind from ``wind.from_deg`` (NED components point where the air goes)."""
+    to = math.radians(wind.from_deg) + math.pi
+    props.set(jp.WIND_NORTH_MPS, wind.speed_mps * math.cos(to))
+    props.set(jp.WIND_EAST_MPS, wind.speed_mps * math.sin(to))
+    props.set(jp.WIND_DOWN_MPS, 0.0)
+    if turbulence and wind.turbulence != "none":
+        severity, w20 = TURBULENCE[wind.turbulence]
+        props.set(jp.TURB_TYPE, 3.0)
+        props.set(jp.TURB_WIND20_MPS, w20)
+        props.set(jp.TURB_SEVERITY, float(severity))
+
+
+# ---------------------------------------------------------------------------------------------
+# One vehicle
+
+
+def vehicle_airframe(scenario: Scenario, vehicle: Vehicle) -> Airframe:
+    """The card with the scenario's overrides (the mission layer's rule when it is present)."""
+    try:
+        from .mission import vehicle_airframe as mission_airframe
+    except ImportError:
+        overrides: dict[str, float] = dict(scenario.airframe_overrides)
+        if vehicle.turn_rate_limit_dps is not None:
+            overrides["turn_rate_limit_dps_given"] = vehicle.turn_rate_limit_dps
+        return resolve_airframe(vehicle.airframe, overrides)
+    return mission_airframe(scenario, vehicle)
+
+
+def _initial_condition(
+    scenario: Scenario, vehicle: Vehicle, vp: VehiclePlan, frame: LocalFrame
+) -> InitialCondition:
+    east, north = vp.start_m
+    lat, lon, alt = frame.to_geodetic(east, north, vehicle.altitude_m)
+    return InitialCondition(
+        lat_deg=lat,
+        lon_deg=lon,
+        alt_msl_m=alt,
+        terrain_m=scenario.origin.alt_m,
+        heading_rad=vp.segments[0].course_at(0.0),
+        airspeed_mps=vp.speed_mps,
+    )
+
+
+def _timeout_s(eta_s: float) -> float:
+    return 1.5 * eta_s + 60.0
+
+
+def _clearances(e: float, n: float, sams: Sequence[Sam], margin: float) -> tuple[float, float]:
+    safe = true = math.inf
+    for sam in sams:
+        d = math.hypot(e - sam.position_m[0], n - sam.position_m[1])
+        true = min(true, d - sam.range_m)
+        safe = min(safe, d - sam.safe_radius_m(margin))
+    return safe, true
+
+
+def _slice(
+    vehicle_id: str, buf: np.ndarray, a: int, b: int, events: Sequence[Event], end: End | None
+) -> Trace:
+    cols: dict[str, Any] = {name: buf[a:b, i].copy() for i, name in enumerate(COLUMNS)}
+    extra: dict[str, Any] = {} if end is None else {"end": end}
+    return Trace(vehicle_id=vehicle_id, events=tuple(events), **cols, **extra)
+
+
+def _empty_trace(vehicle_id: str, end: End, events: Sequence[Event]) -> Trace:
+    return _slice(vehicle_id, np.zeros((0, len(COLUMNS))), 0, 0, events, end)
+
+
+def fly_vehicle(
+    scenario: Scenario, plan: MissionPlan, vehicle_id: str, *, on_chunk: ChunkCallback | None = None
+) -> Trace:
+    """Fly one vehicle's plan in JSBSim; the whole trace (also streamed as chunks)."""
+    vehicle = scenario.vehicle(vehicle_id)
+    vp = plan.vehicle(vehicle_id)
+    airframe = vehicle_airframe(scenario, vehicle)
+    o = scenario.origin
+    frame = LocalFrame(o.lat_deg, o.lon_deg, o.alt_m)
+    ic = _initial_condition(scenario, vehicle, vp, frame)
+    sim = scenario.sim
+    try:
+        fdm, props = trim(airframe, ic, sim.dt_s, scenario.wind, scenario.wind.seed or sim.seed)
+    except TrimError as exc:
+        end = End(
+            EndReason.TRIM_FAILED,
+            0.0,
+            f"vehicle {vehicle_id}: trim failed at {ic.describe()}: {exc}",
+        )
+        trace = _empty_trace(vehicle_id, end, (Event(0.0, "end", end.detail),))
+        if on_chunk is not None:
+            on_chunk(vehicle_id, trace)
+        return trace
+    loop = _FlightLoop(scenario, vp, vehicle, airframe, frame, fdm, props, on_chunk)
+    return loop.run()
+
+
+class _FlightLoop:
+    """The stepping loop of one vehicle (state kept on the instance for speed and clarity)."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        vp: VehiclePlan,
+        vehicle: Vehicle,
+        airframe: Airframe,
+        frame: LocalFrame,
+        fdm: Any,
+        props: jp.Properties,
+        on_chunk: ChunkCallback | None,
+    ) -> None:
+        self.scenario, self.vp, self.vehicle, self.airframe = scenario, vp, vehicle, airframe
+        self.frame, self.fdm, self.props, self.on_chunk = frame, fdm, props, on_chunk
+        sim = scenario.sim
+        self.steps_per_ctrl = max(1, round(1.0 / (sim.dt_s * sim.control_hz)))
+        self.ctrl_dt = self.steps_per_ctrl * sim.dt_s
+        self.trace_every = max(1, math.floor((1.0 / self.ctrl_dt) / sim.trace_hz + 1e-9))
+        self.target = scenario.target(vp.target_id).position_m
+        self.sams: list[Sam] = list(scenario.sams)
+        self.extra_sams: list[Sam] = []
+        self.popups = sorted(scenario.popups, key=lambda p: p.t_s)
+        self.timeout_s = _timeout_s(vp.eta_s)
+        self.events: list[Event] = []
+        self.autopilot = Autopilot(
+            airframe=airframe,
+            tracker=self._tracker(vp),
+            alt_cmd_m=vehicle.altitude_m,
+            trim=Trim(pitch_rad=props.get(jp.PITCH_RAD), throttle=props.get(jp.THROTTLE_CMD)),
+            plan_speed_mps=vp.speed_mps,
+            dt_s=self.ctrl_dt,
+            eta_s=vp.eta_s,
+            limit_turn_rate=sim.limit_turn_rate,
+        )
+
+    def _tracker(self, vp: VehiclePlan) -> PathTracker:
+        if self.scenario.sim.follow == "waypoints" and len(vp.waypoints_m) >= 2:
+            return PathTracker.for_waypoints(vp.waypoints_m)
+        return PathTracker(vp.segments)
+
+    def run(self) -> Trace:
+        rows = int((self.timeout_s + 10.0) / (self.ctrl_dt * self.trace_every)) + 2
+        self.buf = np.full((rows, len(COLUMNS)), np.nan)
+        self.n = 0
+        self.sent = 0
+        self.sent_events = 0
+        try:
+            end = self._loop()
+        except Exception as exc:  # a failed run is a result, never a crash of the tool
+            end = End(EndReason.ERROR, self._t(), f"{type(exc).__name__}: {exc}")
+        self.events.append(Event(end.t_s, "end", f"{end.reason.value}: {end.detail}"))
+        return self._finish(end)
+
+    def _t(self) -> float:
+        return float(self.fdm.get_sim_time())
+
+    def _loop(self) -> End:
+        p = self.props
+        read = p.reader(
+            (
+                jp.LAT_DEG,
+                jp.LON_DEG,
+                jp.ALT_M,
+                jp.AGL_M,
+                jp.HEADING_RAD,
+                jp.BANK_RAD,
+                jp.PITCH_RAD,
+                jp.ROLL_RATE_RPS,
+                jp.PITCH_RATE_RPS,
+                jp.YAW_RATE_RPS,
+                jp.HEADING_RATE_RPS,
+                jp.TAS_MPS,
+                jp.V_NORTH_MPS,
+                jp.V_EAST_MPS,
+                jp.V_DOWN_MPS,
+                jp.ALPHA_RAD,
+                jp.BETA_RAD,
+                jp.NZ_PILOT,
+                jp.WOW,
+            )
+        )
+        set_ail, set_elev = p.writer(jp.AILERON_CMD), p.writer(jp.ELEVATOR_CMD)
+        set_rud, set_thr = p.writer(jp.RUDDER_CMD), p.writer(jp.THROTTLE_CMD)
+        _set_wind(p, self.scenario.wind, turbulence=True)
+        run = self.fdm.run
+        to_enu = self.frame.to_enu
+        ap = self.autopilot
+        sens = Sensors()
+        af = self.airframe
+        capture = self.scenario.mission.capture_radius_m
+        margin = self.scenario.planner.safety_margin
+        stall_alpha = math.radians(af.stall_alpha_deg)
+        stall_v = STALL_SPEED_FRACTION * af.min_speed_mps
+        chunk_every = max(1, round(1.0 / (self.ctrl_dt * self.trace_every)))
+        tx, ty = self.target
+        prev_course = math.nan
+        stall_time = 0.0
+        best_d = math.inf
+        best_t = 0.0
+        segment = -1
+        k = 0
+        t = self._t()
+        while True:
+            if k > 0:
+                for _ in range(self.steps_per_ctrl):
+                    run()
+            t = self._t()
+            (
+                lat,
+                lon,
+                h,
+                agl,
+                psi,
+                phi,
+                theta,
+                pr,
+                qr,
+                rr,
+                psidot,
+                va,
+                vn,
+                ve,
+                vd,
+                alpha,
+                beta,
+                nz,
+                wow,
+            ) = read()
+            if not all(map(math.isfinite, (lat, lon, h, psi, phi, theta, va, vn, ve, vd))):
+                return End(EndReason.DIVERGED, t, "non-finite state")
+            east, north, up = to_enu(lat, lon, h)
+            if agl <= 0.0 or wow > 0.5:
+                self._record(
+                    t,
+                    east,
+                    north,
+                    up,
+                    lat,
+                    lon,
+                    psi,
+                    phi,
+                    rr,
+                    psidot,
+                    0.0,
+                    va,
+                    vn,
+                    ve,
+                    beta,
+                    nz,
+                    ap.state.bank_cmd_rad,
+                    margin,
+                )
+                return End(EndReason.CRASHED, t, f"ground contact at {east:.0f}, {north:.0f} m")
+            course = math.atan2(ve, vn)
+            turn_rate = 0.0 if k == 0 else wrap_pi(course - prev_course) / self.ctrl_dt
+            prev_course = course
+            stall_time = stall_time + self.ctrl_dt if alpha > stall_alpha else 0.0
+            if stall_time >= STALL_HOLD_S or va < stall_v:
+                return End(
+                    EndReason.STALLED, t, f"alpha {math.degrees(alpha):.1f}°, airspeed {va:.1f} m/s"
+                )
+            if self.popups and t >= self.popups[0].t_s:
+                self._popup(t, east, north, course)
+            sens.t_s, sens.east_m, sens.north_m, sens.alt_m = t, east, north, up
+            sens.v_north_mps, sens.v_east_mps, sens.v_down_mps = vn, ve, vd
+            sens.airspeed_mps, sens.bank_rad, sens.pitch_rad = va, phi, theta
+            sens.roll_rate_rps, sens.pitch_rate_rps, sens.yaw_rate_rps = pr, qr, rr
+            sens.beta_rad = beta
+            cmd = ap.step(sens)
+            set_ail(cmd.aileron)
+            set_elev(cmd.elevator)
+            set_rud(cmd.rudder)
+            set_thr(cmd.throttle)
+            tp = cmd.track
+            if tp.segment != segment:
+                segment = tp.segment
+                seg = ap.tracker.segments[ap.tracker.index]
+                self.events.append(Event(t, "segment", f"{segment} {seg.kind}"))
+            if k % self.trace_every == 0:
+                self._record(
+                    t,
+                    east,
+                    north,
+                    up,
+                    lat,
+                    lon,
+                    psi,
+                    phi,
+                    rr,
+                    psidot,
+                    turn_rate,
+                    va,
+                    vn,
+                    ve,
+                    beta,
+                    nz,
+                    cmd.bank_cmd_rad,
+                    margin,
+                    cmd.airspeed_cmd_mps,
+                    cmd.alt_cmd_m,
+                    segment,
+                    tp.xtrack_m,
+                )
+                if self.on_chunk is not None and self.n - self.sent >= chunk_every:
+                    self._emit(None)
+            d = math.hypot(east - tx, north - ty)
+            if d <= capture:
+                if d < best_d:
+                    best_d, best_t = d, t
+                if d > best_d or ap.tracker.finished:
+                    detail = f"{best_d:.0f} m from target {self.vp.target_id}"
+                    self.events.append(Event(best_t, "arrived", detail))
+                    return End(EndReason.ARRIVED, best_t, detail)
+            if t >= self.timeout_s:
+                return End(EndReason.TIMEOUT, t, f"not arrived after {t:.0f} s")
+            k += 1
+
+    def _record(
+        self,
+        t: float,
+        east: float,
+        north: float,
+        up: float,
+        lat: float,
+        lon: float,
+        psi: float,
+        phi: float,
+        r: float,
+        psidot: float,
+        turn_rate: float,
+        va: float,
+        vn: float,
+        ve: float,
+        beta: float,
+        nz: float,
+        bank_cmd: float,
+        margin: float,
+        airspeed_cmd: float = math.nan,
+        alt_cmd: float = math.nan,
+        segment: int = -1,
+        xtrack: float = math.nan,
+    ) -> None:
+        if self.n >= self.buf.shape[0]:
+            self.buf = np.concatenate([self.buf, np.full_like(self.buf, np.nan)])
+        safe, true = _clearances(east, north, self.sams, margin)
+        self.buf[self.n] = (
+            t,
+            east,
+            north,
+            up,
+            lat,
+            lon,
+            psi % (2 * math.pi),
+            math.atan2(ve, vn) % (2 * math.pi),
+            phi,
+            r,
+            psidot,
+            turn_rate,
+            va,
+            math.hypot(vn, ve),
+            beta,
+            -nz,
+            bank_cmd,
+            airspeed_cmd,
+            alt_cmd,
+            float(segment),
+            xtrack,
+            safe,
+            true,
+        )
+        self.n += 1
+
+    def _popup(self, t: float, east: float, north: float, course: float) -> None:
+        while self.popups and t >= self.popups[0].t_s:
+            popup = self.popups.pop(0)
+            self.sams.append(popup.sam)
+            self.extra_sams.append(popup.sam)
+            self.events.append(Event(t, "popup", f"SAM {popup.id} range {popup.range_m:.0f} m"))
+        from .mission import replan_vehicle
+
+        try:
+            new = replan_vehicle(
+                self.scenario,
+                self.vehicle.id,
+                position_m=(east, north),
+                course_rad=course % (2 * math.pi),
+                t_s=t,
+                extra_sams=tuple(self.extra_sams),
+                arrival_time_s=self._arrival_goal(),
+                target_id=self.vp.target_id,
+            )
+        except InfeasibleError as exc:
+            self.events.append(Event(t, "replan_failed", str(exc)))
+            return
+        self.autopilot.replace_path(self._tracker(new), eta_s=new.eta_s, speed_mps=new.speed_mps)
+        self.vp = new
+        self.timeout_s = max(self.timeout_s, _timeout_s(new.eta_s))
+        self.events.append(
+            Event(
+                t,
+                "replan",
+                f"{len(new.segments)} segments, {new.length_m:.0f} m, eta {new.eta_s:.1f} s",
+            )
+        )
+
+    def _arrival_goal(self) -> float | None:
+        return self.vp.eta_s if self.scenario.mission.rendezvous else None
+
+    def _emit(self, end: End | None) -> None:
+        assert self.on_chunk is not None
+        chunk = _slice(
+            self.vehicle.id, self.buf, self.sent, self.n, self.events[self.sent_events :], end
+        )
+        self.sent, self.sent_events = self.n, len(self.events)
+        self.on_chunk(self.vehicle.id, chunk)
+
+    def _finish(self, end: End) -> Trace:
+        if self.on_chunk is not None:
+            self._emit(end)
+        return _slice(self.vehicle.id, self.buf, 0, self.n, self.events, end)
+
+
+# ---------------------------------------------------------------------------------------------
+# Every vehicle
+
+
+_STREAM: Any = None  # the worker's queue to the parent (set by the pool initializer)
+
+
+def _init_worker(stream: Any) -> None:
+    global _STREAM
+    _STREAM = stream
+    _silence_jsbsim()
+
+
+def _stream_chunk(vehicle_id: str, chunk: Trace) -> None:
+    _STREAM.put((vehicle_id, chunk))
+
+
+def _worker(scenario: Scenario, plan: MissionPlan, vehicle_id: str, stream: bool) -> Trace:
+    return fly_vehicle(scenario, plan, vehicle_id, on_chunk=_stream_chunk if stream else None)
+
+
+def fly_mission(
+    scenario: Scenario,
+    plan: MissionPlan,
+    *,
+    on_chunk: ChunkCallback | None = None,
+    processes: int | None = None,
+    progress: bool = False,
+) -> tuple[Trace, ...]:
+    """Fly every vehicle of the plan; traces in plan order.
+
+    With more than one vehicle (and ``processes`` ≠ 1) each vehicle flies in a spawned worker
+    process that builds its own JSBSim. ``on_chunk(vehicle_id, chunk)`` runs in the calling
+    process about once per simulated second per vehicle; a vehicle's last chunk carries its End.
+    ``progress`` shows a tqdm bar of simulated seconds on stderr.
+    """
+    ids = [v.vehicle_id for v in plan.vehicles]
+    bar = _progress_bar(plan) if progress else None
+
+    def deliver(vehicle_id: str, chunk: Trace) -> None:
+        if bar is not None and chunk.n_samples:
+            bar.update(float(chunk.t_s[-1] - chunk.t_s[0]) + 1.0 / scenario.sim.trace_hz)
+        if on_chunk is not None:
+            on_chunk(vehicle_id, chunk)
+
+    stream = on_chunk is not None or bar is not None
+    n_proc = len(ids) if processes is None else max(1, processes)
+    n_proc = (
+        min(n_proc, len(ids), os.cpu_count() or 1) if processes is None else min(n_proc, len(ids))
+    )
+    try:
+        if len(ids) <= 1 or n_proc <= 1:
+            return tuple(
+                fly_vehicle(scenario, plan, vid, on_chunk=deliver if stream else None)
+                for vid in ids
+            )
+        return _fly_parallel(scenario, plan, ids, n_proc, deliver if stream else None)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _fly_parallel(
+    scenario: Scenario,
+    plan: MissionPlan,
+    ids: Sequence[str],
+    n_proc: int,
+    deliver: ChunkCallback | None,
+) -> tuple[Trace, ...]:
+    ctx = mp.get_context("spawn")
+    stream = ctx.Queue()
+    with ProcessPoolExecutor(
+        max_workers=n_proc, mp_context=ctx, initializer=_init_worker, initargs=(stream,)
+    ) as pool:
+        futures = [pool.submit(_worker, scenario, plan, vid, deliver is not None) for vid in ids]
+        open_ids = set(ids) if deliver is not None else set()
+        while open_ids:
+            try:
+                vid, chunk = stream.get(timeout=0.2)
+            except queue_mod.Empty:
+                failed = [f for f in futures if f.done() and f.exception() is not None]
+                if failed:
+                    break
+                continue
+            assert deliver is not None
+            deliver(vid, chunk)
+            if chunk.end.reason is not EndReason.ERROR or chunk.end.detail != "not flown":
+                open_ids.discard(vid)
+        traces = tuple(f.result() for f in futures)
+    stream.close()
+    return traces
+
+
+def _progress_bar(plan: MissionPlan) -> Any:
+    from tqdm import tqdm
+
+    total = sum(v.eta_s for v in plan.vehicles)
+    return tqdm(
+        total=round(total),
+        unit="sim s",
+        desc="flying",
+        leave=False,
+        bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}<{remaining}]",
+    )
