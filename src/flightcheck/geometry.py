@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+import numpy as np
+
 Vec2 = tuple[float, float]
 Turn = Literal["left", "right"]  # left: counter-clockwise seen from above
 
@@ -118,3 +120,207 @@ class Arc:
 
 
 Segment = Line | Arc
+
+
+# --- Vectorised machinery (numpy) -------------------------------------------------------------
+# Arrays of points have shape (..., 2) with columns (east, north). Orientations are signed
+# integers: +1 = counter-clockwise (left turn), −1 = clockwise (right turn). A point is treated as
+# a circle of radius 0, so one bitangent formula covers point→circle, circle→circle, circle→point.
+
+CLEARANCE_TOL_M = 1e-7  # a path may touch a circle; "entering" means closer than r − this
+
+
+@dataclass(frozen=True)
+class Tangents:
+    """Directed common tangents, one per row: leave circle 1 at ``p1_m`` turning ``orient1``,
+    fly straight to ``p2_m`` and join circle 2 turning ``orient2``. ``valid`` is False where the
+    tangent does not exist (a point inside the circle, overlapping circles for inner tangents)."""
+
+    p1_m: np.ndarray  # (m, 2)
+    p2_m: np.ndarray  # (m, 2)
+    length_m: np.ndarray  # (m,)
+    angle1_rad: np.ndarray  # (m,) polar angle of p1 seen from centre 1
+    angle2_rad: np.ndarray  # (m,) polar angle of p2 seen from centre 2
+    valid: np.ndarray  # (m,) bool
+
+
+def directed_tangents(
+    c1: np.ndarray,
+    r1: np.ndarray,
+    s1: np.ndarray,
+    c2: np.ndarray,
+    r2: np.ndarray,
+    s2: np.ndarray,
+) -> Tangents:
+    """The directed tangent leaving circle 1 with orientation ``s1`` and joining circle 2 with
+    orientation ``s2`` (broadcast over rows).
+
+    With m the unit normal on the right of the travel direction u (m = (u_n, −u_e)), the contact
+    points are p = c + s·r·m on each circle; p2 − p1 ∥ u requires m·(c2 − c1) = s1·r1 − s2·r2 =: ρ,
+    so m = (ρ·D̂ + h·rot₋₉₀(D̂))/d with d = |c2 − c1|, h = √(d² − ρ²) (the tangent's length).
+    The four (s1, s2) combinations give the two outer (s1 = s2) and two inner tangents of a pair.
+    """
+    c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
+    r1, r2 = np.asarray(r1, float), np.asarray(r2, float)
+    s1, s2 = np.asarray(s1, float), np.asarray(s2, float)
+    dx, dy = c2[..., 0] - c1[..., 0], c2[..., 1] - c1[..., 1]
+    d2 = dx * dx + dy * dy
+    d = np.sqrt(d2)
+    rho = s1 * r1 - s2 * r2
+    h2 = d2 - rho * rho
+    valid = (h2 > 0.0) & (d > 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        h = np.sqrt(np.where(valid, h2, 0.0))
+        dd = np.where(d > 0, d, 1.0)
+        ux, uy = dx / dd, dy / dd
+        mx = (rho * ux + h * uy) / dd
+        my = (rho * uy - h * ux) / dd
+    s1r1, s2r2 = s1 * r1, s2 * r2
+    p1 = np.stack([c1[..., 0] + s1r1 * mx, c1[..., 1] + s1r1 * my], axis=-1)
+    p2 = np.stack([c2[..., 0] + s2r2 * mx, c2[..., 1] + s2r2 * my], axis=-1)
+    # contact direction seen from each centre: s·m (for r = 0 the angle is irrelevant)
+    a1 = np.arctan2(s1 * my, s1 * mx)
+    a2 = np.arctan2(s2 * my, s2 * mx)
+    return Tangents(p1_m=p1, p2_m=p2, length_m=h, angle1_rad=a1, angle2_rad=a2, valid=valid)
+
+
+def segment_point_distance(p: np.ndarray, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Distance from points ``x`` (n, 2) to segments p→q (m, 2): an (m, n) array."""
+    p, q, x = np.asarray(p, float), np.asarray(q, float), np.asarray(x, float)
+    vx, vy = (q[:, 0] - p[:, 0])[:, None], (q[:, 1] - p[:, 1])[:, None]
+    wx, wy = x[None, :, 0] - p[:, 0, None], x[None, :, 1] - p[:, 1, None]
+    vv = vx * vx + vy * vy
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(vv > 0, (wx * vx + wy * vy) / np.where(vv > 0, vv, 1.0), 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    ex, ey = wx - t * vx, wy - t * vy
+    return np.sqrt(ex * ex + ey * ey)
+
+
+def segments_clear(
+    p: np.ndarray,
+    q: np.ndarray,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    *,
+    tol_m: float = CLEARANCE_TOL_M,
+    chunk: int = 1 << 21,
+) -> np.ndarray:
+    """True for each segment p→q (m, 2) that enters none of the circles (closest approach to
+    every centre ≥ r − tol). Works in chunks so that m·n never allocates more than ``chunk``."""
+    p, q = np.asarray(p, float).reshape(-1, 2), np.asarray(q, float).reshape(-1, 2)
+    centers, radii = np.asarray(centers, float).reshape(-1, 2), np.asarray(radii, float)
+    m, n = len(p), len(centers)
+    ok = np.ones(m, dtype=bool)
+    if m == 0 or n == 0:
+        return ok
+    rows = max(1, chunk // n)
+    lim = radii - tol_m
+    for i in range(0, m, rows):
+        dist = segment_point_distance(p[i : i + rows], q[i : i + rows], centers)
+        ok[i : i + rows] = ~np.any(dist < lim[None, :], axis=1)
+    return ok
+
+
+def arc_point_distance(
+    center: np.ndarray,
+    radius: np.ndarray,
+    start_angle: np.ndarray,
+    sweep: np.ndarray,
+    sign: np.ndarray,
+    x: np.ndarray,
+) -> np.ndarray:
+    """Distance from points ``x`` (n, 2) to arcs (m rows): an (m, n) array.
+
+    The closest point of the full circle lies in the direction of x from the centre; it is on
+    the arc when that polar angle falls inside the swept range, otherwise an end point is closest.
+    """
+    center = np.asarray(center, float).reshape(-1, 2)
+    radius = np.asarray(radius, float).reshape(-1)
+    a0 = np.asarray(start_angle, float).reshape(-1)
+    sw = np.asarray(sweep, float).reshape(-1)
+    sg = np.asarray(sign, float).reshape(-1)
+    x = np.asarray(x, float).reshape(-1, 2)
+    wx = x[None, :, 0] - center[:, 0, None]
+    wy = x[None, :, 1] - center[:, 1, None]
+    dc = np.hypot(wx, wy)
+    phi = np.arctan2(wy, wx)
+    t = np.mod(sg[:, None] * (phi - a0[:, None]), 2 * math.pi)
+    on_arc = (t <= sw[:, None]) | (sw[:, None] >= 2 * math.pi)
+    r = radius[:, None]
+    a1 = a0 + sg * sw
+    d_start = np.hypot(wx - r * np.cos(a0)[:, None], wy - r * np.sin(a0)[:, None])
+    d_end = np.hypot(wx - r * np.cos(a1)[:, None], wy - r * np.sin(a1)[:, None])
+    return np.where(on_arc, np.abs(dc - r), np.minimum(d_start, d_end))
+
+
+def arcs_clear(
+    center: np.ndarray,
+    radius: np.ndarray,
+    start_angle: np.ndarray,
+    sweep: np.ndarray,
+    sign: np.ndarray,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    *,
+    tol_m: float = CLEARANCE_TOL_M,
+) -> np.ndarray:
+    """True for each arc that enters none of the circles (every arc point at ≥ r − tol)."""
+    centers, radii = np.asarray(centers, float).reshape(-1, 2), np.asarray(radii, float)
+    m = np.asarray(radius).reshape(-1).size
+    if m == 0 or len(centers) == 0:
+        return np.ones(m, dtype=bool)
+    dist = arc_point_distance(center, radius, start_angle, sweep, sign, centers)
+    return ~np.any(dist < (radii - tol_m)[None, :], axis=1)
+
+
+def points_clear(
+    x: np.ndarray, centers: np.ndarray, radii: np.ndarray, *, tol_m: float = CLEARANCE_TOL_M
+) -> np.ndarray:
+    """True for each point (n, 2) that lies inside none of the circles."""
+    x = np.asarray(x, float).reshape(-1, 2)
+    centers, radii = np.asarray(centers, float).reshape(-1, 2), np.asarray(radii, float)
+    if len(centers) == 0:
+        return np.ones(len(x), dtype=bool)
+    d = np.hypot(x[:, None, 0] - centers[None, :, 0], x[:, None, 1] - centers[None, :, 1])
+    return ~np.any(d < (radii - tol_m)[None, :], axis=1)
+
+
+def segment_points(seg: Segment, n: int) -> np.ndarray:
+    """``n`` ≥ 2 points evenly spaced along a segment, end points included: (n, 2)."""
+    s = np.linspace(0.0, seg.length_m, n)
+    if isinstance(seg, Line):
+        f = s / seg.length_m if seg.length_m > 0 else np.zeros(n)
+        a, b = np.asarray(seg.start_m), np.asarray(seg.end_m)
+        return a[None, :] + f[:, None] * (b - a)[None, :]
+    ang = seg.start_angle_rad + seg.sign * s / seg.radius_m
+    c = np.asarray(seg.center_m)
+    return c[None, :] + seg.radius_m * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+
+
+def polyline_length_m(points: np.ndarray) -> float:
+    """Length of the polyline through ``points`` (n, 2)."""
+    p = np.asarray(points, float)
+    return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+
+
+def arc_step_count(sweep_rad: float, turn_step_rad: float) -> int:
+    """Number of equal turning steps for an arc: ceil(sweep/step), never a step above 90°."""
+    step = min(turn_step_rad, math.pi / 2)
+    return max(1, math.ceil(sweep_rad / step - 1e-12))
+
+
+def circumscribed_vertices(arc: Arc, turn_step_rad: float) -> np.ndarray:
+    """The turning-step points of an arc on its circumscribed polygon: (n, 2).
+
+    The arc's sweep is cut into n = ceil(sweep/step) equal steps of θ; the vertex of step i is
+    where the tangents at its two ends meet, at radius r/cos(θ/2) and mid-angle. Flying the
+    vertices in order never enters the circle (the paper's chords, eq. 27–32, cut in by
+    r·(1 − cos(θ/2))), and the heading changes by exactly θ at each vertex.
+    """
+    n = arc_step_count(arc.sweep_rad, turn_step_rad)
+    theta = arc.sweep_rad / n
+    ang = arc.start_angle_rad + arc.sign * theta * (np.arange(n) + 0.5)
+    rv = arc.radius_m / math.cos(theta / 2)
+    c = np.asarray(arc.center_m)
+    return c[None, :] + rv * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
