@@ -58,9 +58,10 @@ class Airframe:
     # --- autopilot gains (see docs/flight.md) ---
     l1_period_s: float = 18.0
     l1_damping: float = 0.75
-    roll_kp: float = 2.0  # aileron per rad of bank error
+    roll_kp: float = 4.0  # aileron per rad of bank error
     roll_ki: float = 0.2  # aileron per rad·s
     roll_kd: float = 0.5  # aileron per rad/s of roll rate
+    roll_lag_s: float = 0.5  # lag of the bank behind its command (feed-forward lead)
     yaw_kbeta: float = 4.0  # rudder per rad of sideslip
     yaw_kibeta: float = 2.0  # rudder per rad·s of sideslip
     yaw_kr: float = 0.5  # rudder per rad/s of washed-out yaw rate
@@ -127,6 +128,7 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
         "roll_kp",
         "roll_ki",
         "roll_kd",
+        "roll_lag_s",
         "yaw_kbeta",
         "yaw_kibeta",
         "yaw_kr",

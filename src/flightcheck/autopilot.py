@@ -17,6 +17,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from .airframe import G_MPS2, Airframe
 from .geometry import Arc, Line, Segment, Vec2
@@ -90,9 +91,13 @@ def toa_airspeed_mps(
 # Path tracking
 
 
-@dataclass(frozen=True)
-class TrackPoint:
-    """Where the vehicle is relative to the plan."""
+def curvature_1pm(seg: Segment) -> float:
+    """Signed curvature of a segment: + for a right (clockwise) turn, 0 for a line."""
+    return -seg.sign / seg.radius_m if isinstance(seg, Arc) else 0.0
+
+
+class TrackPoint(NamedTuple):
+    """Where the vehicle is relative to the plan (a named tuple: built 40 times a second)."""
 
     segment: int  # index in the plan's segments (or waypoint legs)
     s_m: float  # along the active segment
@@ -100,6 +105,8 @@ class TrackPoint:
     course_rad: float  # track course at the projection (CW from north)
     curvature_1pm: float  # + right turn, 0 on lines
     remaining_m: float  # path length left to the end of the plan
+    segment_left_m: float = math.inf  # path length left on the active segment
+    next_curvature_1pm: float = 0.0  # curvature of the next segment (0 after the last)
 
 
 class PathTracker:
@@ -170,13 +177,19 @@ class PathTracker:
         if self.index + 1 == len(self.segments) and s >= seg.length_m:
             self.finished = True
         sc = clip(s, 0.0, seg.length_m)
-        if isinstance(seg, Arc):
-            course = seg.course_at(sc)
-            curvature = -seg.sign / seg.radius_m
-        else:
-            course, curvature = seg.course_rad, 0.0
-        remaining = max(seg.length_m - s, 0.0) + self._suffix[self.index + 1]
-        return TrackPoint(self.plan_index[self.index], s, xt, course, curvature, remaining)
+        course = seg.course_at(sc)
+        left = max(seg.length_m - s, 0.0)
+        nxt = self.segments[self.index + 1] if self.index + 1 < len(self.segments) else None
+        return TrackPoint(
+            segment=self.plan_index[self.index],
+            s_m=s,
+            xtrack_m=xt,
+            course_rad=course,
+            curvature_1pm=curvature_1pm(seg),
+            remaining_m=left + self._suffix[self.index + 1],
+            segment_left_m=left if nxt is not None else math.inf,
+            next_curvature_1pm=curvature_1pm(nxt) if nxt is not None else 0.0,
+        )
 
     def turn_angle_rad(self) -> float:
         """Course change at the end of the active leg (fly-by anticipation)."""
@@ -191,7 +204,7 @@ class PathTracker:
 # The autopilot
 
 
-@dataclass
+@dataclass(slots=True)
 class Sensors:
     """What the autopilot reads each control step (SI, filled in place by the flight loop)."""
 
@@ -219,7 +232,7 @@ class Trim:
     throttle: float
 
 
-@dataclass
+@dataclass(slots=True)
 class LoopState:
     """Integrators and slewed commands (mutable controller memory)."""
 
@@ -233,8 +246,9 @@ class LoopState:
     tailwind_mps: float = 0.0
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(NamedTuple):
+    """One control step's surface commands and the guidance values behind them."""
+
     aileron: float
     elevator: float
     rudder: float
@@ -281,7 +295,18 @@ class Autopilot:
             anticip = radius * math.tan(0.5 * self.tracker.turn_angle_rad())
         tp = self.tracker.update(s.east_m, s.north_m, anticipation_m=anticip)
         l1 = l1_distance_m(vg, period_s=af.l1_period_s, damping=af.l1_damping)
-        accel = tp.curvature_1pm * vg * vg + l1_lateral_accel(
+        # feed-forward: the arc's centripetal acceleration, switched to the next segment's half a
+        # roll-in (plus the roll loop's lag) early, so the bank is halfway there at the tangent
+        kappa = tp.curvature_1pm
+        if tp.segment_left_m < math.inf and tp.next_curvature_1pm != kappa:
+            dphi = abs(
+                math.atan(tp.next_curvature_1pm * vg * vg / G_MPS2)
+                - math.atan(kappa * vg * vg / G_MPS2)
+            )
+            lead = vg * (0.5 * dphi / math.radians(af.roll_rate_limit_dps) + af.roll_lag_s)
+            if tp.segment_left_m < lead:
+                kappa = tp.next_curvature_1pm
+        accel = kappa * vg * vg + l1_lateral_accel(
             xtrack_m=tp.xtrack_m,
             course_error_rad=wrap_pi(course - tp.course_rad),
             groundspeed_mps=vg,

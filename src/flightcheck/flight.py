@@ -21,6 +21,7 @@ import math
 import multiprocessing as mp
 import os
 import queue as queue_mod
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -47,6 +48,7 @@ TURBULENCE = {
     "moderate": (4, 15.4),  # 30 kt, 1e-3
     "severe": (6, 23.1),  # 45 kt, 1e-5
 }
+LAST_LOOP_WALL_S = math.nan  # wall time of the last flight loop in this process (benchmarks)
 STALL_HOLD_S = 1.0  # alpha must stay past the stall this long to count as a stall
 STALL_SPEED_FRACTION = 0.6  # or the airspeed below this fraction of the card's minimum speed
 
@@ -166,9 +168,9 @@ def _trim_once(
     props.set(jp.MIXTURE_CMD, 1.0)
     props.set(jp.THROTTLE_CMD, 0.6)
     try:
-        props.set(jp.DO_SIMPLE_TRIM, 1.0)
-    except Exception as exc:  # jsbsim raises its TrimFailureError (a RuntimeError) here
-        raise TrimError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+        props.trim(jp.TRIM_FULL)
+    except jp.TrimFailed as exc:
+        raise TrimError(str(exc)) from None
     state = [
         props.get(p)
         for p in (
@@ -343,10 +345,13 @@ class _FlightLoop:
         self.n = 0
         self.sent = 0
         self.sent_events = 0
+        global LAST_LOOP_WALL_S
+        t0 = time.perf_counter()
         try:
             end = self._loop()
         except Exception as exc:  # a failed run is a result, never a crash of the tool
             end = End(EndReason.ERROR, self._t(), f"{type(exc).__name__}: {exc}")
+        LAST_LOOP_WALL_S = time.perf_counter() - t0
         self.events.append(Event(end.t_s, "end", f"{end.reason.value}: {end.detail}"))
         return self._finish(end)
 
@@ -425,7 +430,7 @@ class _FlightLoop:
                 nz,
                 wow,
             ) = read()
-            if not all(map(math.isfinite, (lat, lon, h, psi, phi, theta, va, vn, ve, vd))):
+            if not math.isfinite(lat + lon + h + psi + phi + theta + va + vn + ve + vd + alpha):
                 return End(EndReason.DIVERGED, t, "non-finite state")
             east, north, up = to_enu(lat, lon, h)
             if agl <= 0.0 or wow > 0.5:

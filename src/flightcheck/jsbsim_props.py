@@ -9,8 +9,11 @@ nodes (``get_double_value`` / ``set_double_value``), the cheapest path the jsbsi
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable, Iterable
+import os
+import sys
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,6 +42,28 @@ class PropertyError(RuntimeError):
     """A property name that flightcheck does not declare, or that the loaded model lacks."""
 
 
+class TrimFailed(RuntimeError):
+    """JSBSim's trim did not converge (the FDM's state is no longer usable)."""
+
+
+TRIM_FULL = 1  # JSBSim trim modes (FGTrim::TrimMode)
+TRIM_TURN = 5
+
+
+@contextlib.contextmanager
+def _muted_stdout() -> Iterator[None]:
+    """Send file descriptor 1 to /dev/null for the duration (JSBSim prints with std::cout)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 @dataclass(frozen=True)
 class Prop:
     """A JSBSim property: its path and the factor that turns its raw value into SI."""
@@ -59,7 +84,6 @@ IC_GAMMA_RAD = Prop("ic/gamma-deg", DEG_RAD, True)
 IC_BANK_RAD = Prop("ic/phi-deg", DEG_RAD, True)
 
 # --- simulation and trim ---
-DO_SIMPLE_TRIM = Prop("simulation/do_simple_trim", 1.0, True)  # 1: full trim
 TRIM_COMPLETED = Prop("simulation/trim-completed", 1.0)
 SIM_RANDOM_SEED = Prop("simulation/randomseed", 1.0, True)
 ATMOS_RANDOM_SEED = Prop("atmosphere/randomseed", 1.0, True)
@@ -127,6 +151,19 @@ class Properties:
             node = self._pm.get_node(prop.path)
             self._nodes[prop.path] = node
         return node
+
+    def trim(self, mode: int) -> None:
+        """Run JSBSim's trim (``TRIM_FULL``, ``TRIM_TURN``, ...); raises ``TrimFailed``.
+
+        Through ``FGFDMExec.do_trim``, not the ``simulation/do_simple_trim`` property: a trim
+        failure raised inside a property write is not translated and aborts the process. The
+        trim's own console chatter goes to C-level stdout, which is muted for the call.
+        """
+        with _muted_stdout():
+            try:
+                self._fdm.do_trim(mode)
+            except RuntimeError as exc:  # jsbsim's TrimFailureError
+                raise TrimFailed(str(exc).splitlines()[0] if str(exc) else "trim failed") from None
 
     def has(self, prop: Prop) -> bool:
         """Whether the loaded model has this (declared) property."""
