@@ -18,29 +18,36 @@ import numpy as np
 from .scenario import ThreatModel
 
 _SERIES_T = 0.1  # below this h/x the tail integral uses its series (no cancellation)
+_NEAR_K = 0.01  # below this (D − r)/(D + r) an arc's exposure uses the series in tan(φ/2)
 
 
 def _tail(x: np.ndarray, h: np.ndarray) -> np.ndarray:
     """G(x) = ∫_x^∞ ds/(s² + h²)² for x ≥ 0, h ≥ 0, without cancellation.
 
-    With t = h/x: G = q(t)/(2x³), q(t) = (atan t − t/(1 + t²))/t³
-    = Σ_{n≥1} (−1)^{n+1}·2n/(2n+1)·t^{2n−2} (q → 2/3 as h → 0, giving 1/(3x³)); G(0) = π/(4h³).
+    With t = h/x ≤ 1: G = q(t)/(2x³), q(t) = (atan t − t/(1 + t²))/t³
+    = Σ_{n≥1} (−1)^{n+1}·2n/(2n+1)·t^{2n−2} (series below t = 0.1; q → 2/3 as h → 0, giving
+    1/(3x³)). With t > 1: G = π/(4h³) − (x/(x² + h²) + atan(x/h)/h)/(2h²).
     """
     x = np.asarray(x, float)
     h = np.asarray(h, float)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        t = np.where(x > 0, h / np.where(x > 0, x, 1.0), np.inf)
+        far = (h <= x) & (x > 0)  # t ≤ 1
+        t = np.where(far, h / np.where(far, x, 1.0), 1.0)
         small = t < _SERIES_T
-        ts = np.where(small, t, 0.0)
-        t2 = ts * ts
-        q_series = np.zeros_like(ts)
+        t2 = np.where(small, t, 0.0) ** 2
+        q_series = np.zeros_like(t2)
         for n in range(8, 0, -1):  # Horner in t²: coefficients (−1)^{n+1}·2n/(2n+1)
             q_series = q_series * t2 + (-1.0) ** (n + 1) * 2 * n / (2 * n + 1)
-        tb = np.where(small | ~np.isfinite(t), 1.0, t)
+        tb = np.where(small, 1.0, t)
         q_direct = (np.arctan(tb) - tb / (1 + tb * tb)) / tb**3
         q = np.where(small, q_series, q_direct)
-        g = np.where(x > 0, q / (2 * np.where(x > 0, x, 1.0) ** 3), math.pi / (4 * h**3))
-    return g
+        xs = np.where(far, x, 1.0)
+        hs = np.where(far | (h == 0), 1.0, h)
+        g_far = q / (2 * xs**3)
+        g_near = math.pi / (4 * hs**3) - (x / (x * x + hs * hs) + np.arctan(x / hs) / hs) / (
+            2 * hs * hs
+        )
+        return np.where(far, g_far, np.where(h > 0, g_near, np.inf))
 
 
 def _line_integral(a: np.ndarray, b: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -164,26 +171,41 @@ def radar_exposure_arcs(
     sr = D + rr
     lo = np.where(sg > 0, a0, a0 - sw)[:, None] - thv  # integrate θ upwards from the lower end
     hi = lo + sw[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         val = _arc_primitive(hi, a, b, dr, sr) - _arc_primitive(lo, a, b, dr, sr)
-        # a radar exactly on the circle: infinite if the arc passes over it
-        on_circle = dr <= 1e-12 * sr
+        # the arc passes over the point nearest the radar (φ = π mod 2π)?
         passes = np.floor((hi - math.pi) / (2 * math.pi)) > np.floor((lo - math.pi) / (2 * math.pi))
-        val = np.where(on_circle & passes, np.inf, val)
-        val = np.where(on_circle & ~passes, _on_circle(lo, hi, rr), val)
+        k = dr / sr
+        val = np.where((k == 0) & passes, np.inf, val)  # a radar on the arc itself
+        series = _arc_series(lo, sw[:, None] + 0 * lo, dr, sr)
+        val = np.where((k < _NEAR_K) & ~passes & np.isfinite(series), series, val)
     return np.sum(r4[None, :] * rr * val, axis=1)
 
 
-def _on_circle(lo: np.ndarray, hi: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """∫ dx/(2r²(1 + cos x))² over [lo, hi] not containing π: sec⁴(x/2)/(16r⁴), primitive
-    (1/8r⁴)·(tan u + tan³u/3), u = x/2 (reduced to (−π/2, π/2))."""
+def _arc_series(lo: np.ndarray, sweep: np.ndarray, dr: np.ndarray, sr: np.ndarray) -> np.ndarray:
+    """∫ dφ/(a + b cos φ)² over [lo, lo + sweep] (not containing π mod 2π) for a radar close to
+    the circle (small k = dr/sr), where the closed form loses digits to cancellation.
 
-    def prim(x: np.ndarray) -> np.ndarray:
-        u = (x + math.pi) % (2 * math.pi) - math.pi
-        t = np.tan(u / 2)
-        return (t + t**3 / 3) / (8 * r**4)
+    With τ = tan(φ/2): a + b cos φ = cos²(φ/2)·(sr² + dr²τ²), so the integral is
+    ∫ 2(1 + τ²)/(sr² + dr²τ²)² dτ = (2/sr⁴)·∫ (1 + τ²)·Σ_n (−1)^n (n+1) (kτ)^{2n} dτ, summed
+    term by term (exact polynomials, alternating and small) while (kτ)² ≤ 0.01; NaN elsewhere.
+    """
+    phi0 = np.mod(lo + math.pi, 2 * math.pi) - math.pi
+    t0, t1 = np.tan(phi0 / 2), np.tan((phi0 + sweep) / 2)
+    k = dr / sr
+    ok = (np.maximum(np.abs(t0), np.abs(t1)) * k) ** 2 <= 0.01
 
-    return prim(hi) - prim(lo)
+    def prim(t: np.ndarray) -> np.ndarray:
+        out = np.zeros_like(t)
+        kt2 = (k * t) ** 2
+        p = np.ones_like(t)  # (kτ)^{2n}
+        for n in range(12):
+            out += (-1.0) ** n * (n + 1) * p * (t / (2 * n + 1) + t**3 / (2 * n + 3))
+            p = p * kt2
+        return out
+
+    val = 2 * (prim(t1) - prim(t0)) / sr**4
+    return np.where(ok, val, np.nan)
 
 
 def sam_threat_arcs(
