@@ -1,0 +1,208 @@
+"""Layout of a run's Rerun recording: colours, geometry as polylines, extent and the blueprint.
+
+Circles and arcs become polylines whose chord sagitta stays under ``MAX_SAGITTA_M`` (a true
+circle to well under a pixel at any sensible zoom). The blueprint puts the local map (north up)
+and the geographic map left, per-vehicle plots and the text log right, all on ``sim_time``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import rerun.blueprint as rrb
+
+from .geometry import Arc, Line, Segment, Vec2
+from .plan import MissionPlan
+from .scenario import Scenario
+from .trace import Trace
+
+TIMELINE = "sim_time"
+MAX_SAGITTA_M = 0.5  # largest gap between a drawn circle (polyline) and the true circle
+
+Rgb = tuple[int, int, int]
+FloatArray = npt.NDArray[np.float64]
+
+# Colours: zones in reds, radars in yellow, vehicles in distinct non-red hues. The screenshot
+# test counts pixels of these exact values, so they are opaque and fixed.
+SAM_RANGE_RGB: Rgb = (230, 30, 30)
+SAM_SAFE_RGB: Rgb = (255, 150, 20)
+RADAR_RGB: Rgb = (230, 210, 40)
+TARGET_RGB: Rgb = (240, 240, 240)
+VIOLATION_RGB: Rgb = (255, 0, 255)
+REPLAN_RGB: Rgb = (200, 200, 200)
+VEHICLE_RGBS: tuple[Rgb, ...] = (
+    (40, 120, 255),
+    (40, 200, 90),
+    (170, 90, 255),
+    (20, 210, 220),
+    (255, 110, 200),
+    (180, 190, 40),
+    (150, 100, 60),
+    (120, 160, 200),
+)
+
+# 2-D draw order: zones under plans under tracks under markers.
+ORDER_ZONE, ORDER_PLAN, ORDER_TRACK, ORDER_MARK = 10.0, 20.0, 30.0, 40.0
+
+
+def vehicle_rgb(index: int) -> Rgb:
+    return VEHICLE_RGBS[index % len(VEHICLE_RGBS)]
+
+
+def tint(rgb: Rgb, f: float = 0.45) -> Rgb:
+    """``rgb`` blended towards white by ``f`` (the plan is drawn in the track's lighter tint)."""
+    r, g, b = rgb
+    return (round(r + (255 - r) * f), round(g + (255 - g) * f), round(b + (255 - b) * f))
+
+
+def _arc_steps(radius_m: float, sweep_rad: float, max_sagitta_m: float) -> int:
+    """Chords needed so that none strays more than ``max_sagitta_m`` from the arc."""
+    if radius_m <= max_sagitta_m:
+        return max(8, math.ceil(sweep_rad / (math.pi / 4)))
+    max_step = 2.0 * math.acos(1.0 - max_sagitta_m / radius_m)
+    return max(8, math.ceil(sweep_rad / max_step))
+
+
+def circle_points(
+    center_m: Vec2, radius_m: float, *, max_sagitta_m: float = MAX_SAGITTA_M
+) -> FloatArray:
+    """A closed polyline (first point repeated last) of the circle, as ``(n, 2)`` east/north."""
+    n = _arc_steps(radius_m, 2.0 * math.pi, max_sagitta_m)
+    a = np.linspace(0.0, 2.0 * math.pi, n + 1)
+    return np.column_stack((center_m[0] + radius_m * np.cos(a), center_m[1] + radius_m * np.sin(a)))
+
+
+def segment_points(seg: Segment, *, max_sagitta_m: float = MAX_SAGITTA_M) -> FloatArray:
+    """The segment as an ``(n, 2)`` polyline from its start to its end."""
+    if isinstance(seg, Line):
+        return np.array([seg.start_m, seg.end_m], dtype=np.float64)
+    assert isinstance(seg, Arc)
+    n = _arc_steps(seg.radius_m, seg.sweep_rad, max_sagitta_m)
+    a = seg.start_angle_rad + seg.sign * np.linspace(0.0, seg.sweep_rad, n + 1)
+    return np.column_stack(
+        (seg.center_m[0] + seg.radius_m * np.cos(a), seg.center_m[1] + seg.radius_m * np.sin(a))
+    )
+
+
+def path_points(segments: Sequence[Segment]) -> FloatArray:
+    """All segments as one polyline (shared joints appear once)."""
+    parts = [segment_points(s) for s in segments]
+    if not parts:
+        return np.zeros((0, 2))
+    return np.vstack([parts[0], *[p[1:] for p in parts[1:]]])
+
+
+@dataclass(frozen=True)
+class Extent:
+    """The east/north box that holds every zone, plan and track."""
+
+    east_min: float
+    east_max: float
+    north_min: float
+    north_max: float
+
+    @property
+    def size_m(self) -> float:
+        return max(self.east_max - self.east_min, self.north_max - self.north_min, 1.0)
+
+
+def extent_of(scenario: Scenario, plan: MissionPlan, traces: Sequence[Trace]) -> Extent:
+    es: list[float] = []
+    ns: list[float] = []
+
+    def add_circle(c: Vec2, r: float) -> None:
+        es.extend((c[0] - r, c[0] + r))
+        ns.extend((c[1] - r, c[1] + r))
+
+    for s in scenario.sams:
+        add_circle(s.position_m, s.safe_radius_m(scenario.planner.safety_margin))
+    for p in scenario.popups:
+        add_circle(p.position_m, p.sam.safe_radius_m(scenario.planner.safety_margin))
+    for t in scenario.targets:
+        add_circle(t.position_m, 0.0)
+    for v in scenario.vehicles:
+        add_circle(v.position_m, 0.0)
+    for vp in plan.vehicles:
+        pts = path_points(vp.segments)
+        if len(pts):
+            es.extend((float(pts[:, 0].min()), float(pts[:, 0].max())))
+            ns.extend((float(pts[:, 1].min()), float(pts[:, 1].max())))
+    for tr in traces:
+        if tr.n_samples:
+            es.extend((float(np.nanmin(tr.east_m)), float(np.nanmax(tr.east_m))))
+            ns.extend((float(np.nanmin(tr.north_m)), float(np.nanmax(tr.north_m))))
+    if not es:
+        return Extent(-1000.0, 1000.0, -1000.0, 1000.0)
+    return Extent(min(es), max(es), min(ns), max(ns))
+
+
+def map_zoom(extent: Extent, lat_deg: float, view_px: float = 420.0) -> float:
+    """Web-Mercator zoom level at which ``extent`` spans about ``view_px`` points."""
+    m_per_px_z0 = 40_075_016.686 * math.cos(math.radians(lat_deg)) / 256.0
+    return float(np.clip(math.log2(m_per_px_z0 * view_px / (1.1 * extent.size_m)), 1.0, 18.0))
+
+
+def make_blueprint(
+    vehicle_ids: Sequence[str], extent: Extent, *, lat_deg: float = 0.0, t_end_s: float = 0.0
+) -> rrb.Blueprint:
+    """The review layout: local map and geographic map left, plots and text log right."""
+    pad = 0.05 * extent.size_m
+    # Visual bounds are in the view's space, where y = −north (see the module docstring).
+    bounds = rrb.VisualBounds2D(
+        x_range=[extent.east_min - pad, extent.east_max + pad],
+        y_range=[-extent.north_max - pad, -extent.north_min + pad],
+    )
+    local = rrb.Spatial2DView(
+        name="Local map (north up, metres)", origin="map", visual_bounds=bounds
+    )
+    geo = rrb.MapView(name="Geographic map", origin="geo", zoom=map_zoom(extent, lat_deg))
+    plots = [
+        ("turn_rate", "Turn rate (deg/s)"),
+        ("bank", "Bank (deg)"),
+        ("airspeed", "Airspeed (m/s)"),
+        ("altitude", "Altitude (m)"),
+        ("xtrack", "Cross-track error (m)"),
+        ("clearance", "Clearance to SAM range (m)"),
+    ]
+    # Plots show the whole flight, not a window around the time cursor.
+    whole_flight = rrb.TimeAxis(
+        view_range=rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+            end=rrb.TimeRangeBoundary.absolute(seconds=max(t_end_s, 1.0)),
+        )
+    )
+    tabs = [
+        rrb.Grid(
+            *[
+                rrb.TimeSeriesView(
+                    name=f"{vid}: {title}",
+                    origin=f"series/{vid}/{key}",
+                    plot_legend=rrb.PlotLegend(visible=False),
+                    axis_x=whole_flight,
+                )
+                for key, title in plots
+            ],
+            grid_columns=2,
+            name=vid,
+        )
+        for vid in vehicle_ids
+    ]
+    right: list[rrb.Container | rrb.View] = []
+    if tabs:
+        right.append(rrb.Tabs(*tabs, name="Time series"))
+    right.append(rrb.TextLogView(name="Events and checks", origin="log"))
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(local, geo, row_shares=[3, 2]),
+            rrb.Vertical(*right, row_shares=[3, 1][: len(right)] if tabs else None),
+            column_shares=[3, 2],
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="paused"),
+        auto_views=False,
+    )

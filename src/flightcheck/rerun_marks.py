@@ -1,0 +1,260 @@
+"""What a reviewer is told about a run in Rerun: limit lines, violation marks, the text log.
+
+Violations come straight from the samples (inside a SAM range, turn rate above the limit) and
+from the verdict's failed checks (marked at the time and place of their worst point). The
+verdict is read through ``VerdictLike``/``CheckLike``, the fields of ``checks.Verdict`` and
+``checks.CheckResult`` this module uses.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+import rerun as rr
+
+from .geometry import Vec2
+from .plan import MissionPlan
+from .rerun_layout import ORDER_MARK, TIMELINE, VIOLATION_RGB
+from .scenario import Scenario
+from .trace import Event, Trace
+
+# Text-log levels (Rerun's standard level names).
+_ERROR, _WARN, _INFO, _DEBUG = "ERROR", "WARN", "INFO", "DEBUG"
+
+
+class CheckLike(Protocol):
+    """What this module reads of ``checks.CheckResult``."""
+
+    @property
+    def vehicle(self) -> str | None: ...
+    @property
+    def check(self) -> str: ...
+    @property
+    def passed(self) -> bool: ...
+    @property
+    def value(self) -> float: ...
+    @property
+    def limit(self) -> float: ...
+    @property
+    def unit(self) -> str: ...
+    @property
+    def t_s(self) -> float | None: ...
+    @property
+    def detail(self) -> str: ...
+
+
+class VerdictLike(Protocol):
+    """What this module reads of ``checks.Verdict``."""
+
+    @property
+    def checks(self) -> Sequence[CheckLike]: ...
+    @property
+    def truncated(self) -> bool: ...
+    @property
+    def passed(self) -> bool: ...
+
+
+@dataclass(frozen=True)
+class Limits:
+    """A vehicle's turn-rate and bank limits (None: unknown, no line drawn)."""
+
+    turn_rate_dps: float | None
+    bank_deg: float | None
+
+
+def limits_for(
+    scenario: Scenario, plan: MissionPlan, verdict: VerdictLike | None
+) -> dict[str, Limits]:
+    """Per-vehicle turn-rate and bank limits: the verdict's (what the check used), else the card."""
+    out: dict[str, Limits] = {}
+    from_verdict: dict[tuple[str, str], float] = {}
+    if verdict is not None:
+        for c in verdict.checks:
+            if (
+                c.vehicle is not None
+                and c.check in ("turn_rate", "bank")
+                and math.isfinite(c.limit)
+            ):
+                from_verdict.setdefault((c.vehicle, c.check), float(c.limit))
+    for v in scenario.vehicles:
+        turn = from_verdict.get((v.id, "turn_rate"))
+        bank = from_verdict.get((v.id, "bank"))
+        if turn is None or bank is None:
+            card_turn, card_bank = _card_limits(scenario, plan, v.id)
+            turn = turn if turn is not None else card_turn
+            bank = bank if bank is not None else card_bank
+        out[v.id] = Limits(turn_rate_dps=turn, bank_deg=bank)
+    return out
+
+
+def _card_limits(
+    scenario: Scenario, plan: MissionPlan, vehicle_id: str
+) -> tuple[float | None, float | None]:
+    from .airframe import get_airframe
+
+    v = scenario.vehicle(vehicle_id)
+    try:
+        af = get_airframe(v.airframe)
+    except Exception:  # an unknown card only loses the limit lines, not the view
+        return (v.turn_rate_limit_dps, None)
+    overrides = dict(scenario.airframe_overrides)
+    bank = float(overrides.get("max_bank_deg", af.max_bank_deg))
+    if v.turn_rate_limit_dps is not None:
+        return (v.turn_rate_limit_dps, bank)
+    try:
+        speed = plan.vehicle(vehicle_id).speed_mps
+    except StopIteration:
+        speed = af.cruise_mps
+    return (af.turn_rate_limit_dps(speed), bank)
+
+
+def _runs(mask: npt.NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """``[start, stop)`` index ranges where ``mask`` is true."""
+    d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(), strict=True))
+
+
+def _sparse(idx: npt.NDArray[np.intp], at_most: int = 2000) -> npt.NDArray[np.intp]:
+    return idx if len(idx) <= at_most else idx[:: math.ceil(len(idx) / at_most)]
+
+
+def position_at(tr: Trace, t_s: float) -> Vec2:
+    if tr.n_samples == 0:
+        return (math.nan, math.nan)
+    return (float(np.interp(t_s, tr.t_s, tr.east_m)), float(np.interp(t_s, tr.t_s, tr.north_m)))
+
+
+def log_violations(
+    rec: rr.RecordingStream,
+    traces: Sequence[Trace],
+    verdict: VerdictLike | None,
+    limits: Mapping[str, Limits],
+) -> None:
+    """Where the flown track broke a rule, straight from the samples and from the verdict."""
+    for tr in traces:
+        vid = tr.vehicle_id
+        en = np.column_stack((tr.east_m, tr.north_m))
+        inside = np.flatnonzero(tr.sam_clearance_m < 0.0)
+        if len(inside):
+            rec.log(
+                f"map/enu/violations/{vid}/nfz",
+                rr.Points2D(
+                    en[_sparse(inside)],
+                    colors=[VIOLATION_RGB],
+                    radii=rr.Radius.ui_points(2.5),
+                    draw_order=[ORDER_MARK],
+                ),
+                static=True,
+            )
+        lim = limits.get(vid)
+        if lim is not None and lim.turn_rate_dps is not None:
+            over = np.flatnonzero(np.abs(np.degrees(tr.turn_rate_rps)) > lim.turn_rate_dps)
+            if len(over):
+                rec.log(
+                    f"map/enu/violations/{vid}/turn_rate",
+                    rr.Points2D(
+                        en[_sparse(over)],
+                        colors=[VIOLATION_RGB],
+                        radii=rr.Radius.ui_points(1.5),
+                        draw_order=[ORDER_MARK],
+                    ),
+                    static=True,
+                )
+    if verdict is None:
+        return
+    by_id = {tr.vehicle_id: tr for tr in traces}
+    marks: dict[str, list[tuple[Vec2, str]]] = {}
+    for c in verdict.checks:
+        if c.passed or c.vehicle not in by_id or c.t_s is None:
+            continue
+        pos = position_at(by_id[c.vehicle], c.t_s)
+        label = f"{c.check}: {c.value:.4g} vs {c.limit:.4g} {c.unit} at t={c.t_s:.1f} s"
+        marks.setdefault(c.vehicle, []).append((pos, label))
+    for vid, items in marks.items():
+        rec.log(
+            f"map/enu/violations/{vid}/checks",
+            rr.Points2D(
+                np.array([p for p, _ in items], dtype=np.float64),
+                colors=[VIOLATION_RGB],
+                labels=[lab for _, lab in items],
+                radii=rr.Radius.ui_points(6.0),
+                draw_order=[ORDER_MARK + 1],
+            ),
+            static=True,
+        )
+
+
+def _event_level(ev: Event) -> str:
+    if ev.kind in ("end",) and "arrived" not in ev.detail:
+        return _WARN
+    if ev.kind in ("popup", "replan"):
+        return _WARN
+    if ev.kind == "segment":
+        return _DEBUG
+    return _INFO
+
+
+def log_text(
+    rec: rr.RecordingStream,
+    traces: Sequence[Trace],
+    verdict: VerdictLike | None,
+    events: Iterable[Event],
+    limits: Mapping[str, Limits],
+) -> None:
+    rows: dict[str, list[tuple[float, str, str]]] = {}
+    t_end = max((float(tr.t_s[-1]) for tr in traces if tr.n_samples), default=0.0)
+    for tr in traces:
+        vid = tr.vehicle_id
+        out = rows.setdefault(vid, [])
+        out += [(e.t_s, _event_level(e), f"{e.kind}: {e.detail}".rstrip(": ")) for e in tr.events]
+        level = _INFO if tr.end.ok else _ERROR
+        detail = f" ({tr.end.detail})" if tr.end.detail else ""
+        out.append((tr.end.t_s, level, f"end: {tr.end.reason.value}{detail}"))
+        if tr.n_samples == 0:
+            continue
+        # Violations as they happen, straight from the samples.
+        for a, b in _runs(tr.sam_clearance_m < 0.0):
+            depth = -float(np.min(tr.sam_clearance_m[a:b]))
+            dur = float(tr.t_s[b - 1] - tr.t_s[a])
+            msg = f"inside a SAM range for {dur:.1f} s, {depth:.0f} m deep at worst"
+            out.append((float(tr.t_s[a]), _ERROR, msg))
+        lim = limits.get(vid)
+        if lim is not None and lim.turn_rate_dps is not None:
+            rate = np.abs(np.degrees(tr.turn_rate_rps))
+            for a, b in _runs(rate > lim.turn_rate_dps):
+                peak = float(np.max(rate[a:b]))
+                dur = float(tr.t_s[b - 1] - tr.t_s[a])
+                msg = (
+                    f"turn rate {peak:.2f} deg/s above the {lim.turn_rate_dps:.2f} limit, "
+                    f"{dur:.1f} s"
+                )
+                out.append((float(tr.t_s[a]), _WARN, msg))
+    mission = rows.setdefault("mission", [])
+    mission += [(e.t_s, _event_level(e), f"{e.kind}: {e.detail}".rstrip(": ")) for e in events]
+    if verdict is not None:
+        for c in verdict.checks:
+            level = _INFO if c.passed else _ERROR
+            word = "pass" if c.passed else "FAIL"
+            text = f"check {c.check} {word}: {c.value:.4g} (limit {c.limit:.4g}) {c.unit}"
+            if c.detail:
+                text += f" — {c.detail}"
+            key = c.vehicle if c.vehicle in rows else "mission"
+            rows[key].append((c.t_s if c.t_s is not None else t_end, level, text))
+        verdict_level = _INFO if verdict.passed else _ERROR
+        word = "passed" if verdict.passed else "FAILED"
+        trunc = " (log truncated)" if verdict.truncated else ""
+        mission.append((t_end, verdict_level, f"verdict: {word}{trunc}"))
+    for key, items in rows.items():
+        if not items:
+            continue
+        items.sort(key=lambda r: r[0])
+        rec.send_columns(
+            f"log/{key}",
+            indexes=[rr.TimeColumn(TIMELINE, duration=np.array([r[0] for r in items]))],
+            columns=rr.TextLog.columns(text=[r[2] for r in items], level=[r[1] for r in items]),
+        )
