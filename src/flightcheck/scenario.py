@@ -583,7 +583,7 @@ class _Reader:
                 else:
                     card = dataclasses.replace(card, **values)
             except (af.AirframeError, TypeError, ValueError) as exc:
-                raise self.err("airframe", str(exc).splitlines()[0]) from None
+                raise self.err(*_override_error(str(exc).splitlines()[0])) from None
             if not 0.0 < card.min_speed_mps <= card.cruise_mps <= card.max_speed_mps:
                 raise self.err("airframe", "needs 0 < min_speed_mps <= cruise_mps <= max_speed_mps")
             if not 0.0 < card.max_bank_deg < 90.0:
@@ -615,3 +615,17 @@ def _airframe_numeric_fields() -> tuple[str, ...]:
         if f.name != "name" and ("float" in kind or "int" in kind) and "str" not in kind:
             names.append(f.name)
     return tuple(names)
+
+
+def _override_error(text: str) -> tuple[str, str]:
+    """Key path and message for an airframe error about an override.
+
+    The airframe module names the card and the card key (``airframe: limits.max_bank_deg:
+    must be …``); the scenario key is ``airframe.<field>``.
+    """
+    parts = text.split(": ", 2)
+    if len(parts) == 3 and parts[0] == "airframe":
+        return f"airframe.{parts[1].rsplit('.', 1)[-1]}", parts[2]
+    if len(parts) >= 2 and parts[0].startswith("airframe."):
+        return parts[0], ": ".join(parts[1:])
+    return "airframe", text
