@@ -46,7 +46,7 @@ def bare_rate(dt_s: float, n_steps: int) -> float:
     sc, plan = racetrack()
     af = get_airframe("c172x")
     frame = flight.LocalFrame(0.0, 0.0, 0.0)
-    ic = flight._initial_condition(sc, sc.vehicles[0], plan.vehicles[0], frame)
+    ic = flight._initial_condition(sc, sc.vehicles[0], plan.vehicles[0], frame, af)
     fdm, _ = flight.trim(af, ic, dt_s, sc.wind, 0)
     run = fdm.run
     t0 = time.perf_counter()

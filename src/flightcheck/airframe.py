@@ -59,7 +59,7 @@ class Airframe:
     l1_period_s: float = 18.0
     l1_damping: float = 0.75
     roll_kp: float = 4.0  # aileron per rad of bank error
-    roll_ki: float = 0.2  # aileron per rad·s
+    roll_ki: float = 0.5  # aileron per rad·s
     roll_kd: float = 0.5  # aileron per rad/s of roll rate
     roll_lag_s: float = 0.5  # lag of the bank behind its command (feed-forward lead)
     yaw_kbeta: float = 4.0  # rudder per rad of sideslip

@@ -230,6 +230,7 @@ class Trim:
 
     pitch_rad: float
     throttle: float
+    bank_rad: float = 0.0
 
 
 @dataclass(slots=True)
@@ -275,6 +276,7 @@ class Autopilot:
 
     def __post_init__(self) -> None:
         self.state.airspeed_cmd_mps = self.plan_speed_mps
+        self.state.bank_cmd_rad = self.trim.bank_rad
 
     def replace_path(self, tracker: PathTracker, *, eta_s: float, speed_mps: float) -> None:
         """Fly a new plan (a re-plan) from the current state."""
@@ -321,7 +323,8 @@ class Autopilot:
 
         # roll loop → aileron (+ rolls right)
         e_phi = st.bank_cmd_rad - s.bank_rad
-        st.roll_int = clip(st.roll_int + e_phi * dt, -0.5, 0.5)
+        if abs(e_phi) < 0.05:  # integrate near the command only: no wind-up while rolling in
+            st.roll_int = clip(st.roll_int + e_phi * dt, -0.5, 0.5)
         aileron = clip(
             af.roll_kp * e_phi + af.roll_ki * st.roll_int - af.roll_kd * s.roll_rate_rps, -1.0, 1.0
         )

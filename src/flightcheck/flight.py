@@ -30,8 +30,9 @@ from typing import Any
 import numpy as np
 
 from . import jsbsim_props as jp
-from .airframe import Airframe, resolve_airframe
-from .autopilot import Autopilot, PathTracker, Sensors, Trim, wrap_pi
+from .airframe import G_MPS2, Airframe, resolve_airframe
+from .autopilot import Autopilot, PathTracker, Sensors, Trim, curvature_1pm, wrap_pi
+from .geometry import Arc
 from .errors import InfeasibleError
 from .plan import MissionPlan, VehiclePlan
 from .scenario import Sam, Scenario, Vehicle
@@ -138,6 +139,7 @@ class InitialCondition:
     terrain_m: float
     heading_rad: float
     airspeed_mps: float
+    bank_rad: float = 0.0  # the first segment's steady bank (0 on a line): trimmed in the turn
 
     def describe(self) -> str:
         return (
@@ -161,6 +163,7 @@ def _trim_once(
     props.set(jp.IC_TAS_MPS, ic.airspeed_mps)
     props.set(jp.IC_HEADING_RAD, ic.heading_rad)
     props.set(jp.IC_GAMMA_RAD, 0.0)
+    props.set(jp.IC_BANK_RAD, ic.bank_rad)
     _set_wind(props, wind, turbulence=False)
     if not fdm.run_ic():
         raise TrimError("run_ic failed")
@@ -168,7 +171,7 @@ def _trim_once(
     props.set(jp.MIXTURE_CMD, 1.0)
     props.set(jp.THROTTLE_CMD, 0.6)
     try:
-        props.trim(jp.TRIM_FULL)
+        props.trim(jp.TRIM_TURN if ic.bank_rad else jp.TRIM_FULL)
     except jp.TrimFailed as exc:
         raise TrimError(str(exc)) from None
     state = [
@@ -231,17 +234,23 @@ def vehicle_airframe(scenario: Scenario, vehicle: Vehicle) -> Airframe:
 
 
 def _initial_condition(
-    scenario: Scenario, vehicle: Vehicle, vp: VehiclePlan, frame: LocalFrame
+    scenario: Scenario, vehicle: Vehicle, vp: VehiclePlan, frame: LocalFrame, af: Airframe
 ) -> InitialCondition:
     east, north = vp.start_m
     lat, lon, alt = frame.to_geodetic(east, north, vehicle.altitude_m)
+    first = vp.segments[0]
+    bank = 0.0
+    if isinstance(first, Arc):  # start in the turn the plan begins with (a Dubins start)
+        bank = math.atan(curvature_1pm(first) * vp.speed_mps**2 / G_MPS2)
+        bank = max(-af.max_bank_rad(vp.speed_mps), min(af.max_bank_rad(vp.speed_mps), bank))
     return InitialCondition(
         lat_deg=lat,
         lon_deg=lon,
         alt_msl_m=alt,
         terrain_m=scenario.origin.alt_m,
-        heading_rad=vp.segments[0].course_at(0.0),
+        heading_rad=first.course_at(0.0),
         airspeed_mps=vp.speed_mps,
+        bank_rad=bank,
     )
 
 
@@ -279,7 +288,7 @@ def fly_vehicle(
     airframe = vehicle_airframe(scenario, vehicle)
     o = scenario.origin
     frame = LocalFrame(o.lat_deg, o.lon_deg, o.alt_m)
-    ic = _initial_condition(scenario, vehicle, vp, frame)
+    ic = _initial_condition(scenario, vehicle, vp, frame, airframe)
     sim = scenario.sim
     try:
         fdm, props = trim(airframe, ic, sim.dt_s, scenario.wind, scenario.wind.seed or sim.seed)
@@ -327,7 +336,11 @@ class _FlightLoop:
             airframe=airframe,
             tracker=self._tracker(vp),
             alt_cmd_m=vehicle.altitude_m,
-            trim=Trim(pitch_rad=props.get(jp.PITCH_RAD), throttle=props.get(jp.THROTTLE_CMD)),
+            trim=Trim(
+                pitch_rad=props.get(jp.PITCH_RAD),
+                throttle=props.get(jp.THROTTLE_CMD),
+                bank_rad=props.get(jp.BANK_RAD),
+            ),
             plan_speed_mps=vp.speed_mps,
             dt_s=self.ctrl_dt,
             eta_s=vp.eta_s,
