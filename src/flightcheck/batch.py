@@ -1,0 +1,473 @@
+"""Many runs on Dask: the engine under ``regress`` and ``sweep``, and the flat run summary.
+
+``run_tasks`` sends each ``Task`` (an importable function and a picklable payload) to a Dask
+cluster — a ``LocalCluster`` of ``jobs`` single-threaded processes by default, or an existing
+scheduler — and returns one ``Outcome`` per task, sorted by task index whatever the backend.
+
+Isolation: a Dask worker never runs a flight itself. Each worker keeps one long-lived *run
+process* (a plain subprocess that has imported flightcheck once) and hands it one task at a
+time over a pipe. So a run that hangs past its wall-clock limit is killed (and the process
+replaced) while the worker survives; a hard crash (segfault, ``os._exit``) is reported with its
+signal and the tail of the run's stderr; a Python exception comes back as its one line and
+traceback. A worker that is lost (killed, out of memory) surfaces as Dask's ``KilledWorker``:
+also a failed case with its reason. The other tasks go on in every case.
+
+``fly_job`` is the task regress and sweep send: plan, fly, check (and log) one scenario through
+``run.run_scenario`` and reduce the result to a ``RunSummary`` — a small picklable record of the
+metrics (issue 6 §2), never the traces.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import logging
+import math
+import os
+import pickle
+import re
+import select
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import traceback
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import IO, TYPE_CHECKING, Any
+
+from .errors import UsageError
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+    from .checks import CheckResult, Verdict
+    from .run import RunResult
+    from .scenario import Scenario
+
+DEFAULT_TIMEOUT_S = 900.0  # per-run wall-clock limit; a c172x flight runs ≥ 150× real time
+_HEADER = struct.Struct("!Q")  # length prefix of every pickle on the run-process pipe
+_STDERR_TAIL = 400  # characters of a crashed run's stderr kept in its reason
+
+
+# ---------------------------------------------------------------------------------------------
+# Records
+
+
+@dataclass(frozen=True)
+class Task:
+    """One unit of work: ``func`` ("package.module:function") is called as ``func(payload)``."""
+
+    index: int
+    func: str
+    payload: Any
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What came back for one task: ``value`` when it returned, else ``error`` says why not."""
+
+    index: int
+    value: Any
+    error: str = ""  # "" when the task returned
+    run_s: float = 0.0  # wall time spent inside the run process on the call
+
+    @property
+    def ok(self) -> bool:
+        return not self.error
+
+
+# ---------------------------------------------------------------------------------------------
+# The run process (child of a worker): reads (func, payload) pickles, writes (status, …) back.
+
+
+def _child_main() -> None:  # pragma: no cover - runs in the subprocess; exercised by the tests
+    """Serve tasks on stdin/stdout until stdin closes. Anything the run prints goes nowhere."""
+    _die_with_parent()
+    proto_in = os.fdopen(os.dup(0), "rb")
+    proto_out = os.fdopen(os.dup(1), "wb")
+    devnull = os.open(os.devnull, os.O_RDWR)
+    os.dup2(devnull, 0)
+    os.dup2(devnull, 1)  # JSBSim and friends write to fd 1; keep it off the protocol pipe
+    sys.stdout = sys.stderr
+    with contextlib.suppress(ImportError):  # warm the imports a flight needs, once
+        importlib.import_module("flightcheck.run")
+    while True:
+        header = proto_in.read(_HEADER.size)
+        if len(header) < _HEADER.size:
+            return
+        func_ref, payload = pickle.loads(proto_in.read(_HEADER.unpack(header)[0]))
+        t0 = time.perf_counter()
+        try:
+            module, _, name = func_ref.partition(":")
+            value = getattr(importlib.import_module(module), name)(payload)
+            reply: tuple[Any, ...] = ("ok", value, time.perf_counter() - t0)
+        except BaseException as exc:  # every failure of a run is reported
+            tb = traceback.format_exc(limit=-8)
+            reply = ("error", _one_line(exc), tb, time.perf_counter() - t0)
+        try:
+            data = pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as exc:  # an unpicklable result is the task's
+            data = pickle.dumps(("error", f"result not picklable: {_one_line(exc)}", "", 0.0))
+        proto_out.write(_HEADER.pack(len(data)) + data)
+        proto_out.flush()
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the subprocess
+    """Never outlive the worker: a watchdog thread exits when the parent process is gone.
+
+    (Not PR_SET_PDEATHSIG: it fires when the *thread* that started us ends, and Dask may start
+    the run process from a thread that does not live as long as the worker.)
+    """
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).splitlines()[0] if str(exc) else ""
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+class _RunProcess:
+    """The worker's handle on one run process; ``call`` runs one task with a time limit."""
+
+    def __init__(self) -> None:
+        # kept open for the process's lifetime and closed in close(), not a with-block
+        self._stderr: IO[bytes] = tempfile.TemporaryFile()  # noqa: SIM115 - closed in close()
+        cmd = [sys.executable, "-c", "from flightcheck.batch import _child_main; _child_main()"]
+        self.proc = subprocess.Popen(
+            cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr, bufsize=0
+        )
+
+    @property
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def close(self) -> None:
+        if self.alive:
+            self.proc.kill()
+        self.proc.wait()
+        for f in (self.proc.stdin, self.proc.stdout, self._stderr):
+            if f is not None:
+                f.close()
+
+    def call(self, task: Task, timeout_s: float) -> Outcome:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self._stderr.seek(0)
+        self._stderr.truncate()
+        data = pickle.dumps((task.func, task.payload), protocol=pickle.HIGHEST_PROTOCOL)
+        t0 = time.perf_counter()
+        try:
+            self.proc.stdin.write(_HEADER.pack(len(data)) + data)
+            self.proc.stdin.flush()
+        except BrokenPipeError:
+            return Outcome(task.index, None, self._death("run process died before the run"))
+        out = self.proc.stdout
+        ready, _, _ = select.select([out], [], [], timeout_s)
+        if not ready:
+            self.close()
+            return Outcome(
+                task.index,
+                None,
+                f"timeout: still running after {timeout_s:g} s (killed)",
+                timeout_s,
+            )
+        header = _read_exact(out, _HEADER.size)
+        body = _read_exact(out, _HEADER.unpack(header)[0]) if len(header) == _HEADER.size else b""
+        if not body:
+            return Outcome(task.index, None, self._death("run crashed"), time.perf_counter() - t0)
+        reply = pickle.loads(body)
+        if reply[0] == "ok":
+            return Outcome(task.index, reply[1], "", reply[2])
+        return Outcome(task.index, None, reply[1], reply[3])
+
+    def _death(self, what: str) -> str:
+        code = self.proc.wait()
+        how = f"signal {signal.Signals(-code).name}" if code < 0 else f"exit code {code}"
+        self._stderr.seek(0)
+        tail = self._stderr.read().decode(errors="replace").strip()[-_STDERR_TAIL:]
+        last = tail.splitlines()[-1] if tail else ""
+        return f"{what}: {how}" + (f" ({last})" if last else "")
+
+
+def _read_exact(f: IO[bytes], n: int) -> bytes:
+    chunks, got = [], 0
+    while got < n:
+        chunk = f.read(n - got)
+        if not chunk:
+            break
+        chunks.append(chunk)
+        got += len(chunk)
+    return b"".join(chunks)
+
+
+# A worker process keeps its idle run processes here (one per worker thread at most).
+_POOL: list[_RunProcess] = []
+_POOL_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _run_process() -> Iterator[_RunProcess]:
+    with _POOL_LOCK:
+        rp = _POOL.pop() if _POOL else None
+    if rp is None or not rp.alive:
+        rp = _RunProcess()
+    try:
+        yield rp
+    finally:
+        if rp.alive:
+            with _POOL_LOCK:
+                _POOL.append(rp)
+        else:
+            rp.close()
+
+
+def execute(task: Task, timeout_s: float = DEFAULT_TIMEOUT_S) -> Outcome:
+    """Run one task in this process's run process (the function a Dask worker executes)."""
+    with _run_process() as rp:
+        return rp.call(task, timeout_s)
+
+
+def _warm() -> int:
+    """Start this worker's run process ahead of the first task (so start-up is not run time)."""
+    with _run_process() as rp:
+        return rp.proc.pid
+
+
+# ---------------------------------------------------------------------------------------------
+# The client side
+
+
+def _quiet_logs() -> None:
+    for name in ("distributed", "distributed.worker", "distributed.nanny", "distributed.scheduler"):
+        logging.getLogger(name).setLevel(logging.ERROR)
+
+
+@contextlib.contextmanager
+def dask_client(jobs: int | None = None, scheduler: str | None = None) -> Iterator[Client]:
+    """A Dask client: on ``scheduler`` (``tcp://HOST:PORT``) or on a fresh local cluster."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    _quiet_logs()
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=20)
+        except (OSError, TimeoutError) as exc:
+            raise UsageError(
+                f"--scheduler {scheduler}: cannot connect ({_one_line(exc)})"
+            ) from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = jobs if jobs is not None else (os.cpu_count() or 1)
+    if n < 1:
+        raise UsageError(f"--jobs {n}: must be at least 1")
+    # A run that takes its worker down is retried once on another, then reported (KilledWorker).
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        try:
+            client = Client(cluster)
+            try:
+                yield client
+            finally:
+                client.close()
+        finally:
+            cluster.close()
+
+
+def run_tasks(
+    tasks: Sequence[Task],
+    *,
+    jobs: int | None = None,
+    scheduler: str | None = None,
+    timeout_s: float = DEFAULT_TIMEOUT_S,
+    progress: bool = False,
+    on_outcome: Callable[[Outcome], None] | None = None,
+    client: Client | None = None,
+) -> list[Outcome]:
+    """Run every task on Dask; one ``Outcome`` per task, sorted by index.
+
+    ``client`` reuses an open client (``dask_client``); otherwise one is made from ``jobs`` /
+    ``scheduler`` and closed at the end. ``on_outcome`` is called in completion order.
+    """
+    if client is None:
+        with dask_client(jobs, scheduler) as own:
+            return run_tasks(
+                tasks, timeout_s=timeout_s, progress=progress, on_outcome=on_outcome, client=own
+            )
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    if timeout_s <= 0 or not math.isfinite(timeout_s):
+        raise UsageError(f"--timeout {timeout_s:g}: must be a positive number of seconds")
+    client.run(_warm)
+    batch_id = uuid.uuid4().hex[:8]
+    futures = {
+        client.submit(execute, task, timeout_s, key=f"flightcheck-{batch_id}-{task.index}"): task
+        for task in tasks
+    }
+    outcomes: dict[int, Outcome] = {}
+    bar = tqdm(
+        total=len(tasks),
+        file=sys.stderr,
+        disable=not (progress and sys.stderr.isatty()),
+        unit="run",
+        leave=False,
+    )
+    try:
+        for fut in as_completed(futures):
+            task = futures[fut]
+            outcome = _collect(fut, task)
+            outcomes[task.index] = outcome
+            bar.update(1)
+            if on_outcome is not None:
+                on_outcome(outcome)
+    finally:
+        bar.close()
+    return [outcomes[t.index] for t in sorted(tasks, key=lambda t: t.index)]
+
+
+def _collect(fut: Any, task: Task) -> Outcome:
+    from distributed import KilledWorker
+
+    try:
+        outcome: Outcome = fut.result()
+    except KilledWorker as exc:
+        return Outcome(task.index, None, f"worker lost: {_one_line(exc)}")
+    except Exception as exc:  # what Dask raises for one task fails it
+        return Outcome(task.index, None, f"dask: {_one_line(exc)}")
+    return outcome
+
+
+# ---------------------------------------------------------------------------------------------
+# The flight task and its summary row
+
+
+@dataclass(frozen=True)
+class FlyJob:
+    """Payload of ``fly_job``: a scenario (already varied) and where to write its MCAP, if any."""
+
+    scenario: Scenario
+    log_path: str | None = None
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """One run reduced to numbers (issue 6 §2); mission-wide values are the worst vehicle's.
+
+    Where a check measures the quantity, the number is the check's (so a row's metrics and its
+    pass/fail agree): turn rate and its limit (1 s-smoothed, worst of heading and ground-track
+    rate, limit + tolerance), bank, clearance to the true range, cross-track error after capture.
+    """
+
+    scenario: str
+    verdict: Verdict
+    planned_length_m: float  # sum over vehicles of the planned path length
+    planned_eta_s: float  # latest planned arrival
+    max_turn_rate_dps: float  # turn_rate check value (largest ratio to its limit)
+    turn_rate_limit_dps: float  # the limit applied there
+    time_over_limit_s: float  # longest time a vehicle spent above its turn-rate limit
+    max_bank_deg: float  # bank check value
+    min_clearance_m: float  # nfz_clearance value: distance to a SAM's true range (< 0: inside)
+    arrival_error_s: float  # largest |arrival − planned ETA|; NaN when a vehicle did not arrive
+    arrival_spread_s: float  # latest − earliest arrival; NaN when a vehicle did not arrive
+    xtrack_rms_m: float  # RMS cross-track error after capture (worst vehicle)
+    xtrack_max_m: float  # tracking check value
+    flight_time_s: float  # longest flight
+    end: str  # each vehicle's end reason, ";"-joined in vehicle order
+    log_path: str | None = None
+
+    @property
+    def passed(self) -> bool:
+        return self.verdict.passed
+
+    def check_passed(self, check: str) -> bool | None:
+        """Whether every vehicle passed ``check`` (None: the verdict has no such check)."""
+        results = [c.passed for c in self.verdict.checks if c.check == check]
+        return all(results) if results else None
+
+
+def fly_job(job: FlyJob) -> RunSummary:
+    """Plan, fly, check (and log) one scenario; return its summary (runs in the run process)."""
+    from .run import run_scenario
+
+    return summarize(run_scenario(job.scenario, log_path=job.log_path, processes=1))
+
+
+_ABOVE = re.compile(r"above limit for ([0-9.]+) s")
+_RMS = re.compile(r"RMS ([0-9.]+) m")
+
+
+def _worst(values: Sequence[float], pick: Callable[..., float]) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return pick(finite) if finite else math.nan
+
+
+def summarize(result: RunResult) -> RunSummary:
+    """Reduce a ``RunResult`` to a ``RunSummary`` (see its fields)."""
+    verdict = result.verdict
+
+    def of(check: str) -> list[CheckResult]:
+        return [c for c in verdict.checks if c.check == check and c.vehicle is not None]
+
+    turn = of("turn_rate")
+    worst_turn = max(turn, key=lambda c: c.value / c.limit if c.limit else math.inf, default=None)
+    over = [float(m.group(1)) if (m := _ABOVE.search(c.detail)) else 0.0 for c in turn]
+    rms = []
+    for c in of("tracking"):
+        m = _RMS.search(c.detail)
+        rms.append(float(m.group(1)) if m else math.nan)
+    eta = {v.vehicle_id: v.eta_s for v in result.plan.vehicles}
+    arrivals = {tr.vehicle_id: tr.end.t_s for tr in result.traces if tr.end.ok}
+    all_arrived = bool(result.traces) and len(arrivals) == len(result.traces)
+    errors = [abs(t - eta[v]) for v, t in arrivals.items() if v in eta]
+    return RunSummary(
+        scenario=verdict.scenario,
+        verdict=verdict,
+        planned_length_m=math.fsum(v.length_m for v in result.plan.vehicles),
+        planned_eta_s=max((v.eta_s for v in result.plan.vehicles), default=math.nan),
+        max_turn_rate_dps=worst_turn.value if worst_turn else math.nan,
+        turn_rate_limit_dps=worst_turn.limit if worst_turn else math.nan,
+        time_over_limit_s=max(over, default=math.nan),
+        max_bank_deg=_worst([c.value for c in of("bank")], max),
+        min_clearance_m=_worst([c.value for c in of("nfz_clearance")], min),
+        arrival_error_s=max(errors) if all_arrived and errors else math.nan,
+        arrival_spread_s=(
+            max(arrivals.values()) - min(arrivals.values()) if all_arrived else math.nan
+        ),
+        xtrack_rms_m=_worst(rms, max),
+        xtrack_max_m=_worst([c.value for c in of("tracking")], max),
+        flight_time_s=max((tr.end.t_s for tr in result.traces), default=math.nan),
+        end=";".join(str(tr.end.reason) for tr in result.traces),
+        log_path=result.log_path,
+    )
+
+
+def fly_tasks(
+    scenarios: Sequence[Scenario], log_paths: Sequence[str | None] | None = None
+) -> list[Task]:
+    """``fly_job`` tasks for ``scenarios`` (index = position), optionally each with its log."""
+    paths = list(log_paths) if log_paths is not None else [None] * len(scenarios)
+    return [
+        Task(i, "flightcheck.batch:fly_job", FlyJob(s, p))
+        for i, (s, p) in enumerate(zip(scenarios, paths, strict=True))
+    ]
