@@ -32,8 +32,8 @@ import numpy as np
 from . import jsbsim_props as jp
 from .airframe import G_MPS2, Airframe, resolve_airframe
 from .autopilot import Autopilot, PathTracker, Sensors, Trim, curvature_1pm, wrap_pi
-from .geometry import Arc
 from .errors import InfeasibleError
+from .geometry import Arc
 from .plan import MissionPlan, VehiclePlan
 from .scenario import Sam, Scenario, Vehicle
 from .trace import End, EndReason, Event, Trace

@@ -1,0 +1,148 @@
+"""``flightcheck fly SCENARIO [-o run.npz] [--processes N]``: plan, fly every vehicle in JSBSim.
+
+Prints one row per vehicle (how it ended, arrival time against its ETA, the largest turn rate
+against the airframe's limit, the smallest clearance to a true SAM range). ``-o x.npz`` saves
+the traces (columns ``<vehicle>/<column>``, events and ends as JSON); the file is written to a
+temporary name and renamed when complete. A progress bar is shown when stderr is a terminal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..errors import UsageError
+from ..flight import fly_mission, vehicle_airframe
+from ..mission import plan_mission
+from ..plan import MissionPlan
+from ..scenario import Scenario, load_scenario
+from ..trace import EndReason, Trace
+from ._common import EXIT_OK, format_table
+
+
+def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = subparsers.add_parser(
+        "fly",
+        help="plan a scenario and fly every vehicle in JSBSim",
+        description="Plan the mission, fly every vehicle under the autopilot in JSBSim and print "
+        "how each flight ended. Exit 2 on bad input or an infeasible mission.",
+    )
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file")
+    p.add_argument("-o", "--output", metavar="OUT", help="save the traces (.npz)")
+    p.add_argument(
+        "--processes", type=int, metavar="N", help="worker processes (default: one per vehicle)"
+    )
+    p.set_defaults(func=run)
+
+
+def arrival_time_s(trace: Trace) -> float | None:
+    """When the vehicle arrived (its ``arrived`` end), else None."""
+    return trace.end.t_s if trace.end.reason is EndReason.ARRIVED else None
+
+
+def flight_rows(
+    scenario: Scenario, plan: MissionPlan, traces: Sequence[Trace]
+) -> list[tuple[object, ...]]:
+    """Per vehicle: end, arrival vs ETA, max turn rate vs limit, min true-SAM clearance."""
+    rows: list[tuple[object, ...]] = []
+    for tr in traces:
+        vp = plan.vehicle(tr.vehicle_id)
+        af = vehicle_airframe(scenario, scenario.vehicle(tr.vehicle_id))
+        arrived = arrival_time_s(tr)
+        turn_dps, limit_dps, clearance = math.nan, math.nan, math.nan
+        if tr.n_samples:
+            rate = np.degrees(np.abs(tr.turn_rate_rps))
+            limit = np.array([af.turn_rate_limit_dps(max(v, 1.0)) for v in tr.airspeed_mps])
+            i = int(np.nanargmax(rate / limit)) if np.isfinite(rate / limit).any() else 0
+            turn_dps, limit_dps = float(rate[i]), float(limit[i])
+            clearance = float(np.nanmin(tr.sam_clearance_m))
+        rows.append(
+            (
+                tr.vehicle_id,
+                tr.end.reason.value,
+                arrived if arrived is not None else "-",
+                vp.eta_s,
+                f"{arrived - vp.eta_s:+.2f}" if arrived is not None else "-",
+                turn_dps,
+                limit_dps,
+                clearance if math.isfinite(clearance) else "-",
+            )
+        )
+    return rows
+
+
+def flight_table(scenario: Scenario, plan: MissionPlan, traces: Sequence[Trace]) -> str:
+    """The per-vehicle table ``fly`` prints, plus the detail of every run that did not arrive."""
+    headers = (
+        "vehicle",
+        "end",
+        "arrived s",
+        "ETA s",
+        "Δ s",
+        "max turn °/s",
+        "limit °/s",
+        "min SAM clearance m",
+    )
+    lines = [format_table(headers, flight_rows(scenario, plan, traces))]
+    lines += [
+        f"{t.vehicle_id}: {t.end.reason.value}: {t.end.detail}" for t in traces if not t.end.ok
+    ]
+    return "\n".join(lines)
+
+
+def save_npz(path: str, traces: Sequence[Trace]) -> None:
+    """Write the traces to ``path`` atomically (temporary file in the same folder, renamed)."""
+    arrays: dict[str, np.ndarray] = {}
+    meta = []
+    for tr in traces:
+        for name in tr.column_names():
+            arrays[f"{tr.vehicle_id}/{name}"] = tr.column(name)
+        meta.append(
+            {
+                "vehicle": tr.vehicle_id,
+                "end": {"reason": tr.end.reason.value, "t_s": tr.end.t_s, "detail": tr.end.detail},
+                "events": [{"t_s": e.t_s, "kind": e.kind, "detail": e.detail} for e in tr.events],
+            }
+        )
+    arrays["meta_json"] = np.array(json.dumps(meta))
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(f, **arrays)  # type: ignore[arg-type]  # numpy's stub is narrow
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def check_output(path: str | None) -> None:
+    if not path:
+        return
+    if not path.endswith(".npz"):
+        raise UsageError(f"{path}: -o: the output must be a .npz file")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise UsageError(f"{path}: no such directory {parent}")
+
+
+def run(args: argparse.Namespace) -> int:
+    check_output(args.output)
+    if args.processes is not None and args.processes < 1:
+        raise UsageError("--processes: must be ≥ 1")
+    scenario = load_scenario(args.scenario)
+    plan = plan_mission(scenario)
+    traces = fly_mission(scenario, plan, processes=args.processes, progress=sys.stderr.isatty())
+    print(flight_table(scenario, plan, traces))
+    if args.output:
+        save_npz(args.output, traces)
+        print(f"traces: {args.output}")
+    return EXIT_OK
