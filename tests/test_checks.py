@@ -257,7 +257,7 @@ def test_nfz_clearance_exact_between_samples() -> None:
     r = result(check_run(sc, plan_for(sc), [tr]), "nfz_clearance")
     assert r.passed and r.value == pytest.approx(100.0, abs=1e-9)
     # safe radius 1080, closest 1000: (1080 − 1000) / (1080 − 900) of the margin used
-    assert f"{80 / 180:.0%} of the safety margin used" in r.detail
+    assert f"{80 / 180:.1%} of the safety margin used" in r.detail
     assert r.t_s == pytest.approx((2500.0 + 50.0) / 50.0)
 
     sc = scenario_for(sams=(Sam("s1", (87.0, 1000.0), 1100.0),))

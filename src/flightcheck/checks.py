@@ -14,7 +14,8 @@ Pure numpy; ``fly``, ``review``, ``regress`` and the tests all call ``check_run`
   > 0 to pass; pop-up sites count from the time they appear. The detail gives the share of the
   safety margin used (0 % = never inside the safe circle, 100 % = reached the true range).
 - ``tracking``: |cross-track error| (max; RMS in the detail) against the card's leg/arc limits,
-  counted once the vehicle has captured the path: from the start and after every re-plan a
+  counted once the vehicle has captured the path (in waypoint mode the legs of the turning
+  polygon stand for arcs: the arc limit throughout): from the start and after every re-plan a
   transient runs until |xtrack| first falls below half the leg limit (at most
   ``CAPTURE_TIMEOUT_S``, after which every sample counts).
 - ``arrival``: closest approach of the track to the target within the capture radius.
@@ -302,7 +303,7 @@ def check_nfz_clearance(tr: Trace, scenario: Scenario) -> CheckResult:
     if math.isnan(used):
         share = "safety margin 0"
     else:
-        share = f"{max(used, 0.0):.0%} of the safety margin used"
+        share = f"{max(used, 0.0):.1%} of the safety margin used"
     where = _where(tr, min(i, tr.n_samples - 1))
     detail = f"closest to {sid} at t={t_at:.1f} s near {where}; {share}"
     return CheckResult(
@@ -311,8 +312,8 @@ def check_nfz_clearance(tr: Trace, scenario: Scenario) -> CheckResult:
 
 
 def _xtrack_limits(af: Airframe) -> tuple[float, float]:
-    leg = float(getattr(af, "xtrack_leg_max_m", DEFAULT_XTRACK_LEG_M) or DEFAULT_XTRACK_LEG_M)
-    arc = float(getattr(af, "xtrack_arc_max_m", DEFAULT_XTRACK_ARC_M) or DEFAULT_XTRACK_ARC_M)
+    leg = float(getattr(af, "max_xtrack_leg_m", DEFAULT_XTRACK_LEG_M))
+    arc = float(getattr(af, "max_xtrack_arc_m", DEFAULT_XTRACK_ARC_M))
     return leg, arc
 
 
@@ -328,7 +329,7 @@ def check_tracking(
     # arc. After a re-plan the active segment belongs to a plan the log does not hold: arc limit.
     seg = np.nan_to_num(tr.segment, nan=-1.0).astype(np.int64)
     is_arc = np.array([type(s).__name__ == "Arc" for s in vplan.segments] + [True])
-    lim = np.full(t.shape, leg_lim)
+    lim = np.full(t.shape, arc_lim)  # waypoint mode: legs of the turning polygon, arc limit
     if follow_arcs:
         lim = np.where(is_arc[np.clip(seg, -1, len(vplan.segments))], arc_lim, leg_lim)
     if replans:
@@ -388,7 +389,7 @@ def check_arrival(tr: Trace, scenario: Scenario, plan: MissionPlan) -> CheckResu
 def check_envelope(tr: Trace, plan: MissionPlan) -> CheckResult:
     eta = plan.vehicle(tr.vehicle_id).eta_s
     timeout = 1.5 * eta + 60.0
-    bad = [c for c in Trace.column_names() if not np.all(np.isfinite(tr.column(c)))]
+    bad = [c for c in Trace.column_names() if not np.all(np.isfinite(getattr(tr, c)))]
     passed = tr.end.reason is EndReason.ARRIVED and not bad
     detail = str(tr.end.reason) + (f": {tr.end.detail}" if tr.end.detail else "")
     if bad:
@@ -436,8 +437,8 @@ def check_rendezvous_spread(
             None,
             f"not arrived: {', '.join(missing)}",
         )
-    first = min(arrived, key=lambda k: arrived[k])
-    last = max(arrived, key=lambda k: arrived[k])
+    order = sorted(arrived, key=lambda k: arrived[k])
+    first, last = order[0], order[-1]
     spread = arrived[last] - arrived[first]
     return CheckResult(
         None,

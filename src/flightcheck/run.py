@@ -1,0 +1,84 @@
+"""One run, the pipeline ``fly``, ``regress`` and ``sweep`` share: plan → fly → check → log.
+
+The plan is made before the log is opened, so bad input or an infeasible mission writes nothing.
+The log is written straight to its final path (not renamed at the end): a run that is killed
+leaves a log that ``review`` reads as truncated, short only of its last second. The verdict is
+computed on the traces exactly as the log stores them (``runlog_schema.as_logged``), so the
+verdict ``review`` recomputes from the file equals this one, whether or not a log is written.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass
+
+from .checks import Verdict, check_run
+from .errors import UsageError
+from .flight import fly_mission
+from .mission import plan_mission
+from .plan import MissionPlan
+from .runlog import RunLogWriter
+from .runlog_schema import as_logged
+from .scenario import Scenario, parse_scenario
+from .trace import Trace
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    scenario: Scenario
+    plan: MissionPlan
+    traces: tuple[Trace, ...]  # at the log's storage precision (what was checked)
+    verdict: Verdict
+    log_path: str | None
+
+
+def scenario_bytes(scenario: Scenario) -> bytes:
+    """The scenario file's bytes (for the log), checked to still say what ``scenario`` says."""
+    if not scenario.source_path:
+        raise UsageError("a run log needs a scenario loaded from a file (it attaches the TOML)")
+    with open(scenario.source_path, "rb") as fh:
+        raw = fh.read()
+    again = parse_scenario(raw.decode("utf-8"), path=scenario.source_path)
+    if dataclasses.replace(again, source_path="") != dataclasses.replace(scenario, source_path=""):
+        raise UsageError(f"{scenario.source_path}: the file changed since it was loaded")
+    return raw
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    log_path: str | os.PathLike[str] | None = None,
+    processes: int | None = None,
+    progress: bool = False,
+) -> RunResult:
+    """Plan, fly every vehicle, check; with ``log_path``, log it all to one MCAP file."""
+    plan = plan_mission(scenario)  # raises InfeasibleError before anything is written
+    writer = None
+    if log_path is not None:
+        toml = scenario_bytes(scenario)
+        writer = RunLogWriter(log_path, scenario=scenario, scenario_toml=toml, plan=plan)
+    try:
+        traces = fly_mission(
+            scenario,
+            plan,
+            on_chunk=writer.write_chunk if writer is not None else None,
+            processes=processes,
+            progress=progress,
+        )
+        logged = tuple(as_logged(tr) for tr in traces)
+        verdict = check_run(scenario, plan, logged)
+        if writer is not None:
+            for tr in logged:  # a vehicle whose last chunk did not carry its end
+                writer.end_vehicle(tr.vehicle_id, tr.end)
+            writer.write_verdict(verdict)
+    finally:
+        if writer is not None:
+            writer.close()
+    return RunResult(
+        scenario=scenario,
+        plan=plan,
+        traces=logged,
+        verdict=verdict,
+        log_path=None if log_path is None else os.fspath(log_path),
+    )
