@@ -1,0 +1,171 @@
+"""The autopilot's pure parts: L1 geometry, path tracking, bank clipping, roll-rate limit, ToA."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from flightcheck.airframe import G_MPS2, get_airframe
+from flightcheck.autopilot import (
+    Autopilot,
+    PathTracker,
+    Sensors,
+    Trim,
+    bank_limit_rad,
+    l1_distance_m,
+    l1_lateral_accel,
+    slew,
+    toa_airspeed_mps,
+    wrap_pi,
+)
+from flightcheck.geometry import Arc, Line
+
+
+def test_l1_zero_on_track_and_aligned() -> None:
+    a = l1_lateral_accel(
+        xtrack_m=0.0, course_error_rad=0.0, groundspeed_mps=50, l1_m=200, damping=0.75
+    )
+    assert a == 0.0
+
+
+def test_l1_small_offset_matches_linearisation() -> None:
+    # a = K V²/L1 sin(−asin(e/L1)) = −K V² e / L1²  (K = 4ζ²)
+    v, l1, e, zeta = 50.0, 200.0, 2.0, 0.75
+    a = l1_lateral_accel(xtrack_m=e, course_error_rad=0.0, groundspeed_mps=v, l1_m=l1, damping=zeta)
+    assert a == pytest.approx(-4 * zeta**2 * v**2 * e / l1**2, rel=1e-9)
+
+
+def test_l1_signs_and_saturation() -> None:
+    kw = {"groundspeed_mps": 50.0, "l1_m": 200.0, "damping": 0.75}
+    assert l1_lateral_accel(xtrack_m=30.0, course_error_rad=0.0, **kw) < 0  # right → turn left
+    assert l1_lateral_accel(xtrack_m=-30.0, course_error_rad=0.0, **kw) > 0
+    assert l1_lateral_accel(xtrack_m=0.0, course_error_rad=0.2, **kw) < 0  # pointing right
+    # far off track the intercept is capped at 45° and η at 90°: the command saturates
+    far = l1_lateral_accel(xtrack_m=5000.0, course_error_rad=math.pi / 2, **kw)
+    assert far == pytest.approx(-4 * 0.75**2 * 50.0**2 / 200.0)
+
+
+def test_l1_distance() -> None:
+    assert l1_distance_m(55.0, period_s=18.0, damping=0.75) == pytest.approx(
+        0.75 * 18 * 55 / math.pi
+    )
+
+
+def test_bank_limit_from_turn_rate() -> None:
+    af = dataclasses.replace(get_airframe("c172x"), turn_rate_limit_dps_given=3.0)
+    v = 55.0
+    want = math.atan(math.radians(3.0) * v / G_MPS2)
+    assert bank_limit_rad(af, v, limit_turn_rate=True) == pytest.approx(want)
+    assert bank_limit_rad(af, v, limit_turn_rate=False) == pytest.approx(
+        math.radians(af.max_bank_deg)
+    )
+    derived = get_airframe("c172x")  # derived limit: the two bounds coincide
+    assert bank_limit_rad(derived, v, limit_turn_rate=True) == pytest.approx(
+        math.radians(derived.max_bank_deg)
+    )
+
+
+def test_slew_is_rate_limited() -> None:
+    assert slew(0.0, 1.0, 0.1) == pytest.approx(0.1)
+    assert slew(0.0, -1.0, 0.1) == pytest.approx(-0.1)
+    assert slew(0.5, 0.52, 0.1) == pytest.approx(0.52)
+
+
+def test_toa_law() -> None:
+    kw = {"min_mps": 40.0, "max_mps": 60.0}
+    assert toa_airspeed_mps(remaining_m=5000, time_to_go_s=100, tailwind_mps=0, **kw) == 50.0
+    assert toa_airspeed_mps(remaining_m=5000, time_to_go_s=100, tailwind_mps=5, **kw) == 45.0
+    assert toa_airspeed_mps(remaining_m=9000, time_to_go_s=100, tailwind_mps=0, **kw) == 60.0
+    assert toa_airspeed_mps(remaining_m=1000, time_to_go_s=100, tailwind_mps=0, **kw) == 40.0
+    assert toa_airspeed_mps(remaining_m=1000, time_to_go_s=0, tailwind_mps=0, **kw) == 60.0
+
+
+def test_tracker_line_projection_and_sign() -> None:
+    tr = PathTracker([Line((0.0, 0.0), (1000.0, 0.0))])  # eastbound: south is right of track
+    tp = tr.update(300.0, -20.0)
+    assert tp.s_m == pytest.approx(300.0)
+    assert tp.xtrack_m == pytest.approx(20.0)
+    assert tp.course_rad == pytest.approx(math.pi / 2)
+    assert tp.remaining_m == pytest.approx(700.0)
+
+
+def test_tracker_arc_sign_curvature_and_loiter() -> None:
+    # a left (CCW) loiter of 1.5 turns around the origin, starting due east of it
+    arc = Arc((0.0, 0.0), 500.0, 0.0, 3 * math.pi, "left")
+    tr = PathTracker([arc, Line(arc.end_m, (-500.0, 2000.0))])
+    tp = tr.update(520.0, 0.0)  # outside a left turn is right of track
+    assert tp.xtrack_m == pytest.approx(20.0)
+    assert tp.curvature_1pm == pytest.approx(-1 / 500.0)  # left turn
+    # walk once around: the swept angle keeps accumulating beyond 2π
+    for k in range(1, 41):
+        a = k * 2 * math.pi / 40
+        tp = tr.update(500 * math.cos(a), 500 * math.sin(a))
+    assert tr.index == 0
+    assert tp.s_m == pytest.approx(2 * math.pi * 500.0, rel=1e-9)
+    for k in range(1, 22):
+        a = 2 * math.pi + k * math.pi / 20
+        tp = tr.update(500 * math.cos(a), 500 * math.sin(a))
+    assert tr.index == 1 and tp.segment == 1
+
+
+def test_tracker_skips_zero_length_segments_and_keeps_plan_index() -> None:
+    segs = [Line((0.0, 0.0), (0.0, 0.0)), Line((0.0, 0.0), (100.0, 0.0))]
+    tr = PathTracker(segs)
+    assert tr.update(10.0, 0.0).segment == 1
+
+
+def test_fly_by_waypoints_switch_early() -> None:
+    tr = PathTracker.for_waypoints([(0.0, 0.0), (1000.0, 0.0), (1000.0, 1000.0)])
+    assert tr.turn_angle_rad() == pytest.approx(math.pi / 2)
+    assert tr.update(900.0, 0.0, anticipation_m=50.0).segment == 0
+    assert tr.update(960.0, 0.0, anticipation_m=50.0).segment == 1
+
+
+def _autopilot(**kw: object) -> Autopilot:
+    af = get_airframe("c172x")
+    return Autopilot(
+        airframe=af,
+        tracker=PathTracker([Line((0.0, 0.0), (0.0, 10000.0))]),
+        trim=Trim(pitch_rad=0.02, throttle=0.7),
+        alt_cmd_m=1000.0,
+        plan_speed_mps=55.0,
+        dt_s=0.025,
+        **kw,
+    )  # type: ignore[arg-type]
+
+
+def test_bank_command_clipped_and_roll_rate_limited() -> None:
+    ap = _autopilot()
+    af = ap.airframe
+    s = Sensors(east_m=3000.0, alt_m=1000.0, v_north_mps=55.0, airspeed_mps=55.0)
+    step = math.radians(af.roll_rate_limit_dps) * ap.dt_s
+    first = ap.step(s)
+    assert first.bank_cmd_rad == pytest.approx(-step)  # far right of track: roll left, one step
+    for _ in range(400):
+        cmd = ap.step(s)
+    assert cmd.bank_cmd_rad == pytest.approx(-bank_limit_rad(af, 55.0, limit_turn_rate=True))
+    lower = _autopilot()
+    lower.airframe = dataclasses.replace(af, turn_rate_limit_dps_given=2.0)
+    for _ in range(400):
+        cmd = lower.step(s)
+    assert abs(cmd.bank_cmd_rad) == pytest.approx(math.atan(math.radians(2.0) * 55.0 / G_MPS2))
+    free = _autopilot(limit_turn_rate=False)
+    free.airframe = lower.airframe
+    for _ in range(400):
+        cmd = free.step(s)
+    assert abs(cmd.bank_cmd_rad) == pytest.approx(math.radians(af.max_bank_deg))
+
+
+def test_toa_command_tracks_eta() -> None:
+    ap = _autopilot(eta_s=10000.0 / 50.0)  # 10 km in 200 s: 50 m/s
+    s = Sensors(alt_m=1000.0, v_north_mps=55.0, airspeed_mps=55.0)
+    for _ in range(2000):  # the command is slewed at 0.5 m/s²
+        cmd = ap.step(s)
+    assert cmd.airspeed_cmd_mps == pytest.approx(50.0, abs=0.2)
+
+
+def test_wrap_pi() -> None:
+    assert wrap_pi(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    assert wrap_pi(-3 * math.pi / 2) == pytest.approx(math.pi / 2)

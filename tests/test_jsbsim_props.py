@@ -1,0 +1,76 @@
+"""The JSBSim property door: unit conversions, and refusal of names it does not know."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from flightcheck import jsbsim_props as jp
+from flightcheck.airframe import get_airframe
+from flightcheck.flight import build_fdm
+
+
+@pytest.fixture(scope="module")
+def fdm():  # type: ignore[no-untyped-def]
+    return build_fdm(get_airframe("c172x"), 1.0 / 120.0)
+
+
+def test_unit_conversions() -> None:
+    assert jp.ft_to_m(1.0) == 0.3048
+    assert jp.m_to_ft(0.3048) == pytest.approx(1.0)
+    assert jp.kt_to_mps(1.0) == pytest.approx(1852.0 / 3600.0)
+    assert jp.mps_to_kt(jp.kt_to_mps(97.0)) == pytest.approx(97.0)
+    assert jp.DEG_RAD == pytest.approx(math.pi / 180)
+
+
+def test_every_declared_property_exists_in_c172x(fdm) -> None:  # type: ignore[no-untyped-def]
+    pm = fdm.get_property_manager()
+    missing = [p.path for p in jp.ALL if not pm.hasNode(p.path)]
+    assert missing == []
+
+
+def test_writes_and_reads_in_si(fdm) -> None:  # type: ignore[no-untyped-def]
+    props = jp.Properties(fdm)
+    props.set(jp.IC_ALT_M, 1000.0)
+    assert fdm["ic/h-sl-ft"] == pytest.approx(1000.0 / 0.3048)
+    assert props.get(jp.IC_ALT_M) == pytest.approx(1000.0)
+    props.set(jp.IC_TAS_MPS, 50.0)
+    assert fdm["ic/vt-kts"] == pytest.approx(50.0 * 3600 / 1852)
+    props.set(jp.IC_HEADING_RAD, math.pi / 2)
+    assert fdm["ic/psi-true-deg"] == pytest.approx(90.0)
+    write = props.writer(jp.WIND_NORTH_MPS)
+    write(3.048)
+    assert fdm["atmosphere/wind-north-fps"] == pytest.approx(10.0)
+    read = props.reader((jp.IC_ALT_M, jp.IC_TAS_MPS))
+    assert read() == pytest.approx([1000.0, 50.0])
+
+
+def test_refuses_undeclared_names(fdm) -> None:  # type: ignore[no-untyped-def]
+    props = jp.Properties(fdm)
+    pm = fdm.get_property_manager()
+    with pytest.raises(jp.PropertyError, match="undeclared"):
+        props.set_path("fcs/aileron-cmd-nrom", 0.1)  # misspelt
+    with pytest.raises(jp.PropertyError, match="undeclared"):
+        props.get_path("velocities/vt-kts-typo")
+    with pytest.raises(jp.PropertyError, match="undeclared"):
+        props.set(jp.Prop("fcs/bogus-cmd", 1.0, True), 0.0)
+    assert not pm.hasNode("fcs/aileron-cmd-nrom")  # nothing was created by the refused write
+    assert not pm.hasNode("fcs/bogus-cmd")
+
+
+def test_refuses_names_the_model_lacks(fdm, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    ghost = jp.Prop("fcs/ghost-cmd-norm", 1.0, True)
+    monkeypatch.setitem(jp.BY_PATH, ghost.path, ghost)  # declared, but not in the model
+    props = jp.Properties(fdm)
+    with pytest.raises(jp.PropertyError, match="model has no property"):
+        props.set(ghost, 1.0)
+    assert not fdm.get_property_manager().hasNode(ghost.path)
+
+
+def test_refuses_writing_read_only(fdm) -> None:  # type: ignore[no-untyped-def]
+    props = jp.Properties(fdm)
+    with pytest.raises(jp.PropertyError, match="read-only"):
+        props.set(jp.ALT_M, 0.0)
+    with pytest.raises(jp.PropertyError, match="read-only"):
+        props.writer(jp.TAS_MPS)
