@@ -21,7 +21,7 @@ def test_unit_conversions() -> None:
     assert jp.m_to_ft(0.3048) == pytest.approx(1.0)
     assert jp.kt_to_mps(1.0) == pytest.approx(1852.0 / 3600.0)
     assert jp.mps_to_kt(jp.kt_to_mps(97.0)) == pytest.approx(97.0)
-    assert jp.DEG_RAD == pytest.approx(math.pi / 180)
+    assert pytest.approx(math.pi / 180) == jp.DEG_RAD
 
 
 def test_every_declared_property_exists_in_c172x(fdm) -> None:  # type: ignore[no-untyped-def]
