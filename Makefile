@@ -31,7 +31,7 @@ test: lint typecheck pytest
 demo: venv
 	@mkdir -p $(OUT)
 	$(BIN)/flightcheck plan $(SCENARIO) -o $(OUT)/plan.json --png $(OUT)/plan.png
-	$(BIN)/flightcheck fly $(SCENARIO) -o $(OUT)/run.npz
+	$(BIN)/flightcheck fly $(SCENARIO) -o $(OUT)/run.mcap --json $(OUT)/verdict.json
 
 bench: venv
 	$(BIN)/python benchmarks/bench_planner.py

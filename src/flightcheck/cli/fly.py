@@ -1,4 +1,7 @@
-"""``flightcheck fly SCENARIO [-o run.npz] [--processes N]``: plan, fly every vehicle in JSBSim.
+"""``flightcheck fly SCENARIO [-o run.mcap|run.npz] [--json verdict.json] [--processes N]``.
+
+Plans, flies every vehicle in JSBSim and checks the run (``run.run_scenario``); exit 1 when a
+check fails. ``-o run.mcap`` writes the MCAP run log, ``--json`` the verdict.
 
 Prints one row per vehicle (how it ended, arrival time against its ETA, the largest turn rate
 against the airframe's limit, the smallest clearance to a true SAM range). ``-o x.npz`` saves
@@ -18,13 +21,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..checks import verdict_to_dict
 from ..errors import UsageError
-from ..flight import fly_mission, vehicle_airframe
-from ..mission import plan_mission
+from ..flight import vehicle_airframe
 from ..plan import MissionPlan
+from ..run import run_scenario
 from ..scenario import Scenario, load_scenario
 from ..trace import EndReason, Trace
-from ._common import EXIT_OK, format_table
+from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table
+from .review import _write_json, verdict_table
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -35,7 +40,10 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         "how each flight ended. Exit 2 on bad input or an infeasible mission.",
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file")
-    p.add_argument("-o", "--output", metavar="OUT", help="save the traces (.npz)")
+    p.add_argument(
+        "-o", "--output", metavar="OUT", help="write the MCAP run log (.mcap) or the traces (.npz)"
+    )
+    p.add_argument("--json", metavar="OUT", help="write the verdict (flightcheck.verdict/1)")
     p.add_argument(
         "--processes", type=int, metavar="N", help="worker processes (default: one per vehicle)"
     )
@@ -127,8 +135,8 @@ def save_npz(path: str, traces: Sequence[Trace]) -> None:
 def check_output(path: str | None) -> None:
     if not path:
         return
-    if not path.endswith(".npz"):
-        raise UsageError(f"{path}: -o: the output must be a .npz file")
+    if not path.endswith((".npz", ".mcap")):
+        raise UsageError(f"{path}: -o: the output must be a .mcap or .npz file")
     parent = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(parent):
         raise UsageError(f"{path}: no such directory {parent}")
@@ -138,11 +146,24 @@ def run(args: argparse.Namespace) -> int:
     check_output(args.output)
     if args.processes is not None and args.processes < 1:
         raise UsageError("--processes: must be ≥ 1")
+    if args.json and not os.path.isdir(os.path.dirname(os.path.abspath(args.json))):
+        raise UsageError(f"{args.json}: --json: no such directory")
     scenario = load_scenario(args.scenario)
-    plan = plan_mission(scenario)
-    traces = fly_mission(scenario, plan, processes=args.processes, progress=sys.stderr.isatty())
+    # plan → fly → check (→ MCAP log): the pipeline regress and sweep share (run.run_scenario)
+    mcap = args.output if args.output and args.output.endswith(".mcap") else None
+    result = run_scenario(
+        scenario, log_path=mcap, processes=args.processes, progress=sys.stderr.isatty()
+    )
+    plan, traces = result.plan, result.traces
     print(flight_table(scenario, plan, traces))
-    if args.output:
+    print()
+    print(verdict_table(result.verdict))
+    if args.output and mcap is None:
         save_npz(args.output, traces)
         print(f"traces: {args.output}")
-    return EXIT_OK
+    if mcap:
+        print(f"log: {mcap}")
+    if args.json:
+        _write_json(args.json, verdict_to_dict(result.verdict))
+        print(f"verdict: {args.json}")
+    return EXIT_OK if result.verdict.passed else EXIT_CHECK_FAILED
