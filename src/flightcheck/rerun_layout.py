@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+import rerun as rr
 import rerun.blueprint as rrb
 
 from .geometry import Arc, Line, Segment, Vec2
@@ -43,6 +44,38 @@ VEHICLE_RGBS: tuple[Rgb, ...] = (
     (180, 190, 40),
     (150, 100, 60),
     (120, 160, 200),
+)
+
+
+@dataclass(frozen=True)
+class Plot:
+    """One time-series plot per vehicle: its key, its title and the series it shows."""
+
+    key: str
+    title: str
+    series: tuple[str, ...]
+
+
+# In this order the columns of ``series/<id>/samples``; limit lines are ``limits/<key>``.
+PLOTS: tuple[Plot, ...] = (
+    Plot(
+        "turn_rate",
+        "turn rate (deg/s): ground track, heading; ±limit",
+        ("ground-track turn rate (deg/s)", "heading rate (deg/s)"),
+    ),
+    Plot("bank", "bank (deg): flown, command; ±limit", ("bank (deg)", "bank command (deg)")),
+    Plot(
+        "airspeed",
+        "speed (m/s): true airspeed, command, groundspeed",
+        ("true airspeed (m/s)", "airspeed command (m/s)", "groundspeed (m/s)"),
+    ),
+    Plot("altitude", "altitude (m): flown, command", ("altitude (m)", "altitude command (m)")),
+    Plot("xtrack", "cross-track error (m, + right of track)", ("cross-track error (m)",)),
+    Plot(
+        "clearance",
+        "clearance (m): to SAM range, to safe circle; 0",
+        ("clearance to nearest SAM range (m)", "clearance to nearest safe circle (m)"),
+    ),
 )
 
 # 2-D draw order: zones under plans under tracks under markers.
@@ -160,14 +193,6 @@ def make_blueprint(
         name="Local map (north up, metres)", origin="map", visual_bounds=bounds
     )
     geo = rrb.MapView(name="Geographic map", origin="geo", zoom=map_zoom(extent, lat_deg))
-    plots = [
-        ("turn_rate", "Turn rate (deg/s)"),
-        ("bank", "Bank (deg)"),
-        ("airspeed", "Airspeed (m/s)"),
-        ("altitude", "Altitude (m)"),
-        ("xtrack", "Cross-track error (m)"),
-        ("clearance", "Clearance to SAM range (m)"),
-    ]
     # Plots show the whole flight, not a window around the time cursor.
     whole_flight = rrb.TimeAxis(
         view_range=rrb.TimeRange(
@@ -179,12 +204,21 @@ def make_blueprint(
         rrb.Grid(
             *[
                 rrb.TimeSeriesView(
-                    name=f"{vid}: {title}",
-                    origin=f"series/{vid}/{key}",
+                    name=f"{vid}: {plot.title}",
+                    origin=f"/series/{vid}",
+                    contents=["$origin/samples", f"$origin/limits/{plot.key}"],
+                    overrides={
+                        f"/series/{vid}/samples": rrb.Visualizer(
+                            "SeriesLines",
+                            overrides=rr.SeriesLines.from_fields(
+                                visible_series=[p is plot for p in PLOTS for _ in p.series]
+                            ).as_component_batches(),
+                        )
+                    },
                     plot_legend=rrb.PlotLegend(visible=False),
                     axis_x=whole_flight,
                 )
-                for key, title in plots
+                for plot in PLOTS
             ],
             grid_columns=2,
             name=vid,

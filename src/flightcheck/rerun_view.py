@@ -45,6 +45,7 @@ from .rerun_layout import (
     ORDER_PLAN,
     ORDER_TRACK,
     ORDER_ZONE,
+    PLOTS,
     RADAR_RGB,
     REPLAN_RGB,
     SAM_RANGE_RGB,
@@ -66,6 +67,11 @@ from .scenario import Scenario
 from .trace import Event, Trace
 
 APP_ID = "flightcheck"
+GEO_MARKER_HZ = 5.0  # rate of the vehicle marker on the geographic map
+
+
+def _sample_dt(tr: Trace) -> float:
+    return float(np.median(np.diff(tr.t_s))) if tr.n_samples > 1 else 1.0
 
 
 @dataclass(frozen=True)
@@ -158,17 +164,32 @@ def recording_from_log(run_log: Any, *, recording_id: str | None = None) -> rr.R
         props["run"] = {str(k): _plain(v) for k, v in meta.items()}
     if getattr(run_log, "truncated", False):
         props.setdefault("run", {})
-        props["run"] = {**props["run"], "log_truncated": True}
+        props["run"] = {**props["run"], "log_truncated": "yes"}
     return build_recording(
         run_log.scenario,
         run_log.plan,
         tuple(run_log.traces),
         verdict=run_log.verdict,
-        events=tuple(getattr(run_log, "events", ()) or ()),
+        events=(),  # the log's events are its traces' (logged per vehicle)
         replans=tuple(getattr(run_log, "replans", ()) or ()),
         properties=props,
         recording_id=recording_id,
     )
+
+
+def log_recording_id(path: str | Path) -> str:
+    """The recording id of a run log: fixed by the file (path, size, mtime), distinct per file."""
+    p = Path(path).resolve()
+    st = p.stat()
+    return str(uuid.uuid5(uuid.NAMESPACE_URL, f"{p.as_uri()}#{st.st_size}:{st.st_mtime_ns}"))
+
+
+def spawn_viewer(rec: rr.RecordingStream) -> None:
+    """Send the recording to the native viewer (started if none is listening) and flush."""
+    from .rerun_shot import rerun_executable
+
+    rr.spawn(recording=rec, executable_path=rerun_executable(), hide_welcome_screen=True)
+    rec.flush()
 
 
 def save_rrd(rec: rr.RecordingStream, path: str | Path) -> None:
@@ -178,8 +199,9 @@ def save_rrd(rec: rr.RecordingStream, path: str | Path) -> None:
     rec.disconnect()
 
 
-def _plain(v: Any) -> Any:
-    return v if isinstance(v, str | bool | int | float) else str(v)
+def _plain(v: Any) -> str:
+    """Property values as text: ``AnyValues`` fixes a field's type per process, so one type."""
+    return v if isinstance(v, str) else str(v)
 
 
 def _versions() -> dict[str, str]:
@@ -204,13 +226,13 @@ def _log_properties(
             "name": scenario.name,
             "description": scenario.description,
             "source": scenario.source_path,
-            "vehicles": len(scenario.vehicles),
-            "sams": len(scenario.sams),
-            "radars": len(scenario.radars),
-            "popups": len(scenario.popups),
+            "vehicles": ", ".join(v.id for v in scenario.vehicles),
+            "sams": ", ".join(s.id for s in scenario.sams),
+            "radars": ", ".join(r.id for r in scenario.radars),
+            "popups": ", ".join(p.id for p in scenario.popups),
         },
         "versions": dict(_versions()),
-        "run": {"seed": scenario.sim.seed, "wind_seed": scenario.wind.seed},
+        "run": {"seed": str(scenario.sim.seed), "wind_seed": str(scenario.wind.seed)},
     }
     if verdict is not None:
         failing = sorted({c.check for c in verdict.checks if not c.passed})
@@ -221,7 +243,7 @@ def _log_properties(
             "checks": len(verdict.checks),
         }
     else:
-        groups["verdict"] = {"passed": "unknown (no verdict in the run)"}
+        groups["verdict"] = {"failing": "no verdict in the run"}
     for name, fields in (extra or {}).items():
         groups[name] = {**groups.get(name, {}), **{k: _plain(v) for k, v in fields.items()}}
     for name, fields in groups.items():
@@ -422,67 +444,54 @@ def _log_trace(
         rr.GeoLineStrings(lat_lon=[latlon], colors=[rgb], radii=rr.Radius.ui_points(1.5)),
         static=True,
     )
-    # Position and heading at the time cursor.
-    p = f"map/enu/vehicles/{vid}/position"
-    rec.log(
-        p,
-        rr.Points2D.from_fields(
-            colors=[rgb], radii=rr.Radius.ui_points(5.0), labels=[vid], draw_order=ORDER_MARK
-        ),
-        static=True,
-    )
-    rec.send_columns(p, indexes=times, columns=rr.Points2D.columns(positions=en))
+    # Position and heading at the time cursor: an arrow from the position along the heading.
     arrow_m = 0.04 * extent.size_m
     vec = arrow_m * np.column_stack((np.sin(tr.heading_rad), np.cos(tr.heading_rad)))
     h = f"map/enu/vehicles/{vid}/heading"
     rec.log(
         h,
         rr.Arrows2D.from_fields(
-            colors=[rgb], radii=rr.Radius.ui_points(1.5), draw_order=ORDER_MARK
+            colors=[rgb],
+            radii=rr.Radius.ui_points(2.0),
+            labels=[vid],
+            draw_order=ORDER_MARK,
         ),
         static=True,
     )
     rec.send_columns(h, indexes=times, columns=rr.Arrows2D.columns(origins=en, vectors=vec))
+    # On the geographic map the marker moves at GEO_MARKER_HZ (a cue; the track is exact).
+    step = max(1, round(1.0 / (GEO_MARKER_HZ * _sample_dt(tr))))
     g = f"geo/vehicles/{vid}/position"
     rec.log(g, rr.GeoPoints.from_fields(colors=[rgb], radii=rr.Radius.ui_points(6.0)), static=True)
-    rec.send_columns(g, indexes=times, columns=rr.GeoPoints.columns(positions=latlon))
+    rec.send_columns(
+        g,
+        indexes=[rr.TimeColumn(TIMELINE, duration=tr.t_s[::step])],
+        columns=rr.GeoPoints.columns(positions=latlon[::step]),
+    )
 
-    # Time series (degrees for angles: what a reviewer reads against the card).
+    # Time series, all in one entity per vehicle (one row id and time per sample, not six);
+    # each plot shows its own columns (blueprint ``visible_series``). Angles in degrees.
     deg = math.degrees(1.0)
-    n = tr.n_samples
-    series: list[tuple[str, list[str], FloatArray]] = [
-        (
-            "turn_rate",
-            ["ground-track turn rate (deg/s)", "heading rate (deg/s)"],
-            np.column_stack((tr.turn_rate_rps * deg, tr.heading_rate_rps * deg)),
+    columns = {
+        "turn_rate": (tr.turn_rate_rps * deg, tr.heading_rate_rps * deg),
+        "bank": (tr.bank_rad * deg, tr.cmd_bank_rad * deg),
+        "airspeed": (tr.airspeed_mps, tr.cmd_airspeed_mps, tr.groundspeed_mps),
+        "altitude": (tr.alt_m, tr.cmd_alt_m),
+        "xtrack": (tr.xtrack_m,),
+        "clearance": (tr.sam_clearance_m, tr.safe_clearance_m),
+    }
+    values = np.column_stack([c for plot in PLOTS for c in columns[plot.key]])
+    shades = [rgb, tint(rgb, 0.55), tint(rgb, 0.8)]
+    path = f"series/{vid}/samples"
+    rec.log(
+        path,
+        rr.SeriesLines(
+            colors=[shades[i] for plot in PLOTS for i in range(len(plot.series))],
+            names=[name for plot in PLOTS for name in plot.series],
         ),
-        (
-            "bank",
-            ["bank (deg)", "bank command (deg)"],
-            np.column_stack((tr.bank_rad * deg, tr.cmd_bank_rad * deg)),
-        ),
-        (
-            "airspeed",
-            ["true airspeed (m/s)", "airspeed command (m/s)", "groundspeed (m/s)"],
-            np.column_stack((tr.airspeed_mps, tr.cmd_airspeed_mps, tr.groundspeed_mps)),
-        ),
-        (
-            "altitude",
-            ["altitude (m)", "altitude command (m)"],
-            np.column_stack((tr.alt_m, tr.cmd_alt_m)),
-        ),
-        ("xtrack", ["cross-track error (m, + right)"], tr.xtrack_m.reshape(n, 1)),
-        (
-            "clearance",
-            ["clearance to nearest SAM range (m)", "clearance to nearest safe circle (m)"],
-            np.column_stack((tr.sam_clearance_m, tr.safe_clearance_m)),
-        ),
-    ]
-    for name, labels, values in series:
-        path = f"series/{vid}/{name}"
-        shades = [rgb, tint(rgb, 0.55), tint(rgb, 0.8)][: len(labels)]
-        rec.log(path, rr.SeriesLines(colors=shades, names=labels), static=True)
-        rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=values))
+        static=True,
+    )
+    rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=values))
 
     t_ends = np.array([tr.t_s[0], tr.t_s[-1]])
     lines: list[tuple[str, str, float]] = [("clearance", "SAM range edge", 0.0)]
@@ -491,7 +500,7 @@ def _log_trace(
     if limit is not None and limit.bank_deg is not None:
         lines.append(("bank", "bank limit (deg)", limit.bank_deg))
     for name, label, value in lines:
-        path = f"series/{vid}/{name}/limit"
+        path = f"series/{vid}/limits/{name}"
         both = value != 0.0
         rec.log(
             path,

@@ -1,0 +1,122 @@
+"""``flightcheck view RUN.mcap [RUN2.mcap …]``: review runs in the Rerun viewer.
+
+Each log becomes one recording (its own id, the run's layout embedded). By default the native
+viewer is spawned (one viewer, one recording per run); ``--save OUT.rrd`` writes a file instead
+(with several runs, one file each: ``OUT-<log stem>.rrd``); ``--serve`` serves the web viewer on
+localhost and prints its address; ``--screenshot OUT.png`` renders one run in a headless viewer.
+Without a display and without any of these, one line says so and the exit code is 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from ..errors import UsageError
+from ._common import EXIT_BAD_INPUT, EXIT_OK
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "view",
+        help="review runs in the Rerun viewer (or write .rrd files)",
+        description="Open run logs (MCAP) in the Rerun viewer, one recording per run.",
+    )
+    p.add_argument("logs", nargs="+", metavar="RUN.mcap", help="run logs written by fly -o")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--save", metavar="OUT.rrd", help="write a .rrd file instead of a viewer")
+    out.add_argument(
+        "--serve", action="store_true", help="serve the web viewer on localhost, print its URL"
+    )
+    p.add_argument(
+        "--screenshot",
+        metavar="OUT.png",
+        help="render the first run in a headless viewer to a PNG (needs a Vulkan driver)",
+    )
+    p.add_argument(
+        "--port", type=int, default=9090, help="web viewer port for --serve (default 9090)"
+    )
+    p.set_defaults(func=run)
+
+
+def has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _save_path(save: str, log: str, many: bool) -> Path:
+    out = Path(save)
+    return out.with_name(f"{out.stem}-{Path(log).stem}{out.suffix}") if many else out
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.screenshot and (args.serve or len(args.logs) > 1):
+        raise UsageError("--screenshot takes one run log and no --serve")
+    if args.save and not args.save.endswith(".rrd"):
+        raise UsageError(f"{args.save}: --save wants a .rrd file name")
+    if not (args.save or args.serve or args.screenshot) and not has_display():
+        print(
+            "error: no display ($DISPLAY and $WAYLAND_DISPLAY unset): "
+            "use --save OUT.rrd to write a file or --serve for the web viewer",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+
+    from .. import rerun_view
+    from ..runlog import read_run
+
+    # Read every log first: a bad one is reported before anything is written or opened.
+    runs = [read_run(p) for p in args.logs]
+    recs = [
+        rerun_view.recording_from_log(r, recording_id=rerun_view.log_recording_id(r.path))
+        for r in runs
+    ]
+    for r in runs:
+        if r.truncated:
+            print(
+                f"{r.path}: truncated log (the run did not finish writing); showing what is there"
+            )
+
+    if args.screenshot:
+        from ..rerun_shot import screenshot
+
+        with tempfile.TemporaryDirectory() as tmp:
+            rrd = Path(args.save) if args.save else Path(tmp) / "run.rrd"
+            rerun_view.save_rrd(recs[0], rrd)
+            screenshot(rrd, args.screenshot)
+        for out in (args.save, args.screenshot):
+            if out:
+                print(f"wrote {out}")
+        return EXIT_OK
+    if args.save:
+        many = len(runs) > 1
+        for r, rec in zip(runs, recs, strict=True):
+            out = _save_path(args.save, r.path, many)
+            rerun_view.save_rrd(rec, out)
+            print(f"wrote {out}")
+        return EXIT_OK
+    if args.serve:
+        return _serve(recs, args.port)
+    for rec in recs:
+        rerun_view.spawn_viewer(rec)
+    return EXIT_OK
+
+
+def _serve(recs: list[Any], web_port: int) -> int:
+    import rerun as rr
+
+    url = recs[0].serve_grpc()
+    for rec in recs[1:]:
+        rec.connect_grpc(url)
+    rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
+    print(f"serving the Rerun web viewer at http://localhost:{web_port}/?url={url}", flush=True)
+    print("press Ctrl-C to stop", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        return EXIT_OK
