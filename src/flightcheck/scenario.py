@@ -176,33 +176,16 @@ FOLLOW_MODES = ("arcs", "waypoints")
 TURBULENCE = ("none", "light", "moderate", "severe")
 MIN_TRACE_HZ = 20.0
 
+# fmt: off
 _TOP_KEYS = (
-    "name",
-    "description",
-    "origin",
-    "planner",
-    "sam",
-    "radar",
-    "vehicle",
-    "target",
-    "mission",
-    "wind",
-    "popup",
-    "sim",
-    "expect",
-    "airframe",
+    "name", "description", "origin", "planner", "sam", "radar", "vehicle", "target", "mission",
+    "wind", "popup", "sim", "expect", "airframe"
 )
-_ARRAYS = ("sam", "radar", "vehicle", "target", "popup")  # [[...]] arrays of tables
 _SITE_KEYS = ("id", "position_m", "range_m")
 _VEHICLE_KEYS = (
-    "id",
-    "position_m",
-    "heading_deg",
-    "altitude_m",
-    "airframe",
-    "target",
-    "turn_rate_limit_dps",
+    "id", "position_m", "heading_deg", "altitude_m", "airframe", "target", "turn_rate_limit_dps"
 )
+# fmt: on
 
 _MISSING: Any = object()
 _T = TypeVar("_T")
