@@ -242,6 +242,6 @@ def test_exact_arc_radar_close_to_the_circle(delta_m, psi):
     lo, hi = math.atan((0.0 - psi) / w), math.atan((1.0 - psi) / w)
     cuts = [lo, 0.0, hi] if lo < 0 < hi else [lo, hi]
     ref = sum(
-        quad(f, a, b, limit=1000, epsabs=0, epsrel=1e-11)[0] for a, b in itertools.pairwise(cuts)
+        quad(f, a, b, limit=1000, epsabs=0, epsrel=1e-10)[0] for a, b in itertools.pairwise(cuts)
     )
     assert got == pytest.approx(ref, rel=1e-7)

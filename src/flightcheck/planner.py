@@ -325,8 +325,8 @@ class _Query:
         si = np.repeat(np.arange(ns), 2 * nl + 1)
         tgt = np.tile(np.concatenate([np.repeat(np.arange(nl), 2), [-1]]), ns)
         s2 = np.tile(np.concatenate([np.tile([1.0, -1.0], nl), [1.0]]), ns)
-        c2 = np.where(tgt[:, None] >= 0, cl[np.maximum(tgt, 0)], g_pt[None, :])
-        r2 = np.where(tgt >= 0, rl[np.maximum(tgt, 0)], 0.0)
+        c2 = np.vstack([cl, g_pt[None, :]])[tgt]  # target −1: the goal, the last row
+        r2 = np.r_[rl, 0.0][tgt]
         ts = directed_tangents(self.sc_center[si], self.sc_r[si], self.sc_sign[si], c2, r2, s2)
         ok = ts.valid | ((self.sc_r[si] == 0) & (tgt < 0))  # start point == goal: zero leg
         sweep = np.zeros(len(si))
