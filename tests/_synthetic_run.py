@@ -2,12 +2,19 @@
 
 Each vehicle flies its plan at its planned speed, on the path exactly (heading = course, turn rate
 = V/r on arcs, bank from the coordinated-turn relation), so the records are those a flight would
-give without JSBSim. Used until (and beside) real flights.
+give without JSBSim. ``fig14_log()`` flies the shipped ``paper-fig14`` once per test session
+(through ``run.run_scenario``) and returns its MCAP log.
 """
 
 from __future__ import annotations
 
+import atexit
+import functools
 import math
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pymap3d
@@ -189,3 +196,19 @@ def synthetic_run(
 
 def _fields(tr: Trace) -> dict[str, object]:
     return {f: getattr(tr, f) for f in tr.__dataclass_fields__}
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@functools.cache
+def fig14_log() -> tuple[Path, Any]:
+    """``scenarios/paper-fig14.toml`` flown and logged once per session: (log path, RunResult)."""
+    from flightcheck.run import run_scenario
+    from flightcheck.scenario import load_scenario
+
+    tmp = Path(tempfile.mkdtemp(prefix="flightcheck-fig14-"))
+    atexit.register(shutil.rmtree, tmp, ignore_errors=True)
+    log = tmp / "paper-fig14.mcap"
+    result = run_scenario(load_scenario(REPO / "scenarios" / "paper-fig14.toml"), log_path=log)
+    return log, result
