@@ -521,7 +521,8 @@ class _FlightLoop:
                 if self.on_chunk is not None and self.n - self.sent >= chunk_every:
                     self._emit(None)
             d = math.hypot(east - tx, north - ty)
-            if d <= capture:
+            # arrival is judged near the end of the path only: a loiter turn may pass the target
+            if d <= capture and tp.remaining_m <= 2.0 * capture:
                 if d < best_d:
                     best_d, best_t = d, t
                 if d > best_d or ap.tracker.finished:
