@@ -397,3 +397,37 @@ def test_field_without_any_sam_is_one_straight_leg() -> None:
     )
     plan = plan_mission(s)
     assert plan.vehicles[0].segments == (Line((0.0, 0.0), (20000.0, 0.0)),)
+
+
+# --- the shipped edge cases do what they are there for -----------------------------------------
+
+
+def test_direct_line_is_one_straight_leg() -> None:
+    s, plan = planned(SCENARIOS_DIR / "direct-line.toml")
+    (vp,) = plan.vehicles
+    assert vp.segments == (Line(s.vehicles[0].position_m, s.targets[0].position_m),)
+
+
+def test_wall_is_flown_round_its_southern_end() -> None:
+    s, plan = planned(SCENARIOS_DIR / "wall.toml")
+    (vp,) = plan.vehicles
+    margin = s.planner.safety_margin
+    south = min(sam.position_m[1] - sam.safe_radius_m(margin) for sam in s.sams)
+    lowest = min(seg.point_at(f * seg.length_m)[1] for seg in vp.segments for f in (0, 0.5, 1))
+    assert lowest <= south + 1.0
+    assert_clear(vp.segments, s.sams, margin)
+    assert_g1(vp.segments, s.vehicles[0].position_m, s.targets[0].position_m)
+
+
+def test_heading_away_starts_with_a_minimum_radius_turn() -> None:
+    s, plan = planned(SCENARIOS_DIR / "heading-away.toml")
+    (vp,) = plan.vehicles
+    v = s.vehicles[0]
+    first = vp.segments[0]
+    assert isinstance(first, Arc)
+    assert v.heading_deg is not None
+    heading = math.radians(v.heading_deg)
+    assert abs((first.course_at(0.0) - heading + math.pi) % TWO_PI - math.pi) < 1e-9
+    assert first.radius_m >= planning_turn_radius_m(vehicle_airframe(s, v)) - 1e-9
+    assert first.sweep_rad > math.radians(120)  # it really turns round
+    assert_g1(vp.segments, v.position_m, s.targets[0].position_m)

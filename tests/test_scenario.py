@@ -7,11 +7,12 @@ traceback, nothing on stdout and no output file.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
 
-from conftest import scenario_files
+from conftest import SCENARIOS_DIR, scenario_files
 from flightcheck.cli import main
 from flightcheck.scenario import CHECK_NAMES, ScenarioError, load_scenario, parse_scenario
 
@@ -530,5 +531,41 @@ def test_every_shipped_scenario_loads(scenario_path: Path) -> None:
     assert s.name == scenario_path.stem
     assert s.description
     assert s.vehicles and s.targets
-    assert all(v.airframe == "c172x" for v in s.vehicles)
+
+
+# file → (vehicles, targets, SAM sites, radars): the paper's figures and the edge cases (issue 2 §5)
+OWN = {
+    "paper-fig13.toml": (1, 1, 6, 5),
+    "paper-fig14.toml": (2, 2, 7, 4),
+    "paper-fig15.toml": (6, 6, 8, 4),
+    "direct-line.toml": (1, 1, 2, 1),
+    "wall.toml": (1, 1, 5, 1),
+    "heading-away.toml": (1, 1, 2, 1),
+    "loiter-rendezvous.toml": (2, 2, 2, 1),
+}
+
+
+@pytest.mark.parametrize("name", sorted(OWN))
+def test_the_issue_scenarios_have_their_shape(name: str) -> None:
+    s = load_scenario(SCENARIOS_DIR / name)
+    counts = (len(s.vehicles), len(s.targets), len(s.sams), len(s.radars))
+    assert counts == OWN[name]
+    assert all(v.airframe == "c172x" and v.altitude_m == 1000.0 for v in s.vehicles)
     assert (s.origin.lat_deg, s.origin.lon_deg) == (31.25, 32.30)
+    margin = s.planner.safety_margin
+    assert all(sam.safe_radius_m(margin) >= 1500.0 for sam in s.sams)  # easy for a c172x
+    if name == "paper-fig14.toml":  # two of its safe circles overlap
+        pairs = [
+            (a, b)
+            for i, a in enumerate(s.sams)
+            for b in s.sams[i + 1 :]
+            if math.dist(a.position_m, b.position_m) < a.range_m + b.range_m
+        ]
+        assert len(pairs) == 1
+    if name == "heading-away.toml":  # the start heading points away from the target
+        v, t = s.vehicles[0], s.targets[0]
+        bearing = math.degrees(
+            math.atan2(t.position_m[0] - v.position_m[0], t.position_m[1] - v.position_m[1])
+        )
+        assert v.heading_deg is not None
+        assert abs((v.heading_deg - bearing + 180.0) % 360.0 - 180.0) > 150.0
