@@ -1,4 +1,4 @@
-"""Flights in JSBSim: closed-form turns, holds, determinism, every end reason, issue 3 §6 figures."""
+"""Flights in JSBSim: closed-form turns, holds, determinism, every end reason, the §6 figures."""
 
 from __future__ import annotations
 
