@@ -88,7 +88,7 @@ class Target:
 
 @dataclass(frozen=True)
 class Mission:
-    rendezvous: bool = False
+    rendezvous: bool = False  # the loader's default: true when there is more than one vehicle
     arrival_tolerance_s: float = 5.0
     capture_radius_m: float = 150.0
 
@@ -127,8 +127,8 @@ class SimSettings:
 
 @dataclass(frozen=True)
 class Expect:
-    passed: bool = True
-    failing: tuple[str, ...] = ()
+    passed: bool = True  # the loader's default: true unless ``failing`` names checks
+    failing: tuple[str, ...] = ()  # names from CHECK_NAMES
 
 
 @dataclass(frozen=True)
