@@ -189,7 +189,11 @@ def _assign(scenario: Scenario) -> _Assignment:
     paths: dict[tuple[int, int], Any] = {}
     reasons: dict[tuple[int, int], str] = {}
     pre: list[int | None] = []
+    if not target_ids:
+        raise InfeasibleError(f"{scenario.source_path or scenario.name}: no targets")
     for f in flyers:
+        if f.vehicle.target is not None and f.vehicle.target not in target_ids:
+            raise InfeasibleError(f'{f.label(scenario)}: no target "{f.vehicle.target}"')
         own = None if f.vehicle.target is None else target_ids.index(f.vehicle.target)
         pre.append(own)
         for j in range(m) if own is None else (own,):
