@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 SCENARIO ?= scenarios/paper-fig15.toml
 OUT ?= out
 
-.PHONY: venv test lint typecheck pytest demo bench clean
+.PHONY: venv test lint typecheck pytest demo bench clean screenshot
 
 venv: $(STAMP)
 
@@ -33,8 +33,16 @@ demo: venv
 	$(BIN)/flightcheck plan $(SCENARIO) -o $(OUT)/plan.json --png $(OUT)/plan.png
 	$(BIN)/flightcheck fly $(SCENARIO) -o $(OUT)/run.mcap --json $(OUT)/verdict.json
 
+# docs/review.png: paper-fig14 flown, its log turned into a .rrd and rendered by a headless Rerun
+# viewer once the data are in (needs a Vulkan driver, e.g. Debian's mesa-vulkan-drivers).
+screenshot: venv
+	@mkdir -p $(OUT) docs
+	$(BIN)/flightcheck fly scenarios/paper-fig14.toml -o $(OUT)/paper-fig14.mcap
+	$(BIN)/flightcheck view $(OUT)/paper-fig14.mcap --save $(OUT)/paper-fig14.rrd --screenshot docs/review.png
+
 bench: venv
 	$(BIN)/python benchmarks/bench_planner.py
+	$(BIN)/python benchmarks/bench_sim.py
 
 clean:
 	rm -rf $(OUT) .pytest_cache .mypy_cache .ruff_cache
