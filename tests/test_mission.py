@@ -255,6 +255,22 @@ def test_loiter_impossible_is_infeasible_naming_the_vehicle() -> None:
         plan_mission(field(body))
 
 
+def test_loiter_with_no_clear_place_is_infeasible() -> None:
+    # the near vehicle's leg runs down a corridor between two walls of overlapping safe circles
+    # (1900 m from the leg to the centres): no circle of radius ≥ r_min tangent to it is clear
+    walls = [
+        (f"{side}{k}", (-2000.0 + 2000.0 * k, 5000.0 + sign * 1900.0), 1000.0)
+        for side, sign in (("n", 1.0), ("s", -1.0))
+        for k in range(7)
+    ]
+    body = vehicles(("far", (0, -10000), "t1"), ("near", (0, 5000), "t2"))
+    body += targets(("t1", (30000, -10000)), ("t2", (8000, 5000))) + sams(*walls)
+    s = field(body)
+    assert planning_turn_radius_m(vehicle_airframe(s, s.vehicles[1])) > 800.0
+    with pytest.raises(InfeasibleError, match=r'vehicle\[1\] "near": needs loiter turns'):
+        plan_mission(s)
+
+
 def test_without_rendezvous_each_vehicle_cruises() -> None:
     body = vehicles(("u1", (0, 0), "t1"), ("u2", (0, 5000), "t2"))
     body += targets(("t1", (20000, 0)), ("t2", (8000, 5000)))

@@ -167,7 +167,9 @@ class _Graphs:
             )
         return self._graphs[turn_radius_m]
 
-    def path(self, flyer: _Flyer, start_m: Vec2, goal_m: Vec2, course: float | None) -> Any:
+    def path(
+        self, flyer: _Flyer, start_m: Vec2, goal_m: Vec2, course: float | None
+    ) -> planner.Path:
         return self.graph(flyer.turn_radius_m).shortest(
             start_m, goal_m, start_course_rad=course, max_length_m=flyer.airframe.range_m
         )
@@ -176,7 +178,7 @@ class _Graphs:
 @dataclass(frozen=True)
 class _Assignment:
     target_index: tuple[int, ...]  # per vehicle
-    paths: tuple[Any, ...]  # planner.Path per vehicle
+    paths: tuple[planner.Path, ...]  # per vehicle
 
 
 @functools.lru_cache(maxsize=32)
@@ -186,7 +188,7 @@ def _assign(scenario: Scenario) -> _Assignment:
     target_ids = [t.id for t in scenario.targets]
     n, m = len(flyers), len(target_ids)
     costs = np.full((n, m), np.inf)
-    paths: dict[tuple[int, int], Any] = {}
+    paths: dict[tuple[int, int], planner.Path] = {}
     reasons: dict[tuple[int, int], str] = {}
     pre: list[int | None] = []
     if not target_ids:
@@ -326,7 +328,7 @@ def _timed_plan(
     scenario: Scenario,
     flyer: _Flyer,
     target_id: str,
-    path: Any,
+    path: planner.Path,
     *,
     zones: Sequence[planner.Zone],
     t0_s: float,
@@ -337,7 +339,7 @@ def _timed_plan(
     af = flyer.airframe
     segments: tuple[Segment, ...] = tuple(path.segments)
     length = math.fsum(s.length_m for s in segments)
-    threat = float(path.threat)
+    threat = path.threat
     loiter_m = 0.0
     if arrival_s is None:
         speed, eta = af.cruise_mps, t0_s + length / af.cruise_mps
@@ -387,11 +389,12 @@ def _loiter(
 ) -> tuple[float, tuple[Segment, ...], float]:
     """Speed, segments with one loiter arc (n full turns) inserted, and the threat it adds.
 
-    The vehicle flies ``speed·time_left`` metres; the surplus over the path is absorbed by
-    ``n = ⌊surplus / (2π r_min)⌋`` full turns on a circle of radius ``surplus / (2πn)`` ∈
-    [r_min, 2 r_min), tangent to a straight leg (so the joints stay G1), clear of every safe
-    circle and away from the target. Of the clear places the one with the least added radar
-    threat is taken (the first, nearest the start, among equals).
+    At speed v the vehicle flies ``v·time_left`` metres; the surplus E over the path is absorbed
+    by ``n = ⌊E / (2π r_min)⌋`` full turns on a circle of radius ``E / (2πn)`` ∈ [r_min, 2 r_min),
+    tangent to a straight leg (so the joints stay G1), clear of every safe circle and away from
+    the target. Of the clear places the one with the least added radar threat is taken (the
+    first, nearest the start, among equals). The preferred speed is tried first; when no place
+    is clear, other speeds in the range (hence other radii) are tried, nearest first.
     """
     af = flyer.airframe
     length = math.fsum(s.length_m for s in segments)
@@ -403,19 +406,47 @@ def _loiter(
             f" for the rendezvous: one loiter turn (radius {r_min:.0f} m) takes longer"
         )
     prefer = af.min_speed_mps + LOITER_SPEED_FRACTION * (af.cruise_mps - af.min_speed_mps)
-    speed = min(max(prefer, lo), af.max_speed_mps)
-    surplus = speed * time_left_s - length
-    turns = max(1, math.floor(surplus / (2 * math.pi * r_min) * (1 + 1e-12)))
-    radius = surplus / (2 * math.pi * turns)
-    # every candidate: a tangent point on a straight leg and a side (+1 left, −1 right)
+    prefer = min(max(prefer, lo), af.max_speed_mps)
+    others = sorted(np.linspace(lo, af.max_speed_mps, 9), key=lambda v: abs(v - prefer))
+    radius = r_min
+    for speed in (prefer, *(float(v) for v in others)):
+        surplus = speed * time_left_s - length
+        turns = max(1, math.floor(surplus / (2 * math.pi * r_min) * (1 + 1e-12)))
+        radius = surplus / (2 * math.pi * turns)
+        place = _place_loiter(scenario, segments, radius, zones)
+        if place is not None:
+            i, p, side, per_turn = place
+            seg = segments[i]
+            c = _loiter_center(seg, p, side, radius)
+            arc = Arc(
+                center_m=c,
+                radius_m=radius,
+                start_angle_rad=math.atan2(p[1] - c[1], p[0] - c[0]),
+                sweep_rad=2 * math.pi * turns,
+                turn="left" if side > 0 else "right",
+            )
+            pieces: list[Segment] = [Line(seg.start_m, p), arc, Line(p, seg.end_m)]
+            pieces = [s for s in pieces if s.length_m > 1e-9]
+            return speed, (*segments[:i], *pieces, *segments[i + 1 :]), per_turn * turns
+    raise InfeasibleError(
+        f"{flyer.label(scenario)}: needs loiter turns for the rendezvous but no loiter circle "
+        f"(radius {r_min:.0f}..{radius:.0f} m) on its legs clears the safe circles and the target"
+    )
+
+
+def _place_loiter(
+    scenario: Scenario, segments: tuple[Segment, ...], radius: float, zones: Sequence[planner.Zone]
+) -> tuple[int, Vec2, float, float] | None:
+    """Leg index, tangent point, side (+1 left) and threat per turn of the best clear circle."""
     cands: list[tuple[int, Vec2, float]] = []
     for i, seg in enumerate(segments):
         if isinstance(seg, Line) and seg.length_m > 0:
             for f in np.linspace(0.0, 1.0, LOITER_SAMPLES_PER_LEG):
                 p = seg.point_at(float(f) * seg.length_m)
                 cands += [(i, p, 1.0), (i, p, -1.0)]
+    if not cands:
+        return None
     centers = np.array([_loiter_center(segments[i], p, side, radius) for i, p, side in cands])
-    centers = centers.reshape(-1, 2)
     # keep the whole circle well outside the target's capture radius: loitering there would
     # count as arriving early
     goal = segments[-1].end_m
@@ -425,27 +456,11 @@ def _loiter(
         gap = np.hypot(centers[:, 0] - z.center_m[0], centers[:, 1] - z.center_m[1])
         clear &= gap >= radius + z.safe_radius_m * (1 - 1e-12)
     if not clear.any():
-        raise InfeasibleError(
-            f"{flyer.label(scenario)}: needs {surplus:.0f} m of loiter for the rendezvous but no "
-            f"loiter circle of radius {radius:.0f} m on its legs clears the safe circles and "
-            "the target"
-        )
+        return None
     per_turn = _circle_threat(scenario, centers, radius)
     best = int(np.argmin(np.where(clear, per_turn, np.inf)))
     i, p, side = cands[best]
-    seg = segments[i]
-    c = _loiter_center(seg, p, side, radius)
-    arc = Arc(
-        center_m=c,
-        radius_m=radius,
-        start_angle_rad=math.atan2(p[1] - c[1], p[0] - c[0]),
-        sweep_rad=2 * math.pi * turns,
-        turn="left" if side > 0 else "right",
-    )
-    pieces: list[Segment] = [Line(seg.start_m, p), arc, Line(p, seg.end_m)]
-    pieces = [s for s in pieces if s.length_m > 1e-9]
-    new = (*segments[:i], *pieces, *segments[i + 1 :])
-    return speed, new, float(per_turn[best]) * turns
+    return i, p, side, float(per_turn[best])
 
 
 def _loiter_center(seg: Segment, p: Vec2, side: float, radius_m: float) -> Vec2:
