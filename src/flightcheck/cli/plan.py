@@ -77,6 +77,9 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"{path}: no such directory {parent}")
     if args.output and args.png and os.path.abspath(args.output) == os.path.abspath(args.png):
         raise UsageError(f"{args.output}: -o and --png name the same file")
+    for path in outputs:
+        if os.path.abspath(path) == os.path.abspath(args.scenario):
+            raise UsageError(f"{path}: would overwrite the scenario file")
     scenario = load_scenario(args.scenario)
     plan = plan_mission(scenario)
     writers: list[tuple[str, Callable[[str], None]]] = []
