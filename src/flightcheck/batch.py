@@ -65,6 +65,7 @@ class Task:
     index: int
     func: str
     payload: Any
+    cost: float = 0.0  # expected run time, any unit: costlier tasks are started first
 
 
 @dataclass(frozen=True)
@@ -281,7 +282,9 @@ def dask_client(jobs: int | None = None, scheduler: str | None = None) -> Iterat
             n_workers=n,
             threads_per_worker=1,
             processes=True,
+            # no dashboard, and its HTTP routes on a free port (8787 may be taken)
             dashboard_address=None,
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
             silence_logs=logging.ERROR,
         )
         try:
@@ -321,9 +324,17 @@ def run_tasks(
         raise UsageError(f"--timeout {timeout_s:g}: must be a positive number of seconds")
     client.run(_warm)
     batch_id = uuid.uuid4().hex[:8]
+    # Longest first (LPT): a long run started last would leave the other workers idle.
+    order = sorted(tasks, key=lambda t: (-t.cost, t.index))
     futures = {
-        client.submit(execute, task, timeout_s, key=f"flightcheck-{batch_id}-{task.index}"): task
-        for task in tasks
+        client.submit(
+            execute,
+            task,
+            timeout_s,
+            key=f"flightcheck-{batch_id}-{task.index}",
+            priority=len(order) - rank,
+        ): task
+        for rank, task in enumerate(order)
     }
     outcomes: dict[int, Outcome] = {}
     bar = tqdm(
@@ -468,6 +479,14 @@ def fly_tasks(
     """``fly_job`` tasks for ``scenarios`` (index = position), optionally each with its log."""
     paths = list(log_paths) if log_paths is not None else [None] * len(scenarios)
     return [
-        Task(i, "flightcheck.batch:fly_job", FlyJob(s, p))
+        Task(i, "flightcheck.batch:fly_job", FlyJob(s, p), cost=flight_cost(s))
         for i, (s, p) in enumerate(zip(scenarios, paths, strict=True))
     ]
+
+
+def flight_cost(scenario: Scenario) -> float:
+    """A rough run-time estimate for scheduling: vehicles × the longest start–target distance."""
+    starts = [v.position_m for v in scenario.vehicles]
+    goals = [t.position_m for t in scenario.targets]
+    far = max((math.dist(a, b) for a in starts for b in goals), default=0.0)
+    return len(starts) * far

@@ -1,0 +1,166 @@
+"""The batch engine on Dask: order, isolation of runs that fail, regress over scenarios/, JUnit."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from _batchkit import REPO_DIR, TESTS_DIR, TURN_STEP
+from flightcheck.batch import RunSummary, Task, dask_client, fly_tasks, run_tasks
+from flightcheck.cli import main
+from flightcheck.regress import CaseResult, Entry, collect, junit_xml
+from flightcheck.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[object]:
+    """Two local workers whose run processes can import tests/_batch_faults.py."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("PYTHONPATH", os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")]))
+        with dask_client(jobs=2) as c:
+            yield c
+
+
+def test_results_come_back_in_task_order_whatever_finishes_first(client: object) -> None:
+    tasks = [Task(i, "_batch_faults:square", float(i), cost=float(i)) for i in range(12)]
+    out = run_tasks(tasks, client=client)  # type: ignore[arg-type]
+    assert [o.index for o in out] == list(range(12))
+    assert [o.value for o in out] == [float(i * i) for i in range(12)]
+    assert all(o.ok for o in out)
+
+
+@pytest.mark.slow
+def test_a_run_that_hangs_crashes_raises_or_kills_its_worker_fails_alone(client: object) -> None:
+    tasks = [
+        Task(0, "_batch_faults:square", 3.0),
+        Task(1, "_batch_faults:hang", 60.0),
+        Task(2, "_batch_faults:segfault", None),
+        Task(3, "_batch_faults:fail", "boom"),
+        Task(4, "_batch_faults:kill_worker", None),
+        Task(5, "_batch_faults:square", 4.0),
+    ]
+    out = run_tasks(tasks, client=client, timeout_s=3.0)  # type: ignore[arg-type]
+    assert out[0].value == 9.0 and out[5].value == 16.0
+    assert out[1].error.startswith("timeout") and "3 s" in out[1].error
+    assert "SIGSEGV" in out[2].error
+    assert out[3].error == "ValueError: boom"
+    assert out[4].error.startswith("worker lost")
+    # the workers that hung or crashed are still there and run the next task
+    again = run_tasks([Task(0, "_batch_faults:square", 5.0)], client=client)  # type: ignore[arg-type]
+    assert again[0].value == 25.0
+
+
+@pytest.mark.slow
+def test_a_scenario_that_raises_inside_a_worker_is_reported_not_fatal(client: object) -> None:
+    good = load_scenario(TURN_STEP)
+    v = dataclasses.replace(good.vehicles[0], airframe="no-such-card")
+    bad = dataclasses.replace(good, vehicles=(v,))  # built in code: the loader would refuse it
+    out = run_tasks(fly_tasks([bad, good]), client=client)  # type: ignore[arg-type]
+    assert not out[0].ok and "no-such-card" in out[0].error
+    assert out[0].error.startswith("AirframeError")
+    assert out[1].ok and isinstance(out[1].value, RunSummary)
+    s = out[1].value
+    assert s.scenario == good.name and s.end == "arrived"
+    assert s.planned_length_m > 7000.0 and s.flight_time_s > 100.0
+
+
+# --------------------------------------------------------------------------------------------
+# regress over the shipped scenarios, once per session
+
+
+@pytest.fixture(scope="module")
+def regress_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, Path, Path]:
+    out = tmp_path_factory.mktemp("regress")
+    junit = out / "report.xml"
+    scenarios = str(REPO_DIR / "scenarios")
+    code = main(["regress", scenarios, "--jobs", "2", "--out", str(out), "--junit", str(junit)])
+    return code, out, junit
+
+
+@pytest.mark.slow
+def test_regress_over_scenarios_meets_every_expect(regress_run: tuple[int, Path, Path]) -> None:
+    code, out, junit = regress_run
+    root = ET.parse(junit).getroot()
+    mismatched = [
+        f"{c.get('classname')}: {c[0].get('message')}"
+        for c in root.iter("testcase")
+        if c.get("name") == "expectation" and c.find("system-out") is None
+    ]
+    assert mismatched == []
+    assert code == 0
+    files = sorted(REPO_DIR.glob("scenarios/*.toml"))
+    assert sorted(p.name for p in out.glob("*.mcap")) == sorted(f"{p.stem}.mcap" for p in files)
+
+
+@pytest.mark.slow
+def test_regress_junit_has_the_schema_required_fields(regress_run: tuple[int, Path, Path]) -> None:
+    _, _, junit = regress_run
+    _assert_junit_valid(ET.parse(junit).getroot())
+
+
+def _assert_junit_valid(root: ET.Element) -> None:
+    assert root.tag == "testsuites"
+    suites = root.findall("testsuite")
+    assert suites
+    for suite in suites:
+        for attr in ("name", "tests", "failures", "errors"):
+            assert suite.get(attr) is not None, attr
+        cases = suite.findall("testcase")
+        assert int(suite.get("tests", "-1")) == len(cases)
+        assert int(suite.get("failures", "-1")) == sum(len(c.findall("failure")) for c in cases)
+        assert int(suite.get("errors", "-1")) == sum(len(c.findall("error")) for c in cases)
+        for case in cases:
+            assert case.get("name") and case.get("classname")
+            for bad in case.findall("failure") + case.findall("error"):
+                assert bad.get("message")
+
+
+def test_junit_reports_load_errors_and_mismatches(tmp_path: Path) -> None:
+    broken = tmp_path / "broken.toml"
+    broken.write_text('name = "broken"\n[[vehicle]]\nid = "uav1"\n')
+    [entry] = collect([str(broken)])
+    assert entry.scenario is None and "broken.toml" in entry.load_error
+    results = [CaseResult(entry, None, entry.load_error)]
+    root = junit_xml(results).getroot()
+    _assert_junit_valid(root)
+    [case] = root.iter("testcase")
+    assert case.get("classname") == "broken" and case.find("error") is not None
+    assert root.find("testsuite").get("errors") == "1"  # type: ignore[union-attr]
+
+
+def test_regress_bad_input_is_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["regress", str(tmp_path)]) == 2  # a folder with no scenarios
+    assert main(["regress", str(tmp_path / "nope.toml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(line.startswith("error: ") for line in err)
+
+
+@pytest.mark.slow
+def test_regress_reports_a_broken_file_and_goes_on(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "a-broken.toml").write_text("name = \n")
+    (tmp_path / "b-good.toml").write_text(TURN_STEP.read_text())
+    junit = tmp_path / "r.xml"
+    assert main(["regress", str(tmp_path), "--jobs", "1", "--junit", str(junit)]) == 1
+    out = capsys.readouterr().out
+    assert "a-broken" in out and "error" in out and "study-turn-step" in out
+    root = ET.parse(junit).getroot()
+    statuses = {
+        c.get("classname"): [e.tag for e in c]
+        for c in root.iter("testcase")
+        if c.get("name") == "expectation"
+    }
+    assert statuses["a-broken"] == ["error"]
+    assert "system-out" in statuses["study-turn-step"] or "failure" in statuses["study-turn-step"]
+
+
+def test_entry_names_fall_back_to_the_file_stem() -> None:
+    assert Entry("x/some-file.toml", None, "bad").name == "some-file"
