@@ -8,6 +8,8 @@ from collections.abc import Sequence
 
 import numpy as np
 import pytest
+from hypothesis import assume, event, given, settings
+from hypothesis import strategies as st
 
 from conftest import SCENARIOS_DIR, planned
 from flightcheck import planner
@@ -21,7 +23,7 @@ from flightcheck.mission import (
     vehicle_airframe,
 )
 from flightcheck.plan import VehiclePlan
-from flightcheck.scenario import Sam, Scenario, parse_scenario
+from flightcheck.scenario import Sam, Scenario, ScenarioError, parse_scenario
 
 TWO_PI = 2 * math.pi
 
@@ -447,3 +449,60 @@ def test_heading_away_starts_with_a_minimum_radius_turn() -> None:
     assert first.radius_m >= planning_turn_radius_m(vehicle_airframe(s, v)) - 1e-9
     assert first.sweep_rad > math.radians(120)  # it really turns round
     assert_g1(vp.segments, v.position_m, s.targets[0].position_m)
+
+
+# --- random fields -----------------------------------------------------------------------------
+
+coords = st.floats(min_value=-8000.0, max_value=8000.0, allow_nan=False)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(
+    sites=st.lists(
+        st.tuples(st.floats(6000.0, 22000.0), coords, st.floats(min_value=800.0, max_value=2200.0)),
+        min_size=1,
+        max_size=6,
+    ),
+    starts=st.lists(st.tuples(st.floats(0.0, 20000.0), coords), min_size=2, max_size=3),
+    goals=st.lists(coords, min_size=1, max_size=3),
+)
+def test_random_rendezvous_fields(
+    sites: list[tuple[float, float, float]],
+    starts: list[tuple[float, float]],
+    goals: list[float],
+) -> None:
+    """Every vehicle arrives at T within its speed range, clear of every safe circle, G1;
+    or the mission is infeasible with one line naming a vehicle."""
+    body = sams(*[(f"s{i}", (x, y), r) for i, (x, y, r) in enumerate(sites)])
+    body += vehicles(*[(f"u{i}", p, None) for i, p in enumerate(starts)])
+    body += targets(*[(f"t{i}", (30000.0, y)) for i, y in enumerate(goals)])
+    try:
+        s = field(body)
+    except ScenarioError:  # a start or target inside a safe circle: not this test's subject
+        assume(False)
+        return
+    try:
+        plan = plan_mission(s)
+    except InfeasibleError as exc:
+        assert "\n" not in str(exc) and "vehicle[" in str(exc)
+        event("infeasible")
+        return
+    event("loiter" if any(vp.loiter_m > 0 for vp in plan.vehicles) else "no loiter")
+    T = plan.rendezvous_time_s
+    assert T is not None
+    for vp in plan.vehicles:
+        v = s.vehicle(vp.vehicle_id)
+        af = vehicle_airframe(s, v)
+        assert math.isclose(vp.eta_s, T)
+        assert af.min_speed_mps - 1e-9 <= vp.speed_mps <= af.max_speed_mps + 1e-9
+        assert math.isclose(vp.speed_mps * T, vp.length_m, rel_tol=1e-9)
+        assert_clear(vp.segments, s.sams, s.planner.safety_margin)
+        assert_g1(vp.segments, v.position_m, s.target(vp.target_id).position_m)
+        for g in vp.segments:
+            if isinstance(g, Arc) and g.sweep_rad >= TWO_PI - 1e-9:  # a loiter circle
+                for sam in s.sams:
+                    assert (
+                        math.dist(g.center_m, sam.position_m)
+                        >= g.radius_m + sam.safe_radius_m(s.planner.safety_margin) - 1e-6
+                    )
+    assert len({vp.target_id for vp in plan.vehicles}) == min(len(starts), len(goals))
