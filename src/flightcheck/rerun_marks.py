@@ -190,8 +190,8 @@ def log_violations(
 
 
 def _event_level(ev: Event) -> str:
-    if ev.kind in ("end",) and "arrived" not in ev.detail:
-        return _WARN
+    if ev.kind == "end" and not ev.detail.startswith("arrived"):
+        return _ERROR
     if ev.kind in ("popup", "replan"):
         return _WARN
     if ev.kind == "segment":
@@ -212,9 +212,10 @@ def log_text(
         vid = tr.vehicle_id
         out = rows.setdefault(vid, [])
         out += [(e.t_s, _event_level(e), f"{e.kind}: {e.detail}".rstrip(": ")) for e in tr.events]
-        level = _INFO if tr.end.ok else _ERROR
-        detail = f" ({tr.end.detail})" if tr.end.detail else ""
-        out.append((tr.end.t_s, level, f"end: {tr.end.reason.value}{detail}"))
+        if not any(e.kind == "end" for e in tr.events):  # the flight may log its end itself
+            level = _INFO if tr.end.ok else _ERROR
+            detail = f" ({tr.end.detail})" if tr.end.detail else ""
+            out.append((tr.end.t_s, level, f"end: {tr.end.reason.value}{detail}"))
         if tr.n_samples == 0:
             continue
         # Violations as they happen, straight from the samples.

@@ -11,12 +11,15 @@ growing and nothing is still loading.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import os
 import shutil
 import socket
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import rerun as rr
@@ -65,17 +68,29 @@ def _timelines(client: ViewerClient, recording_id: str) -> tuple[tuple[str, int,
     return None
 
 
-def screenshot(rrd_path: str | Path, png_path: str | Path, *, timeout_s: float = 60.0) -> None:
-    """Render ``rrd_path`` with its blueprint and save the whole viewer to ``png_path``."""
-    rrd_path, png_path = Path(rrd_path).resolve(), Path(png_path).resolve()
-    recordings = RrdReader(rrd_path).recordings()
-    if not recordings:
-        raise UsageError(f"{rrd_path}: no recording in the file")
-    rid, app = recordings[0].recording_id, recordings[0].application_id
+@contextlib.contextmanager
+def _viewer_env() -> Iterator[None]:
+    """The spawned viewer inherits the environment: console to errors, a private runtime dir."""
+    saved = {k: os.environ.get(k) for k in ("RUST_LOG", "XDG_RUNTIME_DIR")}
+    runtime = None
+    os.environ["RUST_LOG"] = saved["RUST_LOG"] or "error"  # no tile-fetch warnings offline
+    if saved["XDG_RUNTIME_DIR"] is None:  # else one warning line per start
+        runtime = tempfile.mkdtemp(prefix="rerun-xdg-")
+        os.environ["XDG_RUNTIME_DIR"] = runtime
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        if runtime is not None:
+            shutil.rmtree(runtime, ignore_errors=True)
+
+
+def _render(rrd_path: Path, png_path: Path, *, rid: str, app: str, timeout_s: float) -> None:
     t0 = time.monotonic()
-    # The viewer inherits the environment: keep its console to errors (no tile-fetch warnings).
-    env_log = os.environ.get("RUST_LOG")
-    os.environ["RUST_LOG"] = env_log or "error"
     try:
         client = ViewerClient.spawn(
             headless=True,
@@ -85,9 +100,6 @@ def screenshot(rrd_path: str | Path, png_path: str | Path, *, timeout_s: float =
         )
     except RuntimeError as exc:
         raise ScreenshotError(f"could not start a headless Rerun viewer: {exc}") from exc
-    finally:
-        if env_log is None:
-            del os.environ["RUST_LOG"]
     try:
         # The loader stream has the file's own ids, so no second (empty) recording appears.
         loader = rr.RecordingStream(app, recording_id=rid, send_properties=False)
@@ -95,7 +107,7 @@ def screenshot(rrd_path: str | Path, png_path: str | Path, *, timeout_s: float =
         loader.log_file_from_path(rrd_path)
         loader.flush()
         last, stable = None, 0
-        while stable < 3:
+        while stable < 3:  # timelines unchanged over three polls, nothing loading
             if time.monotonic() - t0 > timeout_s:
                 raise ScreenshotError(f"{rrd_path}: not loaded by the viewer in {timeout_s:.0f} s")
             time.sleep(0.25)
@@ -108,5 +120,16 @@ def screenshot(rrd_path: str | Path, png_path: str | Path, *, timeout_s: float =
         loader.disconnect()
     finally:
         client.quit()
+
+
+def screenshot(rrd_path: str | Path, png_path: str | Path, *, timeout_s: float = 60.0) -> None:
+    """Render ``rrd_path`` with its blueprint and save the whole viewer to ``png_path``."""
+    rrd_path, png_path = Path(rrd_path).resolve(), Path(png_path).resolve()
+    recordings = RrdReader(rrd_path).recordings()
+    if not recordings:
+        raise UsageError(f"{rrd_path}: no recording in the file")
+    rid, app = recordings[0].recording_id, recordings[0].application_id
+    with _viewer_env():
+        _render(rrd_path, png_path, rid=rid, app=app, timeout_s=timeout_s)
     if not png_path.exists():
         raise ScreenshotError(f"the viewer did not write {png_path}")
