@@ -1,0 +1,72 @@
+"""Batch throughput on Dask: 1 worker against 2, and the scheduling overhead.
+
+Flies the same ≥ 8 runs (a sweep base from tests/data, one run per seed) on a local cluster of 1
+and then 2 worker processes and prints, for each: wall time of the batch (cluster already up and
+its run processes started), the sum of the in-worker run times, throughput, and the overhead
+1 − Σ run time / (wall × workers). Targets (issue 6 §5): 2 workers ≥ 1.7 × the throughput of 1,
+overhead ≤ 5 %. The machine must be otherwise idle for the figures to mean anything.
+
+    .venv/bin/python benchmarks/bench_batch.py [--runs 8] [--scenario PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from flightcheck.batch import Task, dask_client, fly_tasks, run_tasks
+from flightcheck.scenario import load_scenario
+from flightcheck.sweep import with_seed
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def measure(tasks: list[Task], jobs: int) -> dict[str, float]:
+    t0 = time.perf_counter()
+    with dask_client(jobs=jobs) as client:
+        client.wait_for_workers(jobs)
+        start_s = time.perf_counter() - t0
+        # start every worker's run process before the clock runs
+        run_tasks([Task(i, "math:sqrt", 1.0) for i in range(jobs)], client=client)
+        t1 = time.perf_counter()
+        outcomes = run_tasks(tasks, client=client)
+        wall_s = time.perf_counter() - t1
+    failed = [o.error for o in outcomes if not o.ok]
+    if failed:
+        raise SystemExit(f"a run failed: {failed[0]}")
+    busy_s = sum(o.run_s for o in outcomes)
+    return {
+        "jobs": jobs,
+        "start_s": start_s,
+        "wall_s": wall_s,
+        "busy_s": busy_s,
+        "runs_per_min": 60.0 * len(tasks) / wall_s,
+        "overhead": 1.0 - busy_s / (wall_s * jobs),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=8)
+    ap.add_argument("--scenario", default=str(REPO / "tests/data/study-turn-step.toml"))
+    args = ap.parse_args()
+    base = load_scenario(args.scenario)
+    tasks = fly_tasks([with_seed(base, i) for i in range(args.runs)])
+    print(f"{args.runs} runs of {base.name}")
+    rows = [measure(tasks, 1), measure(tasks, 2)]
+    heads = ("workers", "start s", "wall s", "Σ run s", "runs/min", "overhead")
+    print("  ".join(f"{h:>8}" for h in heads))
+    for r in rows:
+        print(
+            f"{r['jobs']:>8.0f}  {r['start_s']:>8.1f}  {r['wall_s']:>8.1f}  {r['busy_s']:>8.1f}  "
+            f"{r['runs_per_min']:>8.1f}  {r['overhead']:>8.1%}"
+        )
+    speedup = rows[1]["runs_per_min"] / rows[0]["runs_per_min"]
+    print(f"speed-up 2 vs 1 worker: {speedup:.2f}x (target >= 1.70x)")
+    worst = max(r["overhead"] for r in rows)
+    print(f"scheduling overhead: {worst:.1%} at worst (target <= 5 %)")
+
+
+if __name__ == "__main__":
+    main()
