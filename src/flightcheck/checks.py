@@ -20,7 +20,7 @@ Pure numpy; ``fly``, ``review``, ``regress`` and the tests all call ``check_run`
   ``CAPTURE_TIMEOUT_S``, after which every sample counts).
 - ``arrival``: closest approach of the track to the target within the capture radius.
 - ``envelope``: the run ended ``arrived`` (not crashed, stalled, diverged, trim failure, error,
-  timeout) with every trace column finite.
+  timeout) with every column of the flown state (``STATE_COLUMNS``) finite.
 - ``rendezvous`` (rendezvous missions): the vehicle's arrival against its planned ETA, limit the
   mission's ``arrival_tolerance_s``; and for the mission (``vehicle=None``) the spread of arrival
   times against the same tolerance.
@@ -66,6 +66,26 @@ CAPTURE_TIMEOUT_S = 60.0
 DEFAULT_XTRACK_LEG_M = 25.0  # used when the airframe card gives no cross-track limits
 DEFAULT_XTRACK_ARC_M = 50.0
 END_UNKNOWN = "unknown: log truncated before the end"  # End.detail of a vehicle cut off
+# The flown state; a non-finite value here is a divergence. (Commands, segment, cross-track and
+# clearances are derived: a clearance is +inf with no SAM site, a command NaN before the first.)
+STATE_COLUMNS = (
+    "t_s",
+    "east_m",
+    "north_m",
+    "alt_m",
+    "lat_deg",
+    "lon_deg",
+    "heading_rad",
+    "course_rad",
+    "bank_rad",
+    "yaw_rate_rps",
+    "heading_rate_rps",
+    "turn_rate_rps",
+    "airspeed_mps",
+    "groundspeed_mps",
+    "beta_rad",
+    "load_factor",
+)
 
 
 @dataclass(frozen=True)
@@ -300,7 +320,9 @@ def check_nfz_clearance(tr: Trace, scenario: Scenario) -> CheckResult:
             tr.vehicle_id, "nfz_clearance", True, math.inf, 0.0, "m", None, "no site in time"
         )
     clearance, sid, t_at, i, used = best
-    if math.isnan(used):
+    if clearance < 0:
+        share = f"inside the true range by {-clearance:.1f} m"
+    elif math.isnan(used):
         share = "safety margin 0"
     else:
         share = f"{max(used, 0.0):.1%} of the safety margin used"
@@ -389,7 +411,7 @@ def check_arrival(tr: Trace, scenario: Scenario, plan: MissionPlan) -> CheckResu
 def check_envelope(tr: Trace, plan: MissionPlan) -> CheckResult:
     eta = plan.vehicle(tr.vehicle_id).eta_s
     timeout = 1.5 * eta + 60.0
-    bad = [c for c in Trace.column_names() if not np.all(np.isfinite(getattr(tr, c)))]
+    bad = [c for c in STATE_COLUMNS if not np.all(np.isfinite(getattr(tr, c)))]
     passed = tr.end.reason is EndReason.ARRIVED and not bad
     detail = str(tr.end.reason) + (f": {tr.end.detail}" if tr.end.detail else "")
     if bad:

@@ -1,0 +1,65 @@
+"""``review`` equals ``fly`` on every shipped scenario; each scenario meets its ``[expect]``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from _runs import flown
+from conftest import SCENARIOS_DIR, scenario_files
+from flightcheck.checks import verdict_to_dict
+from flightcheck.cli import main
+
+pytestmark = pytest.mark.slow  # flies JSBSim (each scenario once per session)
+
+MUST_FAIL = sorted(SCENARIOS_DIR.glob("fail-*.toml"))
+
+
+@scenario_files()
+def test_review_equals_fly(
+    scenario_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = flown(scenario_path)
+    assert run.log_path is not None
+    out = tmp_path / "verdict.json"
+    code = main(["review", run.log_path, "--json", str(out)])
+    assert json.loads(out.read_text()) == verdict_to_dict(run.verdict)
+    assert code == (0 if run.verdict.passed else 1)
+    printed = capsys.readouterr().out
+    assert printed.splitlines()[-1].startswith(f"{run.scenario.name}: ")
+    assert "differs" not in printed
+
+
+@scenario_files()
+def test_scenario_meets_its_expectation(scenario_path: Path) -> None:
+    run = flown(scenario_path)
+    expect = run.scenario.expect
+    verdict = run.verdict
+    failed = [f"{c.vehicle}/{c.check}: {c.detail}" for c in verdict.checks if not c.passed]
+    assert verdict.passed == expect.passed, failed
+    if not expect.passed and expect.failing:
+        assert set(verdict.failing) == set(expect.failing), failed
+
+
+def test_every_must_fail_scenario_names_what_fails() -> None:
+    assert len(MUST_FAIL) >= 4
+    named = set()
+    for path in MUST_FAIL:
+        run = flown(path)
+        assert not run.scenario.expect.passed and run.scenario.expect.failing, path.name
+        named |= set(run.scenario.expect.failing)
+    assert {"turn_rate", "nfz_clearance", "rendezvous"} <= named
+
+
+def test_fly_writes_the_log_and_verdict(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scenario = SCENARIOS_DIR / "fail-turn-rate.toml"
+    log, verdict = tmp_path / "run.mcap", tmp_path / "verdict.json"
+    assert main(["fly", str(scenario), "-o", str(log), "--json", str(verdict)]) == 1
+    fly_out = capsys.readouterr().out
+    assert "FAIL" in fly_out and "fail-turn-rate: FAILED" in fly_out
+    again = tmp_path / "again.json"
+    assert main(["review", str(log), "--json", str(again)]) == 1
+    assert again.read_bytes() == verdict.read_bytes()
+    assert json.loads(verdict.read_text())["failing"] == ["turn_rate"]
