@@ -483,12 +483,10 @@ def test_range_constrained_search_matches_dijkstra_when_loose():
     radars = [Radar("r", (16000.0, 0.0), 8000.0), Radar("q", (30000.0, 5000.0), 6000.0)]
     g = TangentGraph(zones, radars, PlannerSettings(threat_weight=0.6), min_turn_radius_m=0.0)
     best = g.shortest((0.0, 0.0), (42000.0, 0.0))
-    q = _Query(g, (0.0, 0.0), (42000.0, 0.0), None)
+    q = _Query(g, (0.0, 0.0), [(42000.0, 0.0)], None)
     e = q.edges
     cost = g.k * (e.radar + e.sam) + (1 - g.k) * e.length
-    mat = sp.csr_array((cost, (e.u, e.v)), shape=(q.n_nodes, q.n_nodes))
-    eid = sp.csr_array((np.arange(len(cost)) + 1.0, (e.u, e.v)), shape=mat.shape)
-    ids = q._range_constrained(mat, eid, best.length_m + 1.0)
+    ids = q._range_constrained(cost, best.length_m + 1.0, 1)
     assert float(np.sum(cost[ids])) == pytest.approx(best.cost, rel=1e-9)
 
 
@@ -549,3 +547,21 @@ def test_arc_never_runs_inside_an_overlapping_circle():
         [polygon(z.center_m, z.safe_radius_m, 96, True) for z in zones],
     )
     assert lower - 1e-6 <= path.length_m <= upper + 1e-6
+
+
+def test_shortest_each_matches_shortest():
+    zones = zones_for(
+        [Sam(f"s{i}", (7000.0 * i, 2500.0 * (-1) ** i), 1800.0) for i in range(1, 6)], 0.1
+    )
+    radars = [Radar("r", (20000.0, 6000.0), 9000.0)]
+    g = TangentGraph(zones, radars, PlannerSettings(threat_weight=0.4), min_turn_radius_m=500.0)
+    goals = [(45000.0, 0.0), (7000.0, -2500.0), (30000.0, -9000.0), (300.0, -200.0)]
+    each = g.shortest_each((0.0, 0.0), goals, start_course_rad=2.0, max_length_m=60000.0)
+    assert isinstance(each[1], NoPathError)  # inside a safe circle
+    for goal, got in zip(goals, each, strict=True):
+        try:
+            one = g.shortest((0.0, 0.0), goal, start_course_rad=2.0, max_length_m=60000.0)
+        except NoPathError as err:
+            assert isinstance(got, NoPathError) and str(got) == str(err)
+            continue
+        assert got == one

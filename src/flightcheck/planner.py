@@ -159,6 +159,7 @@ class TangentGraph:
         self._live = self._live_circles()
         self._markers_circle, self._markers_angle = self._overlap_markers()
         self._build_bitangents()
+        self._build_base_arcs()
 
     # --- field-level precomputation ---------------------------------------------------------
     def _live_circles(self) -> np.ndarray:
@@ -222,6 +223,43 @@ class TangentGraph:
         self._bt_len = np.concatenate([t.length_m[sel], t.length_m[sel]])
         self._bt_radar = np.concatenate([radar, radar])
 
+    def _arc_costs(
+        self, circle: np.ndarray, sign: np.ndarray, start_angle: np.ndarray, sweep: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Length, radar exposure and SAM threat of arcs on contact circles."""
+        r = self.radii[circle]
+        radar = radar_exposure_arcs(
+            self.centers[circle],
+            r,
+            start_angle,
+            sweep,
+            sign,
+            self.radar_pos,
+            self.radar_range,
+            model=self.settings.threat_model,
+            turn_step_rad=self.turn_step_rad,
+        )
+        sam = sam_threat_arcs(r, sweep, self.ranges[circle], self.safe_radii[circle])
+        return r * sweep, radar, sam
+
+    def _build_base_arcs(self) -> None:
+        """Arcs between bitangent ends alone, with their costs; a query reuses every one that
+        none of its start/goal contact points splits."""
+        node_c = np.concatenate([self._bt_c1, self._bt_c2])
+        node_s = np.concatenate([self._bt_s1, self._bt_s2])
+        node_a = np.concatenate([self._bt_a1, self._bt_a2])
+        u, v, sw = _consecutive_arcs(
+            node_c, node_s, node_a, self._markers_circle, self._markers_angle
+        )
+        n = len(node_c)
+        self._base_next = np.full(n, -1, int)
+        self._base_next[u] = v
+        self._base_len = np.zeros(n)
+        self._base_radar = np.zeros(n)
+        self._base_sam = np.zeros(n)
+        ln, rad, sam = self._arc_costs(node_c[u], node_s[u], node_a[u], sw)
+        self._base_len[u], self._base_radar[u], self._base_sam[u] = ln, rad, sam
+
     def _clear_segments(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Segments that enter no contact circle. First against each segment's few nearest
         circles (which reject most blocked tangents cheaply), then the survivors against all."""
@@ -269,37 +307,68 @@ class TangentGraph:
         max_length_m: float = math.inf,
     ) -> Path:
         """The cheapest path start → goal in the graph (exact), or ``NoPathError`` with why."""
+        (out,) = self.shortest_each(
+            start_m, [goal_m], start_course_rad=start_course_rad, max_length_m=max_length_m
+        )
+        if isinstance(out, NoPathError):
+            raise out
+        return out
+
+    def shortest_each(
+        self,
+        start_m: Vec2,
+        goals_m: Sequence[Vec2],
+        *,
+        start_course_rad: float | None = None,
+        max_length_m: float = math.inf,
+    ) -> tuple[Path | NoPathError, ...]:
+        """``shortest`` from one start to each of several goals, with one graph and one search:
+        each entry is the path, or the ``NoPathError`` that ``shortest`` would raise."""
         start = (float(start_m[0]), float(start_m[1]))
-        goal = (float(goal_m[0]), float(goal_m[1]))
-        for name, x in (("start", start), ("goal", goal)):
-            where = self._zone_containing(x)
+        goals = [(float(x[0]), float(x[1])) for x in goals_m]
+        where = self._zone_containing(start)
+        if where:
+            err = NoPathError(f"the start {start[0]:.1f}, {start[1]:.1f} lies {where}")
+            return tuple(err for _ in goals)
+        out: list[Path | NoPathError | None] = [None] * len(goals)
+        ok = []
+        for n, goal in enumerate(goals):
+            where = self._zone_containing(goal)
             if where:
-                raise NoPathError(f"the {name} {x[0]:.1f}, {x[1]:.1f} lies {where}")
-        q = _Query(self, start, goal, start_course_rad)
-        return q.solve(max_length_m)
+                out[n] = NoPathError(f"the goal {goal[0]:.1f}, {goal[1]:.1f} lies {where}")
+            else:
+                ok.append(n)
+        if ok:
+            q = _Query(self, start, [goals[n] for n in ok], start_course_rad)
+            for n, res in zip(ok, q.solve(max_length_m), strict=True):
+                out[n] = res
+        return tuple(x for x in out if x is not None)
 
 
 class _Query:
-    """One start/goal query: adds the start and goal edges and the arcs, then searches."""
+    """One start and its goals: adds the start and goal legs and the arcs, then searches.
+
+    Node numbering: 0 a virtual source, 1..G the goals, then the start nodes (the start point,
+    or the two Dubins start circles), then the contact points on circles."""
 
     def __init__(
-        self, g: TangentGraph, start: Vec2, goal: Vec2, start_course_rad: float | None
+        self, g: TangentGraph, start: Vec2, goals: Sequence[Vec2], start_course_rad: float | None
     ) -> None:
-        self.g, self.start, self.goal = g, start, goal
-        self.notes: list[str] = []
+        self.g, self.start, self.goals = g, start, tuple(goals)
+        self.notes: list[list[str]] = [[] for _ in goals]
         self.dubins = start_course_rad is not None and g.min_turn_radius_m > 0
         self.course = start_course_rad
         self._build()
 
-    # node numbering: 0 virtual source, 1 goal, 2.. start nodes (start point or start circles)
     def _build(self) -> None:
         g = self.g
         live = g._live
         nl = len(live)
+        G = len(self.goals)
         cl, rl = g.centers[live], g.radii[live]
         model = g.settings.threat_model
         s_pt = np.array(self.start)
-        g_pt = np.array(self.goal)
+        g_pts = np.array(self.goals, float).reshape(G, 2)
 
         # start circles (Dubins) or the start point: terminals with radius, orientation
         if self.dubins:
@@ -313,22 +382,30 @@ class _Query:
             self.sc_a0 = np.array(
                 [math.atan2(-left_n[1], -left_n[0]), math.atan2(left_n[1], left_n[0])]
             )
+            for k, side in enumerate(("left", "right")):
+                inside = np.hypot(*(g_pts - self.sc_center[k]).T) < R
+                for n in np.nonzero(inside)[0]:
+                    self.notes[n].append(f"the goal lies inside the {side} start turn circle")
         else:
             self.sc_center = s_pt[None, :]
             self.sc_sign = np.array([1.0])
             self.sc_r = np.array([0.0])
             self.sc_a0 = np.array([0.0])
         ns = len(self.sc_sign)
-        first_circle_node = 2 + ns
+        first_circle_node = 1 + G + ns
 
-        # legs leaving the start: to every live circle (both directions) and to the goal
-        si = np.repeat(np.arange(ns), 2 * nl + 1)
-        tgt = np.tile(np.concatenate([np.repeat(np.arange(nl), 2), [-1]]), ns)
-        s2 = np.tile(np.concatenate([np.tile([1.0, -1.0], nl), [1.0]]), ns)
-        c2 = np.vstack([cl, g_pt[None, :]])[tgt]  # target −1: the goal, the last row
-        r2 = np.r_[rl, 0.0][tgt]
+        # legs leaving the start: to every live circle (both directions) and to every goal;
+        # target t < nl·2 is circle t//2 with direction ±1, t ≥ 2·nl is goal t − 2·nl
+        nt = 2 * nl + G
+        si = np.repeat(np.arange(ns), nt)
+        tgt = np.tile(np.arange(nt), ns)
+        is_goal = tgt >= 2 * nl
+        s2 = np.where(is_goal, 1.0, np.where(tgt % 2 == 0, 1.0, -1.0))
+        ci = np.minimum(tgt // 2, max(nl - 1, 0))
+        c2 = np.where(is_goal[:, None], g_pts[np.maximum(tgt - 2 * nl, 0)], cl[ci] if nl else 0.0)
+        r2 = np.where(is_goal, 0.0, rl[ci] if nl else 0.0)
         ts = directed_tangents(self.sc_center[si], self.sc_r[si], self.sc_sign[si], c2, r2, s2)
-        ok = ts.valid | ((self.sc_r[si] == 0) & (tgt < 0))  # start point == goal: zero leg
+        ok = ts.valid | ((self.sc_r[si] == 0) & is_goal)  # start point == goal: zero leg
         sweep = np.zeros(len(si))
         if self.dubins:
             sweep = np.mod(self.sc_sign[si] * (ts.angle1_rad - self.sc_a0[si]), TWO_PI)
@@ -343,13 +420,6 @@ class _Query:
                 cl,
                 rl,
             )
-        idx = np.nonzero(ok)[0]
-        ok[idx] = g._clear_segments(ts.p1_m[idx], ts.p2_m[idx]) if len(idx) else ok[idx]
-        if self.dubins:
-            # name the turn circles that hold the goal, for the reason if no path is found
-            for k, side in enumerate(("left", "right")):
-                if np.hypot(*(g_pt - self.sc_center[k])) < self.sc_r[k]:
-                    self.notes.append(f"the goal lies inside the {side} start turn circle")
         sel = np.nonzero(ok)[0]
         self.st_sc = si[sel]
         self.st_tgt = tgt[sel]
@@ -358,42 +428,56 @@ class _Query:
         self.st_p1, self.st_p2 = ts.p1_m[sel], ts.p2_m[sel]
         self.st_sweep = sweep[sel]
         st_line_len = ts.length_m[sel]
-        st_arc_len = self.sc_r[self.st_sc] * self.st_sweep
-        st_radar = radar_exposure_lines(
-            self.st_p1, self.st_p2, g.radar_pos, g.radar_range, model=model
-        ) + radar_exposure_arcs(
-            self.sc_center[self.st_sc],
-            self.sc_r[self.st_sc],
-            self.sc_a0[self.st_sc],
-            self.st_sweep,
-            self.sc_sign[self.st_sc],
+
+        # legs into each goal from every live circle (both directions)
+        gg = np.repeat(np.arange(G), 2 * nl)
+        gi = np.tile(np.repeat(np.arange(nl), 2), G)
+        gs1 = np.tile([1.0, -1.0], nl * G)
+        tg = directed_tangents(cl[gi], rl[gi], gs1, g_pts[gg], np.zeros(1), np.ones(1))
+        sel = np.nonzero(tg.valid)[0]
+        gg, gi, gs1 = gg[sel], gi[sel], gs1[sel]
+        gp1, gp2, gl_len_all, ga1 = tg.p1_m[sel], tg.p2_m[sel], tg.length_m[sel], tg.angle1_rad[sel]
+
+        # one clearance test and one radar computation for all start and goal legs
+        n_st = len(self.st_sc)
+        clear = g._clear_segments(np.vstack([self.st_p1, gp1]), np.vstack([self.st_p2, gp2]))
+        radar_all = radar_exposure_lines(
+            np.vstack([self.st_p1, gp1]),
+            np.vstack([self.st_p2, gp2]),
             g.radar_pos,
             g.radar_range,
             model=model,
-            turn_step_rad=g.turn_step_rad,
         )
-
-        # legs into the goal from every live circle (both directions)
-        gi = np.repeat(np.arange(nl), 2)
-        gs1 = np.tile([1.0, -1.0], nl)
-        tg = directed_tangents(cl[gi], rl[gi], gs1, g_pt[None, :], np.zeros(1), np.ones(1))
-        ok = tg.valid.copy()
-        idx = np.nonzero(ok)[0]
-        ok[idx] = g._clear_segments(tg.p1_m[idx], tg.p2_m[idx]) if len(idx) else ok[idx]
-        sel = np.nonzero(ok)[0]
-        self.gl_c1 = live[gi[sel]]
-        self.gl_s1 = gs1[sel]
-        self.gl_a1 = tg.angle1_rad[sel]
-        self.gl_p1, self.gl_p2 = tg.p1_m[sel], tg.p2_m[sel]
-        gl_len = tg.length_m[sel]
-        gl_radar = radar_exposure_lines(
-            self.gl_p1, self.gl_p2, g.radar_pos, g.radar_range, model=model
-        )
+        keep_st, keep_gl = np.nonzero(clear[:n_st])[0], np.nonzero(clear[n_st:])[0]
+        st_radar = radar_all[:n_st][keep_st]
+        for name in ("st_sc", "st_tgt", "st_s2", "st_a2", "st_p1", "st_p2", "st_sweep"):
+            setattr(self, name, getattr(self, name)[keep_st])
+        st_line_len = st_line_len[keep_st]
+        st_arc_len = self.sc_r[self.st_sc] * self.st_sweep
+        if self.dubins:
+            st_radar = st_radar + radar_exposure_arcs(
+                self.sc_center[self.st_sc],
+                self.sc_r[self.st_sc],
+                self.sc_a0[self.st_sc],
+                self.st_sweep,
+                self.sc_sign[self.st_sc],
+                g.radar_pos,
+                g.radar_range,
+                model=model,
+                turn_step_rad=g.turn_step_rad,
+            )
+        self.gl_goal = gg[keep_gl]
+        self.gl_c1 = live[gi[keep_gl]]
+        self.gl_s1 = gs1[keep_gl]
+        self.gl_a1 = ga1[keep_gl]
+        self.gl_p1, self.gl_p2 = gp1[keep_gl], gp2[keep_gl]
+        gl_len = gl_len_all[keep_gl]
+        gl_radar = radar_all[n_st:][keep_gl]
 
         # circle nodes: bitangent ends, start-leg arrivals, goal-leg departures
         E = len(g._bt_len)
-        n_st_circ = int(np.sum(self.st_tgt >= 0))
-        st_circ = np.nonzero(self.st_tgt >= 0)[0]
+        st_circ = np.nonzero(self.st_tgt < 2 * nl)[0]
+        n_st_circ = len(st_circ)
         base_bt_dep = first_circle_node
         base_bt_arr = base_bt_dep + E
         base_st_arr = base_bt_arr + E
@@ -409,7 +493,7 @@ class _Query:
         node_c[base_bt_arr:base_st_arr] = g._bt_c2
         node_s[base_bt_arr:base_st_arr] = g._bt_s2
         node_a[base_bt_arr:base_st_arr] = g._bt_a2
-        node_c[base_st_arr:base_gl_dep] = live[self.st_tgt[st_circ]]
+        node_c[base_st_arr:base_gl_dep] = live[self.st_tgt[st_circ] // 2]
         node_s[base_st_arr:base_gl_dep] = self.st_s2[st_circ]
         node_a[base_st_arr:base_gl_dep] = self.st_a2[st_circ]
         node_c[base_gl_dep:] = self.gl_c1
@@ -418,26 +502,30 @@ class _Query:
         self.node_c, self.node_s, self.node_a = node_c, node_s, node_a
 
         # arcs between consecutive nodes of one circle and direction, unless a marker between
-        arc_u, arc_v, arc_sw = self._arcs(first_circle_node)
-        self.arc_u, self.arc_sw = arc_u, arc_sw
-        ac = node_c[arc_u]
-        ar = g.radii[ac]
-        arc_len = ar * arc_sw
-        arc_radar = radar_exposure_arcs(
-            g.centers[ac],
-            ar,
-            node_a[arc_u],
-            arc_sw,
-            node_s[arc_u],
-            g.radar_pos,
-            g.radar_range,
-            model=model,
-            turn_step_rad=g.turn_step_rad,
+        first = first_circle_node
+        lu, lv, arc_sw = _consecutive_arcs(
+            node_c[first:], node_s[first:], node_a[first:], g._markers_circle, g._markers_angle
         )
-        arc_sam = sam_threat_arcs(ar, arc_sw, g.ranges[ac], g.safe_radii[ac])
+        arc_u, arc_v = lu + first, lv + first
+        self.arc_u, self.arc_sw = arc_u, arc_sw
+        # arcs between two bitangent nodes that no start/goal node splits: cost from the field
+        nb = 2 * E
+        known = (lu < nb) & (lv < nb)
+        known[known] = g._base_next[lu[known]] == lv[known]
+        arc_len = np.zeros(len(lu))
+        arc_radar = np.zeros(len(lu))
+        arc_sam = np.zeros(len(lu))
+        arc_len[known] = g._base_len[lu[known]]
+        arc_radar[known] = g._base_radar[lu[known]]
+        arc_sam[known] = g._base_sam[lu[known]]
+        new = np.nonzero(~known)[0]
+        nl_, nr_, ns_ = g._arc_costs(
+            node_c[arc_u[new]], node_s[arc_u[new]], node_a[arc_u[new]], arc_sw[new]
+        )
+        arc_len[new], arc_radar[new], arc_sam[new] = nl_, nr_, ns_
 
-        # start-leg target nodes
-        st_v = np.where(self.st_tgt >= 0, 0, 1)
+        # start legs end at a circle node or at a goal node
+        st_v = 1 + self.st_tgt - 2 * nl  # goal nodes (overwritten for circle targets)
         st_v[st_circ] = base_st_arr + np.arange(n_st_circ)
         z = np.zeros
         n_bt, n_st, n_gl, n_arc = E, len(self.st_tgt), len(self.gl_c1), len(arc_u)
@@ -446,13 +534,13 @@ class _Query:
                 [
                     np.zeros(ns, int),
                     base_bt_dep + np.arange(E),
-                    2 + self.st_sc,
+                    1 + G + self.st_sc,
                     base_gl_dep + np.arange(n_gl),
                     arc_u,
                 ]
             ),
             v=np.concatenate(
-                [2 + np.arange(ns), base_bt_arr + np.arange(E), st_v, np.ones(n_gl, int), arc_v]
+                [1 + G + np.arange(ns), base_bt_arr + np.arange(E), st_v, 1 + self.gl_goal, arc_v]
             ),
             length=np.concatenate([z(ns), g._bt_len, st_line_len + st_arc_len, gl_len, arc_len]),
             radar=np.concatenate([z(ns), g._bt_radar, st_radar, gl_radar, arc_radar]),
@@ -471,120 +559,94 @@ class _Query:
             ),
         )
 
-    def _arcs(self, first: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Arc edges (from node, to node, sweep) between consecutive contact points."""
-        g = self.g
-        nodes = np.arange(first, self.n_nodes)
-        mk_c, mk_a = g._markers_circle, g._markers_angle
-        # items: nodes of each (circle, direction) group, plus that circle's markers per group
-        grp_n = self.node_c[nodes] * 2 + (self.node_s[nodes] > 0)
-        grp_m = np.concatenate([mk_c * 2, mk_c * 2 + 1])
-        grp = np.concatenate([grp_n, grp_m])
-        ang = np.mod(np.concatenate([self.node_a[nodes], mk_a, mk_a]), TWO_PI)
-        item = np.concatenate([nodes, np.full(2 * len(mk_c), -1)])
-        order = np.lexsort((ang, grp))
-        grp, ang, item = grp[order], ang[order], item[order]
-        N = len(grp)
-        if N == 0:
-            e = np.zeros(0, int)
-            return e, e, np.zeros(0)
-        # next item in the group, cyclically
-        starts = np.r_[0, np.nonzero(np.diff(grp))[0] + 1]
-        ends = np.r_[starts[1:], N]
-        size = np.repeat(ends - starts, ends - starts)
-        first_of = np.repeat(starts, ends - starts)
-        pos = np.arange(N)
-        nxt = np.where(pos + 1 < first_of + size, pos + 1, first_of)
-        ccw = (grp % 2) == 1
-        # CCW: item → next; CW: next → item (travelling down in angle)
-        u = np.where(ccw, item, item[nxt])
-        v = np.where(ccw, item[nxt], item)
-        sweep = np.mod(ang[nxt] - ang, TWO_PI)
-        keep = (u >= 0) & (v >= 0) & (size > 1)
-        return u[keep], v[keep], sweep[keep]
-
-    def _reason(self) -> str:
+    def _reason(self, n: int) -> str:
         why = "no path from start to goal stays clear of the safe circles"
-        if self.notes:
-            why += " (" + "; ".join(self.notes) + ")"
+        if self.notes[n]:
+            why += " (" + "; ".join(self.notes[n]) + ")"
         return why
 
-    def solve(self, max_length_m: float) -> Path:
+    def solve(self, max_length_m: float) -> list[Path | NoPathError]:
         g, e = self.g, self.edges
         cost = g.k * (e.radar + e.sam) + (1 - g.k) * e.length
         n = self.n_nodes
         mat = sp.csr_array((cost, (e.u, e.v)), shape=(n, n))
-        eid = sp.csr_array((np.arange(len(cost)) + 1.0, (e.u, e.v)), shape=(n, n))
         if mat.nnz != len(cost):  # duplicate (u, v) pairs would be summed: never built
             raise AssertionError("duplicate edges in the tangent graph")
         dist, pred = dijkstra(mat, indices=0, return_predecessors=True)
-        if not np.isfinite(dist[1]):
-            raise NoPathError(self._reason())
-        path_nodes = [1]
-        while path_nodes[-1] != 0:
-            path_nodes.append(int(pred[path_nodes[-1]]))
-        path_nodes.reverse()
-        edge_ids = [int(eid[a, b]) - 1 for a, b in itertools.pairwise(path_nodes)]
-        length = float(np.sum(e.length[edge_ids]))
-        if length > max_length_m:
-            edge_ids = self._range_constrained(mat, eid, max_length_m)
-        return self._path(edge_ids)
+        out: list[Path | NoPathError] = []
+        for k in range(len(self.goals)):
+            goal_node = 1 + k
+            if not np.isfinite(dist[goal_node]):
+                out.append(NoPathError(self._reason(k)))
+                continue
+            path_nodes = [goal_node]
+            while path_nodes[-1] != 0:
+                path_nodes.append(int(pred[path_nodes[-1]]))
+            path_nodes.reverse()
+            edge_ids = [self._edge_id(a, b) for a, b in itertools.pairwise(path_nodes)]
+            if float(np.sum(e.length[edge_ids])) > max_length_m:
+                try:
+                    edge_ids = self._range_constrained(cost, max_length_m, goal_node)
+                except NoPathError as err:
+                    out.append(err)
+                    continue
+            out.append(self._path(edge_ids, k))
+        return out
 
-    def _range_constrained(
-        self, mat: sp.csr_array, eid: sp.csr_array, max_length_m: float
-    ) -> list[int]:
-        """Exact cheapest path with length ≤ max: label-setting search on (cost, length) with
-        Pareto dominance, A* on cost-to-go and pruning by the shortest length-to-go."""
+    def _range_constrained(self, cost: np.ndarray, max_length_m: float, goal: int) -> list[int]:
+        """Exact cheapest path with length ≤ max: label-setting search on (cost, length).
+
+        Labels are popped in order of cost + exact cost-to-go (A*, consistent), so at one node
+        they come in rising cost, and a label is dominated exactly when an earlier one there was
+        no longer; labels that cannot reach the goal within range (length + shortest
+        length-to-go > max) are never made. The first goal label popped is the optimum.
+        """
         e = self.edges
         n = self.n_nodes
-        lmat = sp.csr_array((e.length, (e.u, e.v)), shape=(n, n))
-        h_len = dijkstra(lmat.T.tocsr(), indices=1)
+        ids = sp.csr_array((np.arange(len(cost)) + 1.0, (e.u, e.v)), shape=(n, n))
+        rev_len = sp.csr_array((e.length, (e.v, e.u)), shape=(n, n))
+        rev_cost = sp.csr_array((cost, (e.v, e.u)), shape=(n, n))
+        h_len = dijkstra(rev_len, indices=goal)
         if not h_len[0] <= max_length_m:
             raise NoPathError(
                 f"the goal is beyond the airframe's range: the shortest clear path is "
                 f"{h_len[0]:.0f} m, the range {max_length_m:.0f} m"
             )
-        h_cost = dijkstra(mat.T.tocsr(), indices=1)
-        indptr, indices, data = mat.indptr, mat.indices, mat.data
-        ldata = lmat.data  # same sparsity pattern and order as mat (built from the same rows)
-        eids = eid.data
-        labels: list[tuple[float, float, int, int]] = []  # (cost, length, node, parent label)
-        front: dict[int, list[tuple[float, float]]] = {}
-        heap = [(h_cost[0], 0.0, 0.0, 0, -1)]
+        h_cost = dijkstra(rev_cost, indices=goal)
+        indptr, edge_of = ids.indptr, ids.data.astype(int) - 1
+        ev, ec, el = e.v, cost, e.length
+        best_len = np.full(n, np.inf)
+        labels: list[tuple[int, int]] = []  # (parent label, edge into this label)
+        heap: list[tuple[float, float, float, int, int]] = [(h_cost[0], 0.0, 0.0, 0, -1)]
         while heap:
-            _, c, ln, node, parent = heapq.heappop(heap)
-            fr = front.setdefault(node, [])
-            if any(c2 <= c and l2 <= ln for c2, l2 in fr):
-                continue
-            fr.append((c, ln))
-            labels.append((c, ln, node, parent))
-            me = len(labels) - 1
-            if node == 1:
+            _, c, ln, node, me = heapq.heappop(heap)
+            if ln >= best_len[node]:
+                continue  # dominated: an earlier label here was no dearer and no longer
+            best_len[node] = ln
+            if node == goal:
                 out: list[int] = []
-                k = me
-                while labels[k][3] >= 0:
-                    par = labels[k][3]
-                    out.append(self._edge_between(eid, labels[par][2], labels[k][2]))
-                    k = par
+                while me >= 0:
+                    me, edge = labels[me]
+                    out.append(edge)
                 return out[::-1]
             if len(labels) > _LABEL_BUDGET:
                 raise NoPathError("the range-constrained path search exceeded its label budget")
             for p in range(indptr[node], indptr[node + 1]):
-                w = int(indices[p])
-                c2, l2 = c + data[p], ln + ldata[p]
-                if l2 + h_len[w] > max_length_m or not np.isfinite(h_cost[w]):
+                k = int(edge_of[p])
+                w = int(ev[k])
+                c2, l2 = c + ec[k], ln + el[k]
+                if l2 + h_len[w] > max_length_m or l2 >= best_len[w]:
                     continue
-                heapq.heappush(heap, (c2 + h_cost[w], c2, l2, w, me))
-        del eids
+                labels.append((me, k))
+                heapq.heappush(heap, (c2 + h_cost[w], c2, l2, w, len(labels) - 1))
         raise NoPathError(
             f"no path within the airframe's range of {max_length_m:.0f} m clears the safe circles"
         )
 
-    @staticmethod
-    def _edge_between(eid: sp.csr_array, a: int, b: int) -> int:
-        return int(eid[a, b]) - 1
+    def _edge_id(self, a: int, b: int) -> int:
+        return int(np.flatnonzero((self.edges.u == a) & (self.edges.v == b))[0])
 
-    def _path(self, edge_ids: list[int]) -> Path:
+    def _path(self, edge_ids: list[int], goal: int) -> Path:
         g, e = self.g, self.edges
         segs: list[Segment] = []
 
@@ -635,7 +697,7 @@ class _Query:
             elif kind == 4:
                 add_line(self.gl_p1[ref], self.gl_p2[ref])
         if not segs:
-            segs.append(Line(self.start, self.goal))
+            segs.append(Line(self.start, self.goals[goal]))
         length = math.fsum(s.length_m for s in segs)
         radar = float(math.fsum(e.radar[edge_ids]))
         sam = float(math.fsum(e.sam[edge_ids]))
@@ -648,6 +710,41 @@ class _Query:
             sam_threat=sam,
             cost=kw * (radar + sam) + (1 - kw) * length,
         )
+
+
+def _consecutive_arcs(
+    node_c: np.ndarray,
+    node_s: np.ndarray,
+    node_a: np.ndarray,
+    mk_c: np.ndarray,
+    mk_a: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Arc edges (from node, to node, sweep) between consecutive contact points of each
+    (circle, direction) group; an arc with an overlap marker between its ends is left out."""
+    grp_n = node_c * 2 + (node_s > 0)
+    grp = np.concatenate([grp_n, mk_c * 2, mk_c * 2 + 1])
+    ang = np.mod(np.concatenate([node_a, mk_a, mk_a]), TWO_PI)
+    item = np.concatenate([np.arange(len(node_c)), np.full(2 * len(mk_c), -1)])
+    order = np.lexsort((ang, grp))
+    grp, ang, item = grp[order], ang[order], item[order]
+    N = len(grp)
+    if N == 0:
+        e = np.zeros(0, int)
+        return e, e, np.zeros(0)
+    # the next item in the group, cyclically
+    starts = np.r_[0, np.nonzero(np.diff(grp))[0] + 1]
+    ends = np.r_[starts[1:], N]
+    size = np.repeat(ends - starts, ends - starts)
+    first_of = np.repeat(starts, ends - starts)
+    pos = np.arange(N)
+    nxt = np.where(pos + 1 < first_of + size, pos + 1, first_of)
+    ccw = (grp % 2) == 1
+    # CCW: item → next (up in angle); CW: next → item (down in angle)
+    u = np.where(ccw, item, item[nxt])
+    v = np.where(ccw, item[nxt], item)
+    sweep = np.mod(ang[nxt] - ang, TWO_PI)
+    keep = (u >= 0) & (v >= 0) & (size > 1)
+    return u[keep], v[keep], sweep[keep]
 
 
 def plan_path(

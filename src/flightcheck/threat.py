@@ -177,8 +177,11 @@ def radar_exposure_arcs(
         passes = np.floor((hi - math.pi) / (2 * math.pi)) > np.floor((lo - math.pi) / (2 * math.pi))
         k = dr / sr
         val = np.where((k == 0) & passes, np.inf, val)  # a radar on the arc itself
-        series = _arc_series(lo, sw[:, None] + 0 * lo, dr, sr)
-        val = np.where((k < _NEAR_K) & ~passes & np.isfinite(series), series, val)
+        near = np.nonzero((k < _NEAR_K) & ~passes)
+        if len(near[0]):
+            swb = np.broadcast_to(sw[:, None], lo.shape)
+            series = _arc_series(lo[near], swb[near], dr[near], sr[near])
+            val[near] = np.where(np.isfinite(series), series, val[near])
     return np.sum(r4[None, :] * rr * val, axis=1)
 
 
