@@ -204,7 +204,7 @@ def segments_clear(
     radii: np.ndarray,
     *,
     tol_m: float = CLEARANCE_TOL_M,
-    chunk: int = 1 << 21,
+    chunk: int = 1 << 16,
 ) -> np.ndarray:
     """True for each segment p→q (m, 2) that enters none of the circles (closest approach to
     every centre ≥ r − tol). Works in chunks so that m·n never allocates more than ``chunk``."""
