@@ -167,11 +167,12 @@ class _Graphs:
             )
         return self._graphs[turn_radius_m]
 
-    def path(
-        self, flyer: _Flyer, start_m: Vec2, goal_m: Vec2, course: float | None
-    ) -> planner.Path:
-        return self.graph(flyer.turn_radius_m).shortest(
-            start_m, goal_m, start_course_rad=course, max_length_m=flyer.airframe.range_m
+    def paths(
+        self, flyer: _Flyer, start_m: Vec2, goals_m: Sequence[Vec2], course: float | None
+    ) -> tuple[planner.Path | planner.NoPathError, ...]:
+        """The cheapest path to each goal (one search), or why there is none."""
+        return self.graph(flyer.turn_radius_m).shortest_each(
+            start_m, goals_m, start_course_rad=course, max_length_m=flyer.airframe.range_m
         )
 
 
@@ -198,16 +199,15 @@ def _assign(scenario: Scenario) -> _Assignment:
             raise InfeasibleError(f'{f.label(scenario)}: no target "{f.vehicle.target}"')
         own = None if f.vehicle.target is None else target_ids.index(f.vehicle.target)
         pre.append(own)
-        for j in range(m) if own is None else (own,):
-            try:
-                p = graphs.path(
-                    f, f.vehicle.position_m, scenario.targets[j].position_m, f.start_course_rad
-                )
-            except planner.NoPathError as exc:
-                reasons[f.index, j] = str(exc)
-                continue
-            paths[f.index, j] = p
-            costs[f.index, j] = p.cost
+        js = list(range(m)) if own is None else [own]
+        goals = [scenario.targets[j].position_m for j in js]
+        found = graphs.paths(f, f.vehicle.position_m, goals, f.start_course_rad)
+        for j, p in zip(js, found, strict=True):
+            if isinstance(p, planner.NoPathError):
+                reasons[f.index, j] = str(p)
+            else:
+                paths[f.index, j] = p
+                costs[f.index, j] = p.cost
         if own is not None and (f.index, own) not in paths:
             raise InfeasibleError(
                 f'{f.label(scenario)}: no path to target "{target_ids[own]}" '
