@@ -245,6 +245,7 @@ class LoopState:
     speed_int: float = 0.0
     airspeed_cmd_mps: float = 0.0
     tailwind_mps: float = 0.0
+    toa_started: bool = False
 
 
 class Command(NamedTuple):
@@ -344,7 +345,9 @@ class Autopilot:
         time_to_go = self.eta_s - s.t_s
         if math.isfinite(time_to_go) and time_to_go > af.toa_min_time_s:
             along = vn * math.cos(tp.course_rad) + ve * math.sin(tp.course_rad)
-            k = dt / 20.0  # 20 s low-pass on the along-track wind estimate
+            # 20 s low-pass on the along-track wind estimate, started from the first measurement
+            k = dt / 20.0 if st.toa_started else 1.0
+            st.toa_started = True
             st.tailwind_mps += k * ((along - va * math.cos(s.beta_rad)) - st.tailwind_mps)
             target = toa_airspeed_mps(
                 remaining_m=tp.remaining_m,

@@ -149,7 +149,12 @@ class InitialCondition:
 
 
 def _trim_once(
-    airframe: Airframe, ic: InitialCondition, dt_s: float, wind: Any, seed: int
+    airframe: Airframe,
+    ic: InitialCondition,
+    dt_s: float,
+    wind: Any,
+    seed: int,
+    throttle_guess: float = 0.6,
 ) -> tuple[Any, jp.Properties]:
     fdm = build_fdm(airframe, dt_s)
     props = jp.Properties(fdm)
@@ -169,7 +174,7 @@ def _trim_once(
         raise TrimError("run_ic failed")
     props.set(jp.SET_RUNNING, -1.0)
     props.set(jp.MIXTURE_CMD, 1.0)
-    props.set(jp.THROTTLE_CMD, 0.6)
+    props.set(jp.THROTTLE_CMD, throttle_guess)
     try:
         props.trim(jp.TRIM_TURN if ic.bank_rad else jp.TRIM_FULL)
     except jp.TrimFailed as exc:
@@ -197,11 +202,15 @@ def _trim_once(
 def trim(
     airframe: Airframe, ic: InitialCondition, dt_s: float, wind: Any, seed: int
 ) -> tuple[Any, jp.Properties]:
-    """Trimmed FDM; after a failure the FDM is rebuilt from scratch and trimmed once more."""
+    """Trimmed FDM; after a failure the FDM is rebuilt from scratch and trimmed once more.
+
+    The second try starts the trim's throttle search from near full power (a condition near the
+    top of the speed range may not be found from the first guess); the failed FDM is dropped.
+    """
     try:
         return _trim_once(airframe, ic, dt_s, wind, seed)
     except TrimError:
-        return _trim_once(airframe, ic, dt_s, wind, seed)
+        return _trim_once(airframe, ic, dt_s, wind, seed, throttle_guess=0.9)
 
 
 def _set_wind(props: jp.Properties, wind: Any, *, turbulence: bool) -> None:
