@@ -257,3 +257,27 @@ def test_view_save_of_a_real_flight(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert passed == [result.verdict.passed]
     # The size bound, on the real flight: the .rrd at most twice the MCAP.
     assert out.stat().st_size <= 2 * log.stat().st_size
+
+
+@pytest.mark.slow
+def test_view_serve_prints_its_address(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import socket
+
+    from flightcheck.cli import view as view_cli
+
+    log, _ = fig14_log()
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+
+    def ctrl_c() -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(view_cli, "_block", ctrl_c)
+    assert main(["view", str(log), "--serve", "--port", str(port)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith(
+        f"serving the Rerun web viewer at http://localhost:{port}/?url=rerun%2B"
+    )

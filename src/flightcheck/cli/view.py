@@ -10,10 +10,12 @@ Without a display and without any of these, one line says so and the exit code i
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import tempfile
 import time
+import urllib.parse
 from pathlib import Path
 from typing import Any
 
@@ -113,10 +115,15 @@ def _serve(recs: list[Any], web_port: int) -> int:
     for rec in recs[1:]:
         rec.connect_grpc(url)
     rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
-    print(f"serving the Rerun web viewer at http://localhost:{web_port}/?url={url}", flush=True)
+    address = f"http://localhost:{web_port}/?url={urllib.parse.quote(url, safe='')}"
+    print(f"serving the Rerun web viewer at {address}", flush=True)
     print("press Ctrl-C to stop", flush=True)
-    try:
-        while True:
-            time.sleep(1.0)
-    except KeyboardInterrupt:
-        return EXIT_OK
+    with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C is how the user stops serving
+        _block()
+    return EXIT_OK
+
+
+def _block() -> None:
+    """Keep the process (and with it the servers) alive until Ctrl-C."""
+    while True:
+        time.sleep(1.0)
