@@ -134,6 +134,21 @@ def test_random_fields_clear_continuous_g1(field, k, model, min_r):
     check_path(path, start, goal, zones, k=k, min_r=min_r)
 
 
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(fields(max_n=6, overlap=False), st.sampled_from([0.0, 0.6]))
+def test_random_separate_circles_clear_continuous_g1(field, k):
+    zones, radars, start, goal = field
+    path = plan_path(
+        start,
+        goal,
+        zones=zones,
+        radars=radars,
+        settings=PlannerSettings(threat_weight=k),
+        min_turn_radius_m=0.0,
+    )
+    check_path(path, start, goal, zones, k=k)  # separate circles never wall the goal in
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(fields(max_n=5), st.floats(0, 2 * math.pi), st.sampled_from([0.0, 0.5]))
 def test_random_fields_dubins_start(field, course, k):
@@ -565,3 +580,45 @@ def test_shortest_each_matches_shortest():
             assert isinstance(got, NoPathError) and str(got) == str(err)
             continue
         assert got == one
+
+
+def test_range_constrained_search_against_enumeration():
+    """Every simple path of a small graph, enumerated: the capped search returns the cheapest
+    one within the cap, for several caps."""
+    from flightcheck.planner import _Query
+
+    sams = [
+        Sam("a", (8000.0, 1500.0), 2000.0),
+        Sam("b", (15000.0, -1500.0), 1800.0),
+        Sam("c", (12000.0, 5000.0), 1500.0),
+    ]
+    zones = zones_for(sams, 0.1)
+    radars = [Radar("r", (9000.0, 4500.0), 3000.0), Radar("q", (15000.0, -4500.0), 2500.0)]
+    g = TangentGraph(zones, radars, PlannerSettings(threat_weight=0.8), min_turn_radius_m=0.0)
+    q = _Query(g, (0.0, 0.0), [(23000.0, 0.0)], None)
+    e = q.edges
+    cost = g.k * (e.radar + e.sam) + (1 - g.k) * e.length
+    out: dict[int, list[int]] = {}
+    for i, u in enumerate(e.u):
+        out.setdefault(int(u), []).append(i)
+    found: list[tuple[float, float]] = []
+
+    def walk(node, seen, c, ln):
+        if node == 1:
+            found.append((c, ln))
+            return
+        for i in out.get(node, []):
+            w = int(e.v[i])
+            if w not in seen:
+                seen.add(w)
+                walk(w, seen, c + cost[i], ln + e.length[i])
+                seen.remove(w)
+
+    walk(0, {0}, 0.0, 0.0)
+    assert len(found) >= 100
+    lengths = sorted(ln for _, ln in found)
+    for cap in lengths[:: max(1, len(lengths) // 8)]:
+        best = min(c for c, ln in found if ln <= cap + 1e-9)
+        ids = q._range_constrained(cost, cap + 1e-9, 1)
+        assert float(np.sum(e.length[ids])) <= cap + 1e-6
+        assert float(np.sum(cost[ids])) == pytest.approx(best, rel=1e-12)
