@@ -50,6 +50,7 @@ from .checks import END_UNKNOWN, Verdict, verdict_from_dict, verdict_to_dict
 from .errors import InputError
 from .plan import MissionPlan, plan_from_dict, plan_to_dict
 from .runlog_schema import (
+    COLUMNS,
     END_TYPE,
     EVENT_TYPE,
     STATE_TYPE,
@@ -242,7 +243,8 @@ class RunLogWriter:
             self.path, allow_overwrite=True, context=self.ctx, writer_options=opts
         )
         self._closed = False
-        self._next_fix_s: dict[str, float] = {}
+        self._pending: dict[str, list[Trace]] = {}
+        self._fix_slot: dict[str, float] = {}  # last fix period a LocationFix was logged in
         self.n_state_samples = 0
         self.ended: set[str] = set()
         wall = datetime.now(UTC)
@@ -340,30 +342,13 @@ class RunLogWriter:
         )
 
     def write_chunk(self, vehicle_id: str, chunk: Trace) -> None:
-        """Log a slice of a vehicle's trace (its new samples, events and, last, its end)."""
-        payloads, size = encode_states(chunk)
-        ch = self.state[vehicle_id]
-        fix = self.fix[vehicle_id]
-        t = chunk.t_s
-        next_fix = self._next_fix_s.get(vehicle_id, -math.inf)
-        for k in range(chunk.n_samples):
-            lt = _ns(float(t[k]))
-            ch.log(payloads[k * size : (k + 1) * size], log_time=lt)
-            if t[k] >= next_fix:
-                fix.log(
-                    fm.LocationFix(
-                        timestamp=fm.Timestamp(*divmod(lt, 10**9)),
-                        frame_id=vehicle_id,
-                        latitude=float(chunk.lat_deg[k]),
-                        longitude=float(chunk.lon_deg[k]),
-                        altitude=float(chunk.alt_m[k]),
-                        heading=float(chunk.heading_rad[k]),
-                    ),
-                    log_time=lt,
-                )
-                next_fix = (math.floor(t[k] / self.fix_period_s) + 1) * self.fix_period_s
-        self._next_fix_s[vehicle_id] = next_fix
-        self.n_state_samples += chunk.n_samples
+        """Take a slice of a vehicle's trace (its new samples, events and, last, its end).
+
+        Samples are held until the next flush (about once a wall-clock second) and encoded
+        then, many at a time: what a killed process loses is the same unflushed second.
+        """
+        if chunk.n_samples:
+            self._pending.setdefault(vehicle_id, []).append(chunk)
         for ev in chunk.events:
             self.vevents[vehicle_id].log(encode_event(ev), log_time=_ns(ev.t_s))
             if ev.kind != "segment":
@@ -372,6 +357,45 @@ class RunLogWriter:
         if chunk.end != _NOT_FLOWN:
             self.end_vehicle(vehicle_id, chunk.end)
         self.maybe_flush()
+
+    def _drain(self) -> None:
+        """Encode and log every held sample."""
+        pending, self._pending = self._pending, {}
+        for vehicle_id, chunks in pending.items():
+            cols: dict[str, Any] = {
+                c: np.concatenate([getattr(ch, c) for ch in chunks]) for c in COLUMNS
+            }
+            self._log_states(vehicle_id, Trace(vehicle_id=vehicle_id, **cols))
+
+    def _log_states(self, vehicle_id: str, tr: Trace) -> None:
+        payloads, size = encode_states(tr)
+        log = self.state[vehicle_id].log
+        times = (EPOCH_NS + np.round(tr.t_s * 1e9).astype(np.int64)).tolist()
+        for k, lt in enumerate(times):
+            log(payloads[k * size : (k + 1) * size], log_time=lt)
+        # LocationFix at fix_hz: the first sample at or after each multiple of the fix period
+        slot = np.floor(tr.t_s / self.fix_period_s)
+        last = self._fix_slot.get(vehicle_id, -math.inf)
+        first_in_slot = np.nonzero(
+            slot > np.maximum.accumulate(np.concatenate(([last], slot[:-1])))
+        )[0]
+        fix = self.fix[vehicle_id]
+        for k in first_in_slot.tolist():
+            lt = times[k]
+            fix.log(
+                fm.LocationFix(
+                    timestamp=fm.Timestamp(*divmod(lt, 10**9)),
+                    frame_id=vehicle_id,
+                    latitude=float(tr.lat_deg[k]),
+                    longitude=float(tr.lon_deg[k]),
+                    altitude=float(tr.alt_m[k]),
+                    heading=float(tr.heading_rad[k]),
+                ),
+                log_time=lt,
+            )
+        if tr.n_samples:
+            self._fix_slot[vehicle_id] = max(last, float(slot[-1]))
+        self.n_state_samples += tr.n_samples
 
     def end_vehicle(self, vehicle_id: str, end: End) -> None:
         """Log the vehicle's end (once; later calls are ignored)."""
@@ -386,8 +410,13 @@ class RunLogWriter:
     def maybe_flush(self) -> None:
         now = time.monotonic()
         if now - self._last_flush >= self.flush_interval_s:
-            self.writer.flush()
+            self.flush()
             self._last_flush = now
+
+    def flush(self) -> None:
+        """Log every held sample, finish the MCAP chunk and flush the file."""
+        self._drain()
+        self.writer.flush()
 
     def write_verdict(self, verdict: Verdict) -> None:
         for c in verdict.checks:
@@ -402,6 +431,7 @@ class RunLogWriter:
     def close(self) -> None:
         if not self._closed:
             self._closed = True
+            self._drain()
             self.writer.close()
 
     def __enter__(self) -> RunLogWriter:

@@ -1,0 +1,128 @@
+"""Cost of the MCAP run log: overhead on ``fly``, bytes per state sample, ``review`` of a big log.
+
+Targets (issue 4 §5): logging adds ≤ 15 % to the time of ``fly``; ≤ 120 bytes per vehicle state
+sample on disk; ``review`` of a 6-vehicle 30-minute log ≤ 5 s.
+
+1. Overhead: each scenario is flown with and without a log, alternately, ``--repeat`` times; the
+   fastest of each is compared (the machine is shared, the minimum is the least disturbed).
+2. A real 6-vehicle, 30-simulated-minute mission (about 99 km each, a few SAM sites on the way)
+   is flown with a log; its bytes per sample, and the time of ``review`` on it: in process
+   (``read_run`` + ``check_run``) and as the command (a fresh interpreter, imports included).
+
+    python benchmarks/bench_log.py [--repeat 2] [--skip-overhead] [--skip-big]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from flightcheck.checks import check_run
+from flightcheck.run import run_scenario
+from flightcheck.runlog import read_run
+from flightcheck.scenario import load_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+OVERHEAD_SCENARIOS = ("paper-fig13.toml", "paper-fig15.toml")
+
+
+def big_scenario_toml(n_vehicles: int = 6, length_m: float = 112_000.0) -> str:
+    """Six UAVs in lanes 4 km apart flying ~30 minutes east, around SAM sites on the way."""
+    out = [
+        'name = "bench-6x30min"',
+        'description = "benchmark: six UAVs, about 30 minutes each"',
+        "[origin]\nlat_deg = 31.25\nlon_deg = 32.30\nalt_m = 0.0",
+    ]
+    for k in range(n_vehicles):
+        north = 4000.0 * k
+        out.append(
+            f'[[vehicle]]\nid = "uav{k + 1}"\nposition_m = [0.0, {north}]\nheading_deg = 90.0\n'
+            f'altitude_m = 1000.0\nairframe = "c172x"\ntarget = "t{k + 1}"'
+        )
+        out.append(f'[[target]]\nid = "t{k + 1}"\nposition_m = [{length_m}, {north}]')
+    for j, east in enumerate((25_000.0, 50_000.0, 75_000.0)):
+        for k in range(n_vehicles):
+            north = 4000.0 * k + (1200.0 if (j + k) % 2 else -1200.0)
+            out.append(f'[[sam]]\nid = "s{j}_{k}"\nposition_m = [{east}, {north}]\nrange_m = 900.0')
+    return "\n\n".join(out) + "\n"
+
+
+def overhead(repeat: int, tmp: Path) -> None:
+    print("logging overhead on fly (plan + fly + check; min of", repeat, "runs each)")
+    for name in OVERHEAD_SCENARIOS:
+        sc = load_scenario(REPO / "scenarios" / name)
+        bare, logged = [], []
+        size = n = 0
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            run_scenario(sc)
+            bare.append(time.perf_counter() - t0)
+            log = tmp / f"{Path(name).stem}.mcap"
+            t0 = time.perf_counter()
+            r = run_scenario(sc, log_path=log)
+            logged.append(time.perf_counter() - t0)
+            size, n = os.path.getsize(log), sum(t.n_samples for t in r.traces)
+        b, w = min(bare), min(logged)
+        print(
+            f"  {name:18s} {len(sc.vehicles)} vehicle(s): without log {b:6.2f} s, with log "
+            f"{w:6.2f} s, overhead {100 * (w - b) / b:+5.1f} % (target ≤ 15 %); "
+            f"{size / n:5.1f} B/sample"
+        )
+
+
+def big(tmp: Path) -> None:
+    path = tmp / "bench-6x30min.toml"
+    path.write_text(big_scenario_toml())
+    sc = load_scenario(path)
+    log = tmp / "bench-6x30min.mcap"
+    print("6-vehicle 30-minute mission (real flight, logged):")
+    t0 = time.perf_counter()
+    r = run_scenario(sc, log_path=log)
+    fly_s = time.perf_counter() - t0
+    n = sum(t.n_samples for t in r.traces)
+    sim = max(t.duration_s for t in r.traces)
+    size = os.path.getsize(log)
+    print(
+        f"  flown in {fly_s:.1f} s: {n} state samples, {sim / 60:.1f} simulated minutes, "
+        f"{size / 1e6:.1f} MB, {size / n:.1f} B/sample (target ≤ 120); verdict "
+        f"{'passed' if r.verdict.passed else 'failed ' + ', '.join(r.verdict.failing)}"
+    )
+    best_read = best_all = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        rl = read_run(log)
+        t1 = time.perf_counter()
+        check_run(rl.scenario, rl.plan, rl.traces, truncated=rl.truncated)
+        t2 = time.perf_counter()
+        best_read, best_all = min(best_read, t1 - t0), min(best_all, t2 - t0)
+    print(f"  review in process: read {best_read:.2f} s, read + check {best_all:.2f} s")
+    exe = Path(sys.executable).with_name("flightcheck")
+    t0 = time.perf_counter()
+    proc = subprocess.run([exe, "review", log], capture_output=True, text=True)
+    cli_s = time.perf_counter() - t0
+    print(
+        f"  flightcheck review (fresh process, imports included): {cli_s:.2f} s, exit "
+        f"{proc.returncode} (target ≤ 5 s)"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--skip-overhead", action="store_true")
+    ap.add_argument("--skip-big", action="store_true")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="bench-log-") as d:
+        if not args.skip_overhead:
+            overhead(args.repeat, Path(d))
+        if not args.skip_big:
+            big(Path(d))
+
+
+if __name__ == "__main__":
+    main()
