@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 from typing import Any
 
@@ -21,11 +20,17 @@ TURN_STEP_VARY = "planner.turn_step_deg=5:30:5"
 BANK_VARY = "airframe.max_bank_deg=10:40:5"
 
 
-@functools.cache
-def study(path: Path, vary: str) -> tuple[tuple[Vary, ...], tuple[Case, ...], tuple[Any, ...]]:
-    """(varies, cases, rows) of a one-key sweep, flown once per session on 2 local workers."""
-    base = load_scenario(path)
-    varies = (parse_vary(vary, base),)
-    cases = tuple(build_grid(base, varies))
-    outcomes = run_tasks(fly_tasks([c.scenario for c in cases]), jobs=2)
-    return varies, cases, tuple(sweep_rows(cases, outcomes))
+_STUDIES: dict[tuple[Path, str], tuple[tuple[Vary, ...], tuple[Case, ...], tuple[Any, ...]]] = {}
+
+
+def study(
+    path: Path, vary: str, client: Any
+) -> tuple[tuple[Vary, ...], tuple[Case, ...], tuple[Any, ...]]:
+    """(varies, cases, rows) of a one-key sweep, flown once per session on ``client``."""
+    if (path, vary) not in _STUDIES:
+        base = load_scenario(path)
+        varies = (parse_vary(vary, base),)
+        cases = tuple(build_grid(base, varies))
+        outcomes = run_tasks(fly_tasks([c.scenario for c in cases]), client=client)
+        _STUDIES[path, vary] = (varies, cases, tuple(sweep_rows(cases, outcomes)))
+    return _STUDIES[path, vary]

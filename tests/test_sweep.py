@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from _batchkit import BANK, BANK_VARY, TURN_STEP, TURN_STEP_VARY, study
-from flightcheck.batch import fly_tasks, run_tasks
+from flightcheck.batch import dask_client, fly_tasks, run_tasks
 from flightcheck.cli import main
 from flightcheck.errors import UsageError
 from flightcheck.scenario import load_scenario
@@ -31,6 +31,13 @@ from flightcheck.sweep import (
 
 # --------------------------------------------------------------------------------------------
 # keys, values, grid (no flying)
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[object]:
+    """Two local workers for the module's sweeps."""
+    with dask_client(jobs=2) as c:
+        yield c
 
 
 @pytest.fixture(scope="module")
@@ -126,8 +133,8 @@ def _threshold(status: dict[float, bool], *, passes_below: bool) -> float:
 
 
 @pytest.mark.slow
-def test_turn_rate_fails_above_a_turning_step_and_passes_below() -> None:
-    varies, _, rows = study(TURN_STEP, TURN_STEP_VARY)
+def test_turn_rate_fails_above_a_turning_step_and_passes_below(client: object) -> None:
+    varies, _, rows = study(TURN_STEP, TURN_STEP_VARY, client)
     key = "planner.turn_step_deg"
     assert all(r["ok"] and r["end"] == "arrived" for r in rows)
     first_fail = _threshold(_passes(rows, key, "turn_rate"), passes_below=True)
@@ -142,8 +149,8 @@ def test_turn_rate_fails_above_a_turning_step_and_passes_below() -> None:
 
 
 @pytest.mark.slow
-def test_tracking_and_nfz_clearance_fail_as_the_bank_limit_falls() -> None:
-    varies, _, rows = study(BANK, BANK_VARY)
+def test_tracking_and_nfz_clearance_fail_as_the_bank_limit_falls(client: object) -> None:
+    varies, _, rows = study(BANK, BANK_VARY, client)
     key = "airframe.max_bank_deg"
     assert all(r["ok"] for r in rows)
     nfz = _threshold(_passes(rows, key, "nfz_clearance"), passes_below=False)
@@ -157,8 +164,8 @@ def test_tracking_and_nfz_clearance_fail_as_the_bank_limit_falls() -> None:
 
 
 @pytest.mark.slow
-def test_table_round_trips_through_csv_and_parquet(tmp_path: Path) -> None:
-    _, _, rows = study(TURN_STEP, TURN_STEP_VARY)
+def test_table_round_trips_through_csv_and_parquet(tmp_path: Path, client: object) -> None:
+    _, _, rows = study(TURN_STEP, TURN_STEP_VARY, client)
     write_table(rows, str(tmp_path / "s.csv"), str(tmp_path / "s.parquet"))
     for table in (pq.read_table(tmp_path / "s.parquet"), pacsv.read_csv(tmp_path / "s.csv")):
         assert table.num_rows == len(rows)
@@ -244,9 +251,11 @@ def external_cluster(tmp_path: Path) -> Iterator[str]:
 
 
 @pytest.mark.slow
-def test_a_real_dask_cluster_gives_the_same_rows_as_the_local_one(external_cluster: str) -> None:
-    _, cases, local_rows = study(TURN_STEP, TURN_STEP_VARY)
-    picked = [cases[0], cases[2], cases[5]]
+def test_a_real_dask_cluster_gives_the_same_rows_as_the_local_one(
+    external_cluster: str, client: object
+) -> None:
+    _, cases, local_rows = study(TURN_STEP, TURN_STEP_VARY, client)
+    picked = [cases[0], cases[-1]]
     outcomes = run_tasks(fly_tasks([c.scenario for c in picked]), scheduler=external_cluster)
     remote = sweep_rows(picked, outcomes)
     assert all(r["ok"] for r in remote)

@@ -276,8 +276,13 @@ def dask_client(jobs: int | None = None, scheduler: str | None = None) -> Iterat
     n = jobs if jobs is not None else (os.cpu_count() or 1)
     if n < 1:
         raise UsageError(f"--jobs {n}: must be at least 1")
-    # A run that takes its worker down is retried once on another, then reported (KilledWorker).
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+    # A task on a worker that dies fails at once (KilledWorker); run_tasks resubmits it once.
+    # Saturation 1.0: a worker holds only the task it runs, so a death takes no queued task.
+    config = {
+        "distributed.scheduler.allowed-failures": 0,
+        "distributed.scheduler.worker-saturation": 1.0,
+    }
+    with dask.config.set(config):
         cluster = LocalCluster(
             n_workers=n,
             threads_per_worker=1,
@@ -326,16 +331,12 @@ def run_tasks(
     batch_id = uuid.uuid4().hex[:8]
     # Longest first (LPT): a long run started last would leave the other workers idle.
     order = sorted(tasks, key=lambda t: (-t.cost, t.index))
-    futures = {
-        client.submit(
-            execute,
-            task,
-            timeout_s,
-            key=f"flightcheck-{batch_id}-{task.index}",
-            priority=len(order) - rank,
-        ): task
-        for rank, task in enumerate(order)
-    }
+
+    def submit(task: Task, rank: int, attempt: int) -> Any:
+        key = f"flightcheck-{batch_id}-{task.index}" + (f"-retry{attempt}" if attempt else "")
+        return client.submit(execute, task, timeout_s, key=key, priority=len(order) - rank)
+
+    futures = {submit(task, rank, 0): (task, rank, 0) for rank, task in enumerate(order)}
     outcomes: dict[int, Outcome] = {}
     bar = tqdm(
         total=len(tasks),
@@ -344,10 +345,18 @@ def run_tasks(
         unit="run",
         leave=False,
     )
+    pending = as_completed(list(futures))
     try:
-        for fut in as_completed(futures):
-            task = futures[fut]
+        for fut in pending:
+            task, rank, attempt = futures.pop(fut)
             outcome = _collect(fut, task)
+            if outcome.error.startswith(LOST) and attempt < LOST_RETRIES:
+                # Every task queued on a worker that died is charged with its death: give each
+                # one more go, alone, so only the one that takes its worker down is failed.
+                again = submit(task, rank, attempt + 1)
+                futures[again] = (task, rank, attempt + 1)
+                pending.add(again)
+                continue
             outcomes[task.index] = outcome
             bar.update(1)
             if on_outcome is not None:
@@ -357,13 +366,17 @@ def run_tasks(
     return [outcomes[t.index] for t in sorted(tasks, key=lambda t: t.index)]
 
 
+LOST = "worker lost"
+LOST_RETRIES = 1  # resubmissions of a task whose worker died (after Dask's own retries)
+
+
 def _collect(fut: Any, task: Task) -> Outcome:
     from distributed import KilledWorker
 
     try:
         outcome: Outcome = fut.result()
     except KilledWorker as exc:
-        return Outcome(task.index, None, f"worker lost: {_one_line(exc)}")
+        return Outcome(task.index, None, f"{LOST}: {_one_line(exc)}")
     except Exception as exc:  # what Dask raises for one task fails it
         return Outcome(task.index, None, f"dask: {_one_line(exc)}")
     return outcome
