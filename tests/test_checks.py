@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -231,6 +232,17 @@ def test_short_spike_is_smoothed_but_sustained_turn_is_not() -> None:
     tr = make_trace("uav1", duration_s=30.0, rate_rps=rate)
     r = result(check_run(sc, plan_for(sc), [tr]), "turn_rate")
     assert not r.passed and r.value == pytest.approx(math.degrees(1.5 * lim))
+
+
+def test_airframes_as_flown_replace_the_cards() -> None:
+    """A review judges against the card the run had (recorded in the log), not today's."""
+    sc = scenario_for()
+    af = vehicle_airframe(sc, sc.vehicles[0])
+    tr = make_trace("uav1", duration_s=20.0, rate_rps=G * math.tan(math.radians(20.0)) / 50.0)
+    assert result(check_run(sc, plan_for(sc), [tr]), "bank").passed
+    strict = dataclasses.replace(af, max_bank_deg=15.0)
+    v = check_run(sc, plan_for(sc), [tr], airframes={"uav1": strict})
+    assert not result(v, "bank").passed and result(v, "bank").limit == pytest.approx(15.75)
 
 
 def test_bank_limit() -> None:

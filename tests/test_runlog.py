@@ -18,7 +18,7 @@ from mcap.reader import make_reader
 
 from _runs import flown
 from conftest import SCENARIOS_DIR
-from flightcheck.checks import verdict_to_dict
+from flightcheck.checks import vehicle_airframe, verdict_to_dict
 from flightcheck.cli import main
 from flightcheck.plan import plan_to_dict
 from flightcheck.runlog import EPOCH_NS, LogError, read_run
@@ -51,6 +51,8 @@ def test_round_trip_is_exact() -> None:
         for c in Trace.column_names():
             np.testing.assert_array_equal(getattr(got, c), getattr(want, c), err_msg=c)
         assert got.events == want.events and got.end == want.end
+    for v in run.scenario.vehicles:
+        assert log.airframes[v.id] == vehicle_airframe(run.scenario, v)
     meta = log.metadata
     assert meta["scenario"] == run.scenario.name and meta["jsbsim_version"] != "unknown"
     import hashlib

@@ -484,8 +484,13 @@ def check_run(
     traces: Sequence[Trace],
     *,
     truncated: bool = False,
+    airframes: Mapping[str, Airframe] | None = None,
 ) -> Verdict:
-    """Every check of every vehicle, then the mission's; in scenario order, deterministic."""
+    """Every check of every vehicle, then the mission's; in scenario order, deterministic.
+
+    ``airframes`` (vehicle id → card with overrides, as flown; a run log records them) replaces
+    reading the cards again, so a review judges against the limits the run had.
+    """
     by_id = {tr.vehicle_id: tr for tr in traces}
     results: list[CheckResult] = []
     follow_arcs = scenario.sim.follow == "arcs"
@@ -498,7 +503,7 @@ def check_run(
                                 "no trace")
                 )  # fmt: skip
             continue
-        af = vehicle_airframe(scenario, vehicle)
+        af = (airframes or {}).get(vehicle.id) or vehicle_airframe(scenario, vehicle)
         if tr.n_samples >= 1:
             results.append(check_turn_rate(tr, vehicle, af))
             results.append(check_bank(tr, af))

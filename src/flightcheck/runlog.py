@@ -24,6 +24,7 @@ scans the file linearly (never trusting the summary), so it reads such a log and
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -46,7 +47,8 @@ from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from . import __version__
-from .checks import END_UNKNOWN, Verdict, verdict_from_dict, verdict_to_dict
+from .airframe import Airframe
+from .checks import END_UNKNOWN, Verdict, vehicle_airframe, verdict_from_dict, verdict_to_dict
 from .errors import InputError
 from .plan import MissionPlan, plan_from_dict, plan_to_dict
 from .runlog_schema import (
@@ -248,6 +250,9 @@ class RunLogWriter:
         self.n_state_samples = 0
         self.ended: set[str] = set()
         wall = datetime.now(UTC)
+        cards = json.dumps(
+            {v.id: dataclasses.asdict(vehicle_airframe(scenario, v)) for v in scenario.vehicles}
+        )
         self.writer.write_metadata(
             "run",
             {
@@ -261,6 +266,7 @@ class RunLogWriter:
                 "wall_start_utc": wall.isoformat(timespec="seconds"),
                 "epoch_ns": str(EPOCH_NS),
                 "vehicles": ",".join(v.id for v in scenario.vehicles),
+                "airframes": cards,
             },
         )
         wall_ns = time.time_ns()
@@ -456,6 +462,7 @@ class RunLog:
     events: tuple[tuple[str, Event], ...]  # (vehicle id, event), all vehicles, by time
     metadata: dict[str, str] = field(default_factory=dict)  # the ``run`` record
     truncated: bool = False  # no footer or no verdict: the run did not finish writing
+    airframes: dict[str, Airframe] = field(default_factory=dict)  # as flown (cards + overrides)
 
 
 def _scan(path: str) -> tuple[list[Any], bool]:
@@ -483,6 +490,23 @@ def _scan(path: str) -> tuple[list[Any], bool]:
             out.append(rec)
             if isinstance(rec, Footer):
                 return out, True
+
+
+def _airframes(text: str) -> dict[str, Airframe]:
+    """The cards the run flew with; a vehicle whose record no longer fits ``Airframe`` (the
+    record changed since) is left out, and the review reads its card again."""
+    known = {f.name for f in dataclasses.fields(Airframe)}
+    out = {}
+    try:
+        records = json.loads(text)
+    except ValueError:
+        return {}
+    for vid, d in records.items():
+        try:
+            out[vid] = Airframe(**{k: v for k, v in d.items() if k in known})
+        except TypeError:
+            continue
+    return out
 
 
 def read_run(path: str | os.PathLike[str]) -> RunLog:
@@ -542,6 +566,7 @@ def read_run(path: str | os.PathLike[str]) -> RunLog:
         traces.append(Trace(vehicle_id=v.id, **cols, events=evs, end=end))
         all_events += [(v.id, e) for e in evs]
     all_events.sort(key=lambda ve: ve[1].t_s)
+    airframes = _airframes(run.get("airframes", "{}"))
     return RunLog(
         path=label,
         scenario=scenario,
@@ -552,4 +577,5 @@ def read_run(path: str | os.PathLike[str]) -> RunLog:
         events=tuple(all_events),
         metadata=run,
         truncated=truncated,
+        airframes=airframes,
     )

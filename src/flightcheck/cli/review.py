@@ -76,7 +76,9 @@ def truncated_line(log: RunLog) -> str:
 
 
 def review_log(log: RunLog) -> Verdict:
-    return check_run(log.scenario, log.plan, log.traces, truncated=log.truncated)
+    return check_run(
+        log.scenario, log.plan, log.traces, truncated=log.truncated, airframes=log.airframes
+    )
 
 
 def _write_json(path: str, doc: Any) -> None:
