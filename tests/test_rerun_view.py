@@ -88,7 +88,8 @@ def run() -> tuple[Any, Any, Any, Any]:
 @pytest.fixture(scope="module")
 def rrd(run: tuple[Any, Any, Any, Any], tmp_path_factory: pytest.TempPathFactory) -> Rrd:
     scenario, plan, traces, verdict = run
-    rec = rerun_view.build_recording(scenario, plan, traces, verdict=verdict)
+    replans = rerun_view.replans_from_events(scenario, plan, traces)
+    rec = rerun_view.build_recording(scenario, plan, traces, verdict=verdict, replans=replans)
     path = tmp_path_factory.mktemp("rrd") / "synthetic.rrd"
     rerun_view.save_rrd(rec, path)
     return Rrd(path)
@@ -165,6 +166,24 @@ def test_popup_appears_at_its_time(rrd: Rrd, run: tuple[Any, Any, Any, Any]) -> 
     (chunk,) = rrd.chunks[entity]
     t = chunk.to_record_batch().column("sim_time").cast(pa.int64()).to_pylist()
     assert t == [round(pop.t_s * 1e9)]
+
+
+def test_replan_appears_at_its_time_from_where_the_vehicle_was(
+    rrd: Rrd, run: tuple[Any, Any, Any, Any]
+) -> None:
+    scenario, _, traces, _ = run
+    (ev,) = [e for e in traces[0].events if e.kind == "replan"]
+    for entity in ("/map/enu/vehicles/uav1/replan", "/map/enu/vehicles/uav1/replans"):
+        assert rrd.rows(entity, None) == 0 and rrd.rows(entity) == 1
+        (chunk,) = rrd.chunks[entity]
+        t = chunk.to_record_batch().column("sim_time").cast(pa.int64()).to_pylist()
+        assert t == [round(ev.t_s * 1e9)]
+    (strip,) = rrd.instances("/map/enu/vehicles/uav1/replan", "strips")
+    i = int(np.searchsorted(traces[0].t_s, ev.t_s))
+    here = (traces[0].east_m[i], traces[0].north_m[i])
+    np.testing.assert_allclose(strip[0], here, atol=0.01)
+    np.testing.assert_allclose(strip[-1], scenario.target("t1").position_m, atol=0.01)
+    assert "/map/enu/vehicles/uav2/replan" not in rrd.chunks
 
 
 def test_violations_where_they_happened(rrd: Rrd, run: tuple[Any, Any, Any, Any]) -> None:

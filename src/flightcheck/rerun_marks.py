@@ -192,6 +192,8 @@ def log_violations(
 def _event_level(ev: Event) -> str:
     if ev.kind == "end" and not ev.detail.startswith("arrived"):
         return _ERROR
+    if ev.kind == "replan_failed":  # the vehicle keeps a plan that crosses the new site
+        return _ERROR
     if ev.kind in ("popup", "replan"):
         return _WARN
     if ev.kind == "segment":

@@ -156,6 +156,46 @@ def build_recording(
     return rec
 
 
+def replans_from_events(
+    scenario: Scenario, plan: MissionPlan, traces: Sequence[Trace]
+) -> tuple[Replan, ...]:
+    """The re-planned paths, recomputed at each ``replan`` event from the logged state.
+
+    The log keeps the event, not the new path; the planner is deterministic, so the path is
+    planned again from the trace's position and course at that time, around the sites that had
+    popped up by then (as the flight did). A re-plan that fails now is left out.
+    """
+    from .errors import InfeasibleError
+    from .mission import replan_vehicle
+
+    out: list[Replan] = []
+    for tr in traces:
+        if tr.n_samples == 0 or not any(e.kind == "replan" for e in tr.events):
+            continue
+        try:
+            vp = plan.vehicle(tr.vehicle_id)
+        except StopIteration:
+            continue
+        for ev in sorted((e for e in tr.events if e.kind == "replan"), key=lambda e: e.t_s):
+            i = min(int(np.searchsorted(tr.t_s, ev.t_s)), tr.n_samples - 1)
+            try:
+                new = replan_vehicle(
+                    scenario,
+                    tr.vehicle_id,
+                    position_m=position_at(tr, ev.t_s),
+                    course_rad=float(tr.course_rad[i]) % (2 * math.pi),
+                    t_s=ev.t_s,
+                    extra_sams=tuple(p.sam for p in scenario.popups if p.t_s <= ev.t_s),
+                    arrival_time_s=vp.eta_s if scenario.mission.rendezvous else None,
+                    target_id=vp.target_id,
+                )
+            except InfeasibleError:
+                continue
+            out.append(Replan(tr.vehicle_id, ev.t_s, new))
+            vp = new
+    return tuple(out)
+
+
 def recording_from_log(run_log: Any, *, recording_id: str | None = None) -> rr.RecordingStream:
     """``build_recording`` over a ``runlog.RunLog`` (its metadata become recording properties)."""
     meta = dict(getattr(run_log, "metadata", {}) or {})
@@ -171,7 +211,7 @@ def recording_from_log(run_log: Any, *, recording_id: str | None = None) -> rr.R
         tuple(run_log.traces),
         verdict=run_log.verdict,
         events=(),  # the log's events are its traces' (logged per vehicle)
-        replans=tuple(getattr(run_log, "replans", ()) or ()),
+        replans=replans_from_events(run_log.scenario, run_log.plan, run_log.traces),
         properties=props,
         recording_id=recording_id,
     )
