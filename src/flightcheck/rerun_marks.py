@@ -1,7 +1,9 @@
 """What a reviewer is told about a run in Rerun: limit lines, violation marks, the text log.
 
-Violations come straight from the samples (inside a SAM range, turn rate above the limit) and
-from the verdict's failed checks (marked at the time and place of their worst point). The
+Violations come straight from the samples where the rule is the sample's own (inside a true SAM
+range) and otherwise from the verdict's failed checks (marked at the time and place of their
+worst point): the turn-rate and bank checks smooth and add a tolerance, so raw samples above a
+line are not the check's violations. The
 verdict is read through ``VerdictLike``/``CheckLike``, the fields of ``checks.Verdict`` and
 ``checks.CheckResult`` this module uses.
 """
@@ -9,7 +11,7 @@ verdict is read through ``VerdictLike``/``CheckLike``, the fields of ``checks.Ve
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -17,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 import rerun as rr
 
+from .errors import InputError
 from .geometry import Vec2
 from .plan import MissionPlan
 from .rerun_layout import ORDER_MARK, TIMELINE, VIOLATION_RGB
@@ -95,22 +98,21 @@ def limits_for(
 def _card_limits(
     scenario: Scenario, plan: MissionPlan, vehicle_id: str
 ) -> tuple[float | None, float | None]:
-    from .airframe import get_airframe
+    """The limits from the airframe card (with the scenario's overrides), at the planned speed."""
+    from .checks import vehicle_airframe
 
     v = scenario.vehicle(vehicle_id)
     try:
-        af = get_airframe(v.airframe)
-    except Exception:  # an unknown card only loses the limit lines, not the view
+        af = vehicle_airframe(scenario, v)
+    except InputError:  # an unknown card only loses the limit lines, not the view
         return (v.turn_rate_limit_dps, None)
-    overrides = dict(scenario.airframe_overrides)
-    bank = float(overrides.get("max_bank_deg", af.max_bank_deg))
     if v.turn_rate_limit_dps is not None:
-        return (v.turn_rate_limit_dps, bank)
+        return (v.turn_rate_limit_dps, af.max_bank_deg)
     try:
         speed = plan.vehicle(vehicle_id).speed_mps
     except StopIteration:
         speed = af.cruise_mps
-    return (af.turn_rate_limit_dps(speed), bank)
+    return (af.turn_rate_limit_dps(speed), af.max_bank_deg)
 
 
 def _runs(mask: npt.NDArray[np.bool_]) -> list[tuple[int, int]]:
@@ -133,7 +135,6 @@ def log_violations(
     rec: rr.RecordingStream,
     traces: Sequence[Trace],
     verdict: VerdictLike | None,
-    limits: Mapping[str, Limits],
 ) -> None:
     """Where the flown track broke a rule, straight from the samples and from the verdict."""
     for tr in traces:
@@ -151,20 +152,6 @@ def log_violations(
                 ),
                 static=True,
             )
-        lim = limits.get(vid)
-        if lim is not None and lim.turn_rate_dps is not None:
-            over = np.flatnonzero(np.abs(np.degrees(tr.turn_rate_rps)) > lim.turn_rate_dps)
-            if len(over):
-                rec.log(
-                    f"map/enu/violations/{vid}/turn_rate",
-                    rr.Points2D(
-                        en[_sparse(over)],
-                        colors=[VIOLATION_RGB],
-                        radii=rr.Radius.ui_points(1.5),
-                        draw_order=[ORDER_MARK],
-                    ),
-                    static=True,
-                )
     if verdict is None:
         return
     by_id = {tr.vehicle_id: tr for tr in traces}
@@ -206,7 +193,6 @@ def log_text(
     traces: Sequence[Trace],
     verdict: VerdictLike | None,
     events: Iterable[Event],
-    limits: Mapping[str, Limits],
 ) -> None:
     rows: dict[str, list[tuple[float, str, str]]] = {}
     t_end = max((float(tr.t_s[-1]) for tr in traces if tr.n_samples), default=0.0)
@@ -226,17 +212,6 @@ def log_text(
             dur = float(tr.t_s[b - 1] - tr.t_s[a])
             msg = f"inside a SAM range for {dur:.1f} s, {depth:.0f} m deep at worst"
             out.append((float(tr.t_s[a]), _ERROR, msg))
-        lim = limits.get(vid)
-        if lim is not None and lim.turn_rate_dps is not None:
-            rate = np.abs(np.degrees(tr.turn_rate_rps))
-            for a, b in _runs(rate > lim.turn_rate_dps):
-                peak = float(np.max(rate[a:b]))
-                dur = float(tr.t_s[b - 1] - tr.t_s[a])
-                msg = (
-                    f"turn rate {peak:.2f} deg/s above the {lim.turn_rate_dps:.2f} limit, "
-                    f"{dur:.1f} s"
-                )
-                out.append((float(tr.t_s[a]), _WARN, msg))
     mission = rows.setdefault("mission", [])
     mission += [(e.t_s, _event_level(e), f"{e.kind}: {e.detail}".rstrip(": ")) for e in events]
     if verdict is not None:

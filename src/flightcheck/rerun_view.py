@@ -12,10 +12,13 @@ Entity layout (every time-varying entity is on the one ``sim_time`` timeline, se
   their true coordinates (hover shows east/north) and north is drawn up.
   ``sams/<id>/{range,safe,site}``, ``radars/<id>/{ring,site}``, ``targets``,
   ``popups/<id>/{range,safe,site}`` (from their time on), ``vehicles/<id>/{plan,waypoints,track,
-  position,heading,replans,replan}``, ``violations/<id>/{nfz,turn_rate,checks}``.
-- ``geo/…`` the same zones, plans and tracks as ``GeoLineStrings``/``GeoPoints`` for the map view.
-- ``series/<id>/{turn_rate,bank,airspeed,altitude,xtrack,clearance}`` scalar plots, each with a
-  ``limit`` child where there is a limit.
+  heading,replans,replan}`` (``heading``: an arrow at the position, one per sample; ``replan``:
+  the re-planned path from its time on), ``violations/<id>/{nfz,checks}``.
+- ``geo/…`` the same zones, plans and tracks as ``GeoLineStrings``/``GeoPoints`` for the map view
+  (``geo/vehicles/<id>/position`` at ``GEO_MARKER_HZ``).
+- ``series/<id>/samples``: every plotted quantity of a vehicle as the columns of one scalar entity
+  (``rerun_layout.PLOTS`` order; each plot shows its own columns), one row per sample;
+  ``series/<id>/limits/{turn_rate,bank,clearance}`` the limit lines.
 - ``log/<id>`` and ``log/mission``: text log of events and check results.
 - Recording properties ``scenario``, ``versions``, ``run``, ``verdict``.
 
@@ -147,8 +150,8 @@ def build_recording(
     for tr in traces:
         _log_trace(rec, tr, colours[tr.vehicle_id], geo, limits.get(tr.vehicle_id), extent)
     _log_replans(rec, traces, replans, colours, geo)
-    log_violations(rec, traces, verdict, limits)
-    log_text(rec, traces, verdict, events, limits)
+    log_violations(rec, traces, verdict)
+    log_text(rec, traces, verdict, events)
     vids = [tr.vehicle_id for tr in traces]
     t_end = max((float(tr.t_s[-1]) for tr in traces if tr.n_samples), default=0.0)
     bp = make_blueprint(vids, extent, lat_deg=scenario.origin.lat_deg, t_end_s=t_end)
