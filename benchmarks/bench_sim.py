@@ -47,7 +47,7 @@ def bare_rate(dt_s: float, n_steps: int) -> float:
     af = get_airframe("c172x")
     frame = flight.LocalFrame(0.0, 0.0, 0.0)
     ic = flight._initial_condition(sc, sc.vehicles[0], plan.vehicles[0], frame, af)
-    fdm, _ = flight.trim(af, ic, dt_s, sc.wind, 0)
+    fdm, _ = flight.trim(af, ic, dt_s, 0)
     run = fdm.run
     t0 = time.perf_counter()
     for _ in range(n_steps):

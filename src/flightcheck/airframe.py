@@ -64,7 +64,7 @@ class Airframe:
     roll_lag_s: float = 0.5  # lag of the bank behind its command (feed-forward lead)
     yaw_kbeta: float = 4.0  # rudder per rad of sideslip
     yaw_kibeta: float = 2.0  # rudder per rad·s of sideslip
-    yaw_kr: float = 0.5  # rudder per rad/s of washed-out yaw rate
+    yaw_kr: float = 3.0  # rudder per rad/s of yaw rate beyond the coordinated g·sinφ/V
     pitch_kp: float = 3.0  # elevator per rad of pitch error
     pitch_ki: float = 0.5  # elevator per rad·s of pitch error
     pitch_kd: float = 1.0  # elevator per rad/s of pitch rate

@@ -50,6 +50,7 @@ TURBULENCE = {
     "severe": (6, 23.1),  # 45 kt, 1e-5
 }
 LAST_LOOP_WALL_S = math.nan  # wall time of the last flight loop in this process (benchmarks)
+WIND_RAMP_S = 10.0  # the steady wind is ramped in over this time after a calm-air trim
 STALL_HOLD_S = 1.0  # alpha must stay past the stall this long to count as a stall
 STALL_SPEED_FRACTION = 0.6  # or the airspeed below this fraction of the card's minimum speed
 
@@ -152,7 +153,6 @@ def _trim_once(
     airframe: Airframe,
     ic: InitialCondition,
     dt_s: float,
-    wind: Any,
     seed: int,
     throttle_guess: float = 0.6,
 ) -> tuple[Any, jp.Properties]:
@@ -169,7 +169,6 @@ def _trim_once(
     props.set(jp.IC_HEADING_RAD, ic.heading_rad)
     props.set(jp.IC_GAMMA_RAD, 0.0)
     props.set(jp.IC_BANK_RAD, ic.bank_rad)
-    _set_wind(props, wind, turbulence=False)
     if not fdm.run_ic():
         raise TrimError("run_ic failed")
     props.set(jp.SET_RUNNING, -1.0)
@@ -200,7 +199,7 @@ def _trim_once(
 
 
 def trim(
-    airframe: Airframe, ic: InitialCondition, dt_s: float, wind: Any, seed: int
+    airframe: Airframe, ic: InitialCondition, dt_s: float, seed: int
 ) -> tuple[Any, jp.Properties]:
     """Trimmed FDM; after a failure the FDM is rebuilt from scratch and trimmed once more.
 
@@ -208,16 +207,16 @@ def trim(
     top of the speed range may not be found from the first guess); the failed FDM is dropped.
     """
     try:
-        return _trim_once(airframe, ic, dt_s, wind, seed)
+        return _trim_once(airframe, ic, dt_s, seed)
     except TrimError:
-        return _trim_once(airframe, ic, dt_s, wind, seed, throttle_guess=0.9)
+        return _trim_once(airframe, ic, dt_s, seed, throttle_guess=0.9)
 
 
-def _set_wind(props: jp.Properties, wind: Any, *, turbulence: bool) -> None:
-    """Steady wind from ``wind.from_deg`` (NED components point where the air goes)."""
+def _set_wind(props: jp.Properties, wind: Any, *, fraction: float, turbulence: bool) -> None:
+    """``fraction`` of the steady wind from ``wind.from_deg`` (NED: where the air goes)."""
     to = math.radians(wind.from_deg) + math.pi
-    props.set(jp.WIND_NORTH_MPS, wind.speed_mps * math.cos(to))
-    props.set(jp.WIND_EAST_MPS, wind.speed_mps * math.sin(to))
+    props.set(jp.WIND_NORTH_MPS, fraction * wind.speed_mps * math.cos(to))
+    props.set(jp.WIND_EAST_MPS, fraction * wind.speed_mps * math.sin(to))
     props.set(jp.WIND_DOWN_MPS, 0.0)
     if turbulence and wind.turbulence != "none":
         severity, w20 = TURBULENCE[wind.turbulence]
@@ -300,7 +299,7 @@ def fly_vehicle(
     ic = _initial_condition(scenario, vehicle, vp, frame, airframe)
     sim = scenario.sim
     try:
-        fdm, props = trim(airframe, ic, sim.dt_s, scenario.wind, scenario.wind.seed or sim.seed)
+        fdm, props = trim(airframe, ic, sim.dt_s, scenario.wind.seed or sim.seed)
     except TrimError as exc:
         end = End(
             EndReason.TRIM_FAILED,
@@ -407,7 +406,8 @@ class _FlightLoop:
         )
         set_ail, set_elev = p.writer(jp.AILERON_CMD), p.writer(jp.ELEVATOR_CMD)
         set_rud, set_thr = p.writer(jp.RUDDER_CMD), p.writer(jp.THROTTLE_CMD)
-        _set_wind(p, self.scenario.wind, turbulence=True)
+        wind = self.scenario.wind
+        _set_wind(p, wind, fraction=0.0, turbulence=True)
         run = self.fdm.run
         to_enu = self.frame.to_enu
         ap = self.autopilot
@@ -420,6 +420,7 @@ class _FlightLoop:
         chunk_every = max(1, round(1.0 / (self.ctrl_dt * self.trace_every)))
         tx, ty = self.target
         prev_course = math.nan
+        ramping = wind.speed_mps > 0.0
         stall_time = 0.0
         best_d = math.inf
         best_t = 0.0
@@ -485,6 +486,9 @@ class _FlightLoop:
                 return End(
                     EndReason.STALLED, t, f"alpha {math.degrees(alpha):.1f}°, airspeed {va:.1f} m/s"
                 )
+            if ramping:  # the steady wind comes in over WIND_RAMP_S (trimmed in calm air)
+                ramping = t < WIND_RAMP_S
+                _set_wind(p, wind, fraction=min(t / WIND_RAMP_S, 1.0), turbulence=False)
             if self.popups and t >= self.popups[0].t_s:
                 self._popup(t, east, north, course)
             sens.t_s, sens.east_m, sens.north_m, sens.alt_m = t, east, north, up
