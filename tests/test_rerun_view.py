@@ -300,3 +300,22 @@ def test_view_serve_prints_its_address(
     assert first.startswith(
         f"serving the Rerun web viewer at http://localhost:{port}/?url=rerun%2B"
     )
+
+
+@pytest.mark.slow
+def test_view_of_a_log_cut_in_half(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from flightcheck.runlog import read_run
+
+    log, _ = fig14_log()
+    cut = tmp_path / "cut.mcap"
+    data = log.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    out = tmp_path / "cut.rrd"
+    assert main(["view", str(cut), "--save", str(out)]) == 0
+    assert "truncated" in capsys.readouterr().out
+    got, back = Rrd(out), read_run(cut)
+    for tr in back.traces:
+        assert got.rows(f"/series/{tr.vehicle_id}/samples") == tr.n_samples
+    assert got.instances("/__properties/verdict", "truncated") == [True]
+    assert got.instances("/__properties/verdict", "source")[0].startswith("recomputed")
+    assert got.instances("/__properties/run", "log_truncated") == ["yes"]

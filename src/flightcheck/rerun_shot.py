@@ -118,6 +118,10 @@ def _render(rrd_path: Path, png_path: Path, *, rid: str, app: str, timeout_s: fl
         png_path.parent.mkdir(parents=True, exist_ok=True)
         client.save_screenshot(str(png_path))
         loader.disconnect()
+    except ScreenshotError:
+        raise
+    except Exception as exc:  # the viewer died (no graphics adapter) or stopped answering
+        raise ScreenshotError(f"the headless viewer failed: {str(exc).splitlines()[0]}") from exc
     finally:
         client.quit()
 

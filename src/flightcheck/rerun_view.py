@@ -200,19 +200,28 @@ def replans_from_events(
 
 
 def recording_from_log(run_log: Any, *, recording_id: str | None = None) -> rr.RecordingStream:
-    """``build_recording`` over a ``runlog.RunLog`` (its metadata become recording properties)."""
-    meta = dict(getattr(run_log, "metadata", {}) or {})
-    props: dict[str, Mapping[str, Any]] = {}
-    if meta:
-        props["run"] = {str(k): _plain(v) for k, v in meta.items()}
-    if getattr(run_log, "truncated", False):
-        props.setdefault("run", {})
-        props["run"] = {**props["run"], "log_truncated": "yes"}
+    """``build_recording`` over a ``runlog.RunLog`` (its metadata become recording properties).
+
+    A log that ends before its verdict (a killed or unfinished run) is checked here, as
+    ``review`` does, so its violations still show; the ``verdict`` property says so.
+    """
+    props: dict[str, dict[str, Any]] = {"run": {}, "verdict": {}}
+    props["run"] = {str(k): _plain(v) for k, v in dict(run_log.metadata or {}).items()}
+    truncated = bool(run_log.truncated)
+    props["run"]["log_truncated"] = "yes" if truncated else "no"
+    verdict = run_log.verdict
+    if verdict is None:
+        from .checks import check_run
+
+        verdict = check_run(run_log.scenario, run_log.plan, run_log.traces, truncated=truncated)
+        props["verdict"]["source"] = "recomputed from the log (it has no verdict)"
+    else:
+        props["verdict"]["source"] = "written by the run"
     return build_recording(
         run_log.scenario,
         run_log.plan,
         tuple(run_log.traces),
-        verdict=run_log.verdict,
+        verdict=verdict,
         events=(),  # the log's events are its traces' (logged per vehicle)
         replans=replans_from_events(run_log.scenario, run_log.plan, run_log.traces),
         properties=props,

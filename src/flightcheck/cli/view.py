@@ -84,12 +84,21 @@ def run(args: argparse.Namespace) -> int:
             )
 
     if args.screenshot:
-        from ..rerun_shot import screenshot
+        from ..rerun_shot import ScreenshotError, screenshot, vulkan_available
 
+        if not vulkan_available():
+            raise UsageError(
+                "--screenshot: no Vulkan driver for the headless viewer "
+                "(Debian: apt-get install mesa-vulkan-drivers)"
+            )
         with tempfile.TemporaryDirectory() as tmp:
             rrd = Path(args.save) if args.save else Path(tmp) / "run.rrd"
             rerun_view.save_rrd(recs[0], rrd)
-            screenshot(rrd, args.screenshot)
+            try:
+                screenshot(rrd, args.screenshot)
+            except ScreenshotError as exc:
+                print(f"error: --screenshot: {exc}", file=sys.stderr)
+                return EXIT_BAD_INPUT
         for out in (args.save, args.screenshot):
             if out:
                 print(f"wrote {out}")
