@@ -12,6 +12,7 @@ Run: ``.venv/bin/python benchmarks/bench_planner.py``.
 from __future__ import annotations
 
 import math
+import os
 import resource
 import sys
 import time
@@ -28,14 +29,16 @@ ROOT = Path(__file__).resolve().parents[1]
 C172_TURN_RADIUS_M = 62.0**2 / (9.80665 * math.tan(math.radians(30.0)))  # at 62 m/s, 30° bank
 
 
-def best_of(fn: Callable[[], object], runs: int) -> float:
-    fn()  # warm-up
-    best = math.inf
+def best_of(fn: Callable[[], object], runs: int) -> tuple[float, float]:
+    """Best wall time and best CPU time of ``runs`` calls, after one warm-up call."""
+    fn()
+    wall = cpu = math.inf
     for _ in range(runs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
 
 
 def peak_mb(fn: Callable[[], object]) -> float:
@@ -95,7 +98,7 @@ def random_field(n: int, seed: int = 0) -> Callable[[], object]:
 
 
 def main() -> int:
-    rows: list[tuple[str, str, float, float]] = []
+    rows: list[tuple[str, str, tuple[float, float], float]] = []
     try:
         from flightcheck.scenario import load_scenario
     except ImportError:
@@ -126,9 +129,10 @@ def main() -> int:
     for n in (25, 50, 100, 200):
         fn = random_field(n)
         rows.append((f"random-{n}", f"{n} SAM, 5 radars, 1 query", best_of(fn, 5), peak_mb(fn)))
-    print(f"{'case':<14} {'what':<38} {'best time':>12} {'peak traced':>12}")
-    for case, what, t, mb in rows:
-        print(f"{case:<14} {what:<38} {t * 1e3:>9.1f} ms {mb:>9.1f} MB")
+    print(f"{'case':<14} {'what':<38} {'wall (best)':>12} {'CPU (best)':>12} {'peak traced':>12}")
+    for case, what, (wall, cpu), mb in rows:
+        print(f"{case:<14} {what:<38} {wall * 1e3:>9.1f} ms {cpu * 1e3:>9.1f} ms {mb:>9.1f} MB")
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs (wall times suffer)")
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"process peak RSS: {rss:.0f} MB")
     return 0

@@ -37,7 +37,9 @@ def test_directed_tangent_touches_both_circles_with_the_right_turn(x1, y1, r1, s
     t = directed_tangents(c1, np.array([r1]), np.array([s1]), c2, np.array([r2]), np.array([s2]))
     d = math.hypot(x2 - x1, y2 - y1)
     rho = s1 * r1 - s2 * r2
-    assert bool(t.valid[0]) == (d * d - rho * rho > 0 and d > 0)
+    h2 = d * d - rho * rho
+    point_on_circle = (r1 == 0 or r2 == 0) and h2 > -1e-9 * d * d
+    assert bool(t.valid[0]) == ((h2 > 0 or point_on_circle) and d > 0)
     if not t.valid[0] or t.length_m[0] < 1e-3:
         return
     p1, p2 = t.p1_m[0], t.p2_m[0]

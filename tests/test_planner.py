@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from flightcheck.geometry import Arc, Line
+from flightcheck.geometry import Arc, Line, circumscribed_vertices
 from flightcheck.planner import (
     NoPathError,
     Path,
@@ -407,6 +407,12 @@ def test_turning_waypoints_step_and_outside(step_deg):
     wp = np.array(path.waypoints_m)
     assert np.allclose(wp[0], (0, 0)) and np.allclose(wp[-1], (20000, 500))
     assert np.array_equal(wp, np.array(turning_waypoints(path.segments, math.radians(step_deg))))
+    vertices = [
+        circumscribed_vertices(a, math.radians(step_deg))
+        for a in path.segments
+        if isinstance(a, Arc)
+    ]
+    assert np.allclose(wp[1:-1], np.vstack(vertices), rtol=0, atol=1e-6)
     heading = np.arctan2(np.diff(wp[:, 1]), np.diff(wp[:, 0]))
     turns = [angdiff(a, b) for a, b in itertools.pairwise(heading)]
     assert max(turns) <= math.radians(step_deg) + 1e-9
@@ -622,3 +628,31 @@ def test_range_constrained_search_against_enumeration():
         ids = q._range_constrained(cost, cap + 1e-9, 1)
         assert float(np.sum(e.length[ids])) <= cap + 1e-6
         assert float(np.sum(cost[ids])) == pytest.approx(best, rel=1e-12)
+
+
+def test_start_and_goal_on_a_circle_boundary():
+    """A start on a safe circle (as after flying part of an arc) may follow that circle."""
+    z = zones_for([Sam("s", (0.0, 0.0), 1000.0)], 0.0)
+    start = (1000.0 * math.cos(2.5), 1000.0 * math.sin(2.5))
+    goal = (1000.0 * math.cos(0.5), 1000.0 * math.sin(0.5))
+    path = plan_path(
+        start,
+        goal,
+        zones=z,
+        radars=[],
+        settings=PlannerSettings(threat_weight=0.0),
+        min_turn_radius_m=0.0,
+    )
+    check_path(path, start, goal, z, k=0.0)
+    assert [s.kind for s in path.segments] == ["arc"]
+    assert path.length_m == pytest.approx(2000.0)
+    same = plan_path(
+        start,
+        start,
+        zones=z,
+        radars=[],
+        settings=PlannerSettings(),
+        min_turn_radius_m=300.0,
+        start_course_rad=1.0,
+    )
+    assert same.length_m == 0.0 and same.cost == 0.0

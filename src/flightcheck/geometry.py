@@ -158,6 +158,7 @@ def directed_tangents(
     With m the unit normal on the right of the travel direction u (m = (u_n, −u_e)), the contact
     points are p = c + s·r·m on each circle; p2 − p1 ∥ u requires m·(c2 − c1) = s1·r1 − s2·r2 =: ρ,
     so m = (ρ·D̂ + h·rot₋₉₀(D̂))/d with d = |c2 − c1|, h = √(d² − ρ²) (the tangent's length).
+    A point (r = 0) on the other circle has a tangent of length 0 in both directions.
     The four (s1, s2) combinations give the two outer (s1 = s2) and two inner tangents of a pair.
     """
     c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
@@ -168,7 +169,10 @@ def directed_tangents(
     d = np.sqrt(d2)
     rho = s1 * r1 - s2 * r2
     h2 = d2 - rho * rho
-    valid = (h2 > 0.0) & (d > 0.0)
+    # a point on a circle (h = 0 up to rounding) has a tangent of length 0: keep it, so that a
+    # path can start or end on a circle; between two circles h = 0 stays invalid
+    on_circle = ((r1 == 0) | (r2 == 0)) & (h2 > -1e-9 * d2)
+    valid = ((h2 > 0.0) | on_circle) & (d > 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
         h = np.sqrt(np.where(valid, h2, 0.0))
         dd = np.where(d > 0, d, 1.0)

@@ -16,7 +16,6 @@ those paths without listing them, and also the paths that visit circles in any o
 from __future__ import annotations
 
 import heapq
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -27,13 +26,14 @@ from scipy.sparse.csgraph import dijkstra
 
 from .errors import InfeasibleError
 from .geometry import (
+    CLEARANCE_TOL_M,
     Arc,
     Line,
     Segment,
     Turn,
     Vec2,
+    arc_step_count,
     arcs_clear,
-    circumscribed_vertices,
     directed_tangents,
     points_clear,
     segments_clear,
@@ -108,8 +108,14 @@ def turning_waypoints(segments: Sequence[Segment], turn_step_rad: float) -> tupl
         return ()
     pts: list[Vec2] = [segments[0].start_m]
     for seg in segments:
-        if isinstance(seg, Arc):
-            pts.extend((float(x), float(y)) for x, y in circumscribed_vertices(seg, turn_step_rad))
+        if isinstance(seg, Arc):  # as geometry.circumscribed_vertices, in plain floats (fast)
+            n = arc_step_count(seg.sweep_rad, turn_step_rad)
+            theta = seg.sweep_rad / n
+            rv = seg.radius_m / math.cos(theta / 2)
+            cx, cy = seg.center_m
+            for i in range(n):
+                a = seg.start_angle_rad + seg.sign * theta * (i + 0.5)
+                pts.append((cx + rv * math.cos(a), cy + rv * math.sin(a)))
     pts.append(segments[-1].end_m)
     return tuple(pts)
 
@@ -193,8 +199,8 @@ class TangentGraph:
     def _build_bitangents(self) -> None:
         live = self._live
         m = len(live)
-        ii, jj = np.triu_indices(m, 1)
-        ii, jj = live[ii], live[jj]
+        ii_l, jj_l = np.triu_indices(m, 1)
+        ii, jj = live[ii_l], live[jj_l]
         combos = np.array([(1, 1), (-1, -1), (1, -1), (-1, 1)], float)
         i4, j4 = np.repeat(ii, 4), np.repeat(jj, 4)
         s1 = np.tile(combos[:, 0], len(ii))
@@ -205,7 +211,14 @@ class TangentGraph:
         ok = t.valid.copy()
         if ok.any():
             sel = np.nonzero(ok)[0]
-            ok[sel] = self._clear_segments(t.p1_m[sel], t.p2_m[sel])
+            near = None
+            if m > 16:  # prefilter: the circles nearest the middle of each pair's centres
+                from scipy.spatial import cKDTree
+
+                cl = self.centers[live]
+                pair_mid = 0.5 * (cl[ii_l] + cl[jj_l])
+                near = np.repeat(cKDTree(cl).query(pair_mid, k=6)[1], 4, axis=0)[sel]
+            ok[sel] = self._clear_segments(t.p1_m[sel], t.p2_m[sel], near)
         sel = np.nonzero(ok)[0]
         p1, p2 = t.p1_m[sel], t.p2_m[sel]
         radar = radar_exposure_lines(
@@ -260,27 +273,26 @@ class TangentGraph:
         ln, rad, sam = self._arc_costs(node_c[u], node_s[u], node_a[u], sw)
         self._base_len[u], self._base_radar[u], self._base_sam[u] = ln, rad, sam
 
-    def _clear_segments(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Segments that enter no contact circle. First against each segment's few nearest
-        circles (which reject most blocked tangents cheaply), then the survivors against all."""
+    def _clear_segments(
+        self, p: np.ndarray, q: np.ndarray, near: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Segments that enter no contact circle. With ``near`` (per segment, a few circle
+        indices into the live circles likely to block it) those are tested first, which rejects
+        most blocked tangents cheaply; the survivors are then tested against all circles."""
         live = self._live
         c, r = self.centers[live], self.radii[live]
-        if len(c) > 16 and len(p) > 64:
-            from scipy.spatial import cKDTree
-
-            mid = 0.5 * (p + q)
-            _, near = cKDTree(c).query(mid, k=8)
-            pv = (q - p)[:, None, :]
-            w = c[near] - p[:, None, :]
-            vv = np.maximum(np.sum(pv * pv, axis=2), 1e-300)
-            tt = np.clip(np.sum(w * pv, axis=2) / vv, 0.0, 1.0)
-            e = w - tt[..., None] * pv
-            dist = np.hypot(e[..., 0], e[..., 1])
-            ok = ~np.any(dist < r[near] - 1e-7, axis=1)
-            idx = np.nonzero(ok)[0]
-            ok[idx] = segments_clear(p[idx], q[idx], c, r)
-            return ok
-        return segments_clear(p, q, c, r)
+        if near is None:
+            return segments_clear(p, q, c, r)
+        pv = (q - p)[:, None, :]
+        w = c[near] - p[:, None, :]
+        vv = np.maximum(np.sum(pv * pv, axis=2), 1e-300)
+        tt = np.clip(np.sum(w * pv, axis=2) / vv, 0.0, 1.0)
+        e = w - tt[..., None] * pv
+        lim = np.maximum(r[near] - CLEARANCE_TOL_M, 0.0)
+        ok = ~np.any(e[..., 0] ** 2 + e[..., 1] ** 2 < lim * lim, axis=1)
+        idx = np.nonzero(ok)[0]
+        ok[idx] = segments_clear(p[idx], q[idx], c, r)
+        return ok
 
     # --- queries -----------------------------------------------------------------------------
     def _zone_containing(self, x: Vec2) -> str | None:
@@ -336,6 +348,8 @@ class TangentGraph:
             where = self._zone_containing(goal)
             if where:
                 out[n] = NoPathError(f"the goal {goal[0]:.1f}, {goal[1]:.1f} lies {where}")
+            elif math.dist(start, goal) < _MIN_PIECE_M:  # already there
+                out[n] = Path((Line(start, goal),), (start, goal), 0.0, 0.0, 0.0, 0.0)
             else:
                 ok.append(n)
         if ok:
@@ -583,7 +597,7 @@ class _Query:
             while path_nodes[-1] != 0:
                 path_nodes.append(int(pred[path_nodes[-1]]))
             path_nodes.reverse()
-            edge_ids = [self._edge_id(a, b) for a, b in itertools.pairwise(path_nodes)]
+            edge_ids = self._edge_ids(path_nodes)
             if float(np.sum(e.length[edge_ids])) > max_length_m:
                 try:
                     edge_ids = self._range_constrained(cost, max_length_m, goal_node)
@@ -628,7 +642,7 @@ class _Query:
                 while me >= 0:
                     me, edge = labels[me]
                     out.append(edge)
-                return out[::-1]
+                return out[::-1]  # edge ids, start to goal
             if len(labels) > _LABEL_BUDGET:
                 raise NoPathError("the range-constrained path search exceeded its label budget")
             for p in range(indptr[node], indptr[node + 1]):
@@ -643,8 +657,15 @@ class _Query:
             f"no path within the airframe's range of {max_length_m:.0f} m clears the safe circles"
         )
 
-    def _edge_id(self, a: int, b: int) -> int:
-        return int(np.flatnonzero((self.edges.u == a) & (self.edges.v == b))[0])
+    def _edge_ids(self, nodes: list[int]) -> list[int]:
+        """The edges along a node sequence (each (u, v) pair is one edge)."""
+        e = self.edges
+        if not hasattr(self, "_key_order"):
+            self._keys = e.u.astype(np.int64) * self.n_nodes + e.v
+            self._key_order = np.argsort(self._keys)
+        want = np.asarray(nodes[:-1], np.int64) * self.n_nodes + np.asarray(nodes[1:])
+        pos = np.searchsorted(self._keys[self._key_order], want)
+        return [int(i) for i in self._key_order[pos]]
 
     def _path(self, edge_ids: list[int], goal: int) -> Path:
         g, e = self.g, self.edges

@@ -52,10 +52,13 @@ def _tail(x: np.ndarray, h: np.ndarray) -> np.ndarray:
 
 def _line_integral(a: np.ndarray, b: np.ndarray, h: np.ndarray) -> np.ndarray:
     """∫_a^b ds/(s² + h²)² for a ≤ b (h ≥ 0; infinite if h = 0 and 0 ∈ [a, b])."""
+    # the parts right of 0 ([max(a,0), max(b,0)]) and left of it, from one call of the tail
+    x = np.stack([np.maximum(a, 0.0), np.maximum(b, 0.0), np.maximum(-b, 0.0), np.maximum(-a, 0.0)])
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        right = _tail(np.maximum(a, 0.0), h) - _tail(np.maximum(b, 0.0), h)
-        left = _tail(np.maximum(-b, 0.0), h) - _tail(np.maximum(-a, 0.0), h)
-        span = np.where(a >= 0, right, np.where(b <= 0, left, right + left))
+        g = _tail(x, np.broadcast_to(h, x.shape[1:])[None])
+        right = np.where(b > 0, g[0] - g[1], 0.0)
+        left = np.where(a < 0, g[2] - g[3], 0.0)
+        span = right + left
     return np.where(b > a, span, 0.0)
 
 
