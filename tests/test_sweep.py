@@ -15,11 +15,13 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 
-from _batchkit import BANK, BANK_VARY, TURN_STEP, TURN_STEP_VARY, study
+from _batchkit import BANK, BANK_VARY, REPO_DIR, TURN_STEP, TURN_STEP_VARY, study
 from flightcheck.batch import dask_client, fly_tasks, run_tasks
 from flightcheck.cli import main
 from flightcheck.errors import UsageError
-from flightcheck.scenario import load_scenario
+from flightcheck.runlog import read_run
+from flightcheck.scenario import load_scenario, parse_scenario
+from flightcheck.scenario_toml import scenario_to_toml
 from flightcheck.sweep import (
     apply_value,
     bite_lines,
@@ -85,6 +87,26 @@ def test_sweep_bad_key_exits_2_with_one_line(capsys: pytest.CaptureFixture[str])
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: --vary: airframe.max_bank: ")
     assert not Path("/nonexistent").exists()
+
+
+def test_a_value_the_loader_refuses_is_a_usage_error_before_anything_flies(base: Any) -> None:
+    for text, fragment in [
+        ("airframe.max_bank_deg=30,95", "airframe.max_bank_deg=95: airframe.max_bank_deg: must be"),
+        ("planner.threat_weight=1.5", "planner.threat_weight=1.5: planner.threat_weight: must be"),
+        ("sim.trace_hz=7", "sim.trace_hz=7: sim.trace_hz: must be"),
+    ]:
+        with pytest.raises(UsageError) as err:
+            build_grid(base, [parse_vary(text, base)])
+        assert str(err.value).startswith(f"--vary {fragment}")
+
+
+@pytest.mark.parametrize(
+    "path", [*sorted(REPO_DIR.glob("scenarios/*.toml")), BANK, TURN_STEP], ids=lambda p: p.name
+)
+def test_every_scenario_reads_back_equal_from_its_toml(path: Path) -> None:
+    s = load_scenario(path)
+    back = parse_scenario(scenario_to_toml(s), str(path))
+    assert back == s
 
 
 def test_grid_order_keys_and_seeds(base: Any) -> None:
@@ -182,13 +204,20 @@ def test_sweep_cli_writes_table_plots_and_says_where_it_bites(
 ) -> None:
     out = tmp_path / "sw"
     args = ["sweep", str(TURN_STEP), "--vary", "planner.turn_step_deg=5,30", "--jobs", "2"]
-    assert main([*args, "--out", str(out)]) == 0
+    assert main([*args, "--out", str(out), "--logs"]) == 0
     printed = capsys.readouterr().out
     assert "turn_rate passes for planner.turn_step_deg ≤ 5, fails from 30" in printed
     assert {p.name for p in out.iterdir()} == {
-        "sweep.csv", "sweep.parquet", "sweep_planner_turn_step_deg.png",
+        "sweep.csv", "sweep.parquet", "sweep_planner_turn_step_deg.png", "runs",
     }  # fmt: skip
     assert (out / "sweep_planner_turn_step_deg.png").read_bytes()[:4] == b"\x89PNG"
+    # each point is a scenario file of its own, and its log reviews to the table's verdict
+    rows = pq.read_table(out / "sweep.parquet").to_pylist()
+    assert load_scenario(out / "runs" / "0001.toml").planner.turn_step_deg == 30.0
+    for row in rows:
+        log = read_run(out / "runs" / f"{row['index']:04d}.mcap")
+        assert log.verdict is not None and log.verdict.passed == row["passed"]
+        assert log.scenario.planner.turn_step_deg == row["planner.turn_step_deg"]
 
 
 # --------------------------------------------------------------------------------------------

@@ -277,8 +277,44 @@ def build_grid(base: Scenario, varies: Sequence[Vary], seeds: int | None = None)
             scenario = apply_value(scenario, key, value)
         if seed is not None:
             scenario = with_seed(scenario, seed)
-        cases.append(Case(index, tuple(zip(keys, combo, strict=True)), seed, scenario))
+        params = tuple(zip(keys, combo, strict=True))
+        cases.append(Case(index, params, seed, _validated(scenario, params)))
     return cases
+
+
+def _validated(scenario: Scenario, params: tuple[tuple[str, Value], ...]) -> Scenario:
+    """The varied scenario as the loader reads it back (so its values pass the loader's rules)."""
+    from .scenario import ScenarioError
+    from .scenario_toml import reparse
+
+    try:
+        back = reparse(scenario, scenario.source_path or "<scenario>")
+    except ScenarioError as exc:
+        where = " ".join(f"{k}={_fmt(v)}" for k, v in params) or "the base scenario"
+        raise UsageError(f"--vary {where}: {exc.key or 'scenario'}: {exc.message}") from None
+    return dataclasses.replace(back, source_path="")
+
+
+def write_case_files(cases: Sequence[Case], folder: str) -> list[Case]:
+    """Write each case's scenario to ``folder/<index>.toml``; the cases, now loaded from there.
+
+    A case loaded from its own file can be flown again on its own and logged (the run log
+    attaches the file it was loaded from).
+    """
+    import os
+
+    from .scenario_toml import scenario_to_toml
+
+    os.makedirs(folder, exist_ok=True)
+    out = []
+    for case in cases:
+        path = os.path.join(folder, f"{case.index:04d}.toml")
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(scenario_to_toml(case.scenario))
+        out.append(
+            dataclasses.replace(case, scenario=dataclasses.replace(case.scenario, source_path=path))
+        )
+    return out
 
 
 # ---------------------------------------------------------------------------------------------

@@ -2,9 +2,11 @@
 
 Flies the grid (× ``--seeds``) on Dask and writes ``sweep.csv`` and ``sweep.parquet`` (one row
 per run: the parameters, plan and flight metrics, pass/fail per check) and one PNG per varied key
-into ``--out``; prints each run and where each check starts to fail. Exit 0 when every run flew
-(failing checks are the study's result, not an error), 1 when a run did not complete (crash,
-time limit, lost worker), 2 on bad input.
+into ``--out`` (with ``--logs`` also each point's scenario file and MCAP log under ``runs/``);
+prints each run and where each check starts to fail. Every grid point is validated by the
+scenario loader before anything flies. Exit 0 when every run flew (failing checks are the study's
+result, not an error), 1 when a run did not complete (crash, time limit, lost worker), 2 on bad
+input.
 """
 
 from __future__ import annotations
@@ -16,7 +18,15 @@ import time
 from ..batch import fly_tasks, run_tasks
 from ..errors import UsageError
 from ..scenario import load_scenario
-from ..sweep import bite_lines, build_grid, parse_vary, plot_sweep, sweep_rows, write_table
+from ..sweep import (
+    bite_lines,
+    build_grid,
+    parse_vary,
+    plot_sweep,
+    sweep_rows,
+    write_case_files,
+    write_table,
+)
 from ._batchargs import add_batch_options
 from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table
 
@@ -41,6 +51,11 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         "--seeds", type=int, metavar="N", help="fly each point with N seeds (wind.seed, sim.seed)"
     )
     p.add_argument("--out", default="out/sweep", metavar="DIR", help="default: out/sweep")
+    p.add_argument(
+        "--logs",
+        action="store_true",
+        help="also write each point's scenario (runs/NNNN.toml) and run log (runs/NNNN.mcap)",
+    )
     add_batch_options(p)
     p.set_defaults(func=run)
 
@@ -51,9 +66,14 @@ def run(args: argparse.Namespace) -> int:
     cases = build_grid(base, varies, args.seeds)
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise UsageError(f"--out {args.out}: not a folder")
+    logs: list[str | None] = [None] * len(cases)
+    if args.logs:
+        runs_dir = os.path.join(args.out, "runs")
+        cases = write_case_files(cases, runs_dir)
+        logs = [os.path.join(runs_dir, f"{c.index:04d}.mcap") for c in cases]
     t0 = time.perf_counter()
     outcomes = run_tasks(
-        fly_tasks([c.scenario for c in cases]),
+        fly_tasks([c.scenario for c in cases], logs),
         jobs=args.jobs,
         scheduler=args.scheduler,
         timeout_s=args.timeout,
