@@ -306,3 +306,33 @@ def test_waypoint_mode_flies_fly_by_turns() -> None:
     limit = np.radians([af.turn_rate_limit_dps(v) for v in tr.airspeed_mps])
     assert np.all(np.abs(tr.turn_rate_rps) <= 1.05 * limit)
     assert np.all(tr.sam_clearance_m > 0.0)
+
+
+@pytest.mark.slow
+def test_steady_crosswind_crab_angle_and_groundspeed() -> None:
+    # eastbound in 10 m/s from the north: the nose points asin(10/V) north of the track and the
+    # ground speed is √(V² − 10²)
+    sc, plan = hand_plan(straight(6000.0), wind=Wind(10.0, 0.0, "none", 0))
+    tr = fly_vehicle(sc, plan, "u1")
+    assert tr.end.reason is EndReason.ARRIVED
+    steady = tr.t_s > 40.0
+    v_air = np.mean(tr.airspeed_mps[steady])
+    crab = math.pi / 2 - np.mean(tr.heading_rad[steady])
+    assert math.degrees(crab) == pytest.approx(math.degrees(math.asin(10 / v_air)), abs=0.3)
+    assert np.mean(tr.groundspeed_mps[steady]) == pytest.approx(
+        math.sqrt(v_air**2 - 10.0**2), abs=0.3
+    )
+    assert np.max(np.abs(tr.xtrack_m[steady])) < 5.0
+
+
+def test_a_dead_worker_is_an_error_run_not_a_crash() -> None:
+    from concurrent.futures import Future
+    from concurrent.futures.process import BrokenProcessPool
+
+    from flightcheck.flight import _result
+
+    fut: Future[Trace] = Future()
+    fut.set_exception(BrokenProcessPool("terminated abruptly"))
+    tr = _result(fut, "u1")
+    assert tr.end.reason is EndReason.ERROR and "terminated abruptly" in tr.end.detail
+    assert tr.vehicle_id == "u1" and tr.n_samples == 0

@@ -32,7 +32,7 @@ import numpy as np
 from . import jsbsim_props as jp
 from .airframe import G_MPS2, Airframe, resolve_airframe
 from .autopilot import Autopilot, PathTracker, Sensors, Trim, curvature_1pm, wrap_pi
-from .errors import InfeasibleError
+from .errors import InfeasibleError, InputError
 from .geometry import Arc
 from .plan import MissionPlan, VehiclePlan
 from .scenario import Sam, Scenario, Vehicle
@@ -739,9 +739,21 @@ def _fly_parallel(
             deliver(vid, chunk)
             if chunk.end.reason is not EndReason.ERROR or chunk.end.detail != "not flown":
                 open_ids.discard(vid)
-        traces = tuple(f.result() for f in futures)
+        traces = tuple(_result(f, vid) for f, vid in zip(futures, ids, strict=True))
     stream.close()
     return traces
+
+
+def _result(future: Any, vehicle_id: str) -> Trace:
+    """A worker's trace; a worker that died (or raised) is that vehicle's ``error`` run."""
+    try:
+        trace: Trace = future.result()
+    except InputError:
+        raise
+    except Exception as exc:
+        end = End(EndReason.ERROR, 0.0, f"worker process failed: {type(exc).__name__}: {exc}")
+        return _empty_trace(vehicle_id, end, (Event(0.0, "end", f"error: {end.detail}"),))
+    return trace
 
 
 def _progress_bar(plan: MissionPlan) -> Any:
