@@ -319,3 +319,18 @@ def test_view_of_a_log_cut_in_half(tmp_path: Path, capsys: pytest.CaptureFixture
     assert got.instances("/__properties/verdict", "truncated") == [True]
     assert got.instances("/__properties/verdict", "source")[0].startswith("recomputed")
     assert got.instances("/__properties/run", "log_truncated") == ["yes"]
+
+
+@pytest.mark.slow
+def test_view_save_of_two_runs_writes_two_recordings(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log, _ = fig14_log()
+    other = tmp_path / "again" / log.name
+    other.parent.mkdir()
+    other.write_bytes(log.read_bytes())
+    assert main(["view", str(log), str(other), "--save", str(tmp_path / "runs.rrd")]) == 0
+    outs = [tmp_path / f"runs-{i}-{log.stem}.rrd" for i in (1, 2)]
+    assert capsys.readouterr().out.split() == ["wrote", str(outs[0]), "wrote", str(outs[1])]
+    ids = [Rrd(p).recordings[0].recording_id for p in outs]
+    assert ids[0] != ids[1]  # one recording per run, even of the same content

@@ -50,9 +50,15 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def _save_path(save: str, log: str, many: bool) -> Path:
+def save_paths(save: str, logs: list[str]) -> list[Path]:
+    """``OUT.rrd`` for one log; ``OUT-<log stem>.rrd`` each for several (numbered on a clash)."""
     out = Path(save)
-    return out.with_name(f"{out.stem}-{Path(log).stem}{out.suffix}") if many else out
+    if len(logs) == 1:
+        return [out]
+    stems = [Path(p).stem for p in logs]
+    if len(set(stems)) < len(stems):
+        stems = [f"{i}-{s}" for i, s in enumerate(stems, start=1)]
+    return [out.with_name(f"{out.stem}-{s}{out.suffix}") for s in stems]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -104,9 +110,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"wrote {out}")
         return EXIT_OK
     if args.save:
-        many = len(runs) > 1
-        for r, rec in zip(runs, recs, strict=True):
-            out = _save_path(args.save, r.path, many)
+        for rec, out in zip(recs, save_paths(args.save, args.logs), strict=True):
             rerun_view.save_rrd(rec, out)
             print(f"wrote {out}")
         return EXIT_OK
