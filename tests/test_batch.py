@@ -49,6 +49,7 @@ def test_a_run_that_hangs_crashes_raises_or_kills_its_worker_fails_alone(client:
     assert out[1].error.startswith("timeout") and "3 s" in out[1].error
     assert "SIGSEGV" in out[2].error
     assert out[3].error == "ValueError: boom"
+    assert "_batch_faults.py" in out[3].detail and "raise ValueError" in out[3].detail
     assert out[4].error.startswith("worker lost")
     # the workers that hung or crashed are still there and run the next task
     again = run_tasks([Task(0, "_batch_faults:square", 5.0)], client=client)  # type: ignore[arg-type]

@@ -74,8 +74,9 @@ class Outcome:
 
     index: int
     value: Any
-    error: str = ""  # "" when the task returned
+    error: str = ""  # "" when the task returned; else one line
     run_s: float = 0.0  # wall time spent inside the run process on the call
+    detail: str = ""  # the traceback of a task that raised (for reports)
 
     @property
     def ok(self) -> bool:
@@ -143,7 +144,6 @@ class _RunProcess:
     """The worker's handle on one run process; ``call`` runs one task with a time limit."""
 
     def __init__(self) -> None:
-        # kept open for the process's lifetime and closed in close(), not a with-block
         self._stderr: IO[bytes] = tempfile.TemporaryFile()  # noqa: SIM115 - closed in close()
         cmd = [sys.executable, "-c", "from flightcheck.batch import _child_main; _child_main()"]
         self.proc = subprocess.Popen(
@@ -190,7 +190,7 @@ class _RunProcess:
         reply = pickle.loads(body)
         if reply[0] == "ok":
             return Outcome(task.index, reply[1], "", reply[2])
-        return Outcome(task.index, None, reply[1], reply[3])
+        return Outcome(task.index, None, reply[1], reply[3], detail=reply[2])
 
     def _death(self, what: str) -> str:
         code = self.proc.wait()
@@ -221,7 +221,10 @@ _POOL_LOCK = threading.Lock()
 def _run_process() -> Iterator[_RunProcess]:
     with _POOL_LOCK:
         rp = _POOL.pop() if _POOL else None
-    if rp is None or not rp.alive:
+    if rp is not None and not rp.alive:
+        rp.close()
+        rp = None
+    if rp is None:
         rp = _RunProcess()
     try:
         yield rp
@@ -375,8 +378,8 @@ def _collect(fut: Any, task: Task) -> Outcome:
 
     try:
         outcome: Outcome = fut.result()
-    except KilledWorker as exc:
-        return Outcome(task.index, None, f"{LOST}: {_one_line(exc)}")
+    except KilledWorker:
+        return Outcome(task.index, None, f"{LOST}: every worker that ran it died")
     except Exception as exc:  # what Dask raises for one task fails it
         return Outcome(task.index, None, f"dask: {_one_line(exc)}")
     return outcome

@@ -47,6 +47,7 @@ class CaseResult:
     summary: RunSummary | None
     error: str = ""  # why there is no summary (load error, run error, timeout, lost worker)
     run_s: float = 0.0
+    detail: str = ""  # traceback of a run that raised
 
     @property
     def name(self) -> str:
@@ -168,7 +169,8 @@ def junit_xml(
         )
         if r.summary is None:
             errors += 1
-            ET.SubElement(case, "error", message=r.error, type="run").text = r.error
+            text = f"{r.error}\n{r.detail}".strip()
+            ET.SubElement(case, "error", message=r.error, type="run").text = text
         elif not r.met:
             failures += 1
             ET.SubElement(case, "failure", message=r.reason, type="expectation").text = r.reason

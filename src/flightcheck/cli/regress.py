@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         if o is None:
             results.append(CaseResult(e, None, e.load_error))
         else:
-            results.append(CaseResult(e, o.value if o.ok else None, o.error, o.run_s))
+            results.append(CaseResult(e, o.value if o.ok else None, o.error, o.run_s, o.detail))
     print(format_table(SUMMARY_HEADERS, summary_rows(results)))
     met = sum(r.met for r in results)
     print(f"{met}/{len(results)} scenarios met their expectation ({wall_s:.1f} s)")
