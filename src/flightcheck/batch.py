@@ -50,6 +50,7 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 DEFAULT_TIMEOUT_S = 900.0  # per-run wall-clock limit; a c172x flight runs ≥ 150× real time
+STARTUP_TIMEOUT_S = 300.0  # for a run process to import flightcheck (not counted as run time)
 _HEADER = struct.Struct("!Q")  # length prefix of every pickle on the run-process pipe
 _STDERR_TAIL = 400  # characters of a crashed run's stderr kept in its reason
 
@@ -98,6 +99,9 @@ def _child_main() -> None:  # pragma: no cover - runs in the subprocess; exercis
     sys.stdout = sys.stderr
     with contextlib.suppress(ImportError):  # warm the imports a flight needs, once
         importlib.import_module("flightcheck.run")
+    ready = pickle.dumps("ready")
+    proto_out.write(_HEADER.pack(len(ready)) + ready)  # the parent's clock starts after this
+    proto_out.flush()
     while True:
         header = proto_in.read(_HEADER.size)
         if len(header) < _HEADER.size:
@@ -149,6 +153,22 @@ class _RunProcess:
         self.proc = subprocess.Popen(
             cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr, bufsize=0
         )
+        self.ready = False
+
+    def wait_ready(self) -> str:
+        """Wait for the start-up imports to finish; "" when ready, else why not."""
+        if self.ready:
+            return ""
+        assert self.proc.stdout is not None
+        if not select.select([self.proc.stdout], [], [], STARTUP_TIMEOUT_S)[0]:
+            self.close()
+            return f"run process not ready after {STARTUP_TIMEOUT_S:g} s"
+        header = _read_exact(self.proc.stdout, _HEADER.size)
+        if len(header) < _HEADER.size:
+            return self._death("run process died at start-up")
+        _read_exact(self.proc.stdout, _HEADER.unpack(header)[0])
+        self.ready = True
+        return ""
 
     @property
     def alive(self) -> bool:
@@ -164,6 +184,9 @@ class _RunProcess:
 
     def call(self, task: Task, timeout_s: float) -> Outcome:
         assert self.proc.stdin is not None and self.proc.stdout is not None
+        not_ready = self.wait_ready()  # start-up is not the run's time
+        if not_ready:
+            return Outcome(task.index, None, not_ready)
         self._stderr.seek(0)
         self._stderr.truncate()
         data = pickle.dumps((task.func, task.payload), protocol=pickle.HIGHEST_PROTOCOL)
@@ -245,6 +268,7 @@ def execute(task: Task, timeout_s: float = DEFAULT_TIMEOUT_S) -> Outcome:
 def _warm() -> int:
     """Start this worker's run process ahead of the first task (so start-up is not run time)."""
     with _run_process() as rp:
+        rp.wait_ready()
         return rp.proc.pid
 
 
