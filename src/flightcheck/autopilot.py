@@ -294,7 +294,8 @@ class Autopilot:
         phi_max = bank_limit_rad(af, va, limit_turn_rate=self.limit_turn_rate)
         anticip = 0.0
         if self.tracker.fly_by:
-            radius = va * va / (G_MPS2 * math.tan(phi_max))
+            # the turn is flown inside the planning share of the bank, as an arc would be
+            radius = va * va / (G_MPS2 * math.tan(phi_max) * (1.0 - af.turn_reserve))
             anticip = radius * math.tan(0.5 * self.tracker.turn_angle_rad())
         tp = self.tracker.update(s.east_m, s.north_m, anticipation_m=anticip)
         l1 = l1_distance_m(vg, period_s=af.l1_period_s, damping=af.l1_damping)

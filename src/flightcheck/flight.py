@@ -241,12 +241,19 @@ def vehicle_airframe(scenario: Scenario, vehicle: Vehicle) -> Airframe:
     return mission_airframe(scenario, vehicle)
 
 
+def make_tracker(scenario: Scenario, vp: VehiclePlan) -> PathTracker:
+    """The path the autopilot follows: the plan's segments, or its waypoint legs."""
+    if scenario.sim.follow == "waypoints" and len(vp.waypoints_m) >= 2:
+        return PathTracker.for_waypoints(vp.waypoints_m)
+    return PathTracker(vp.segments)
+
+
 def _initial_condition(
     scenario: Scenario, vehicle: Vehicle, vp: VehiclePlan, frame: LocalFrame, af: Airframe
 ) -> InitialCondition:
     east, north = vp.start_m
     lat, lon, alt = frame.to_geodetic(east, north, vehicle.altitude_m)
-    first = vp.segments[0]
+    first = make_tracker(scenario, vp).segments[0]  # what the autopilot flies first
     bank = 0.0
     if isinstance(first, Arc):  # start in the turn the plan begins with (a Dubins start)
         bank = math.atan(curvature_1pm(first) * vp.speed_mps**2 / G_MPS2)
@@ -356,9 +363,7 @@ class _FlightLoop:
         )
 
     def _tracker(self, vp: VehiclePlan) -> PathTracker:
-        if self.scenario.sim.follow == "waypoints" and len(vp.waypoints_m) >= 2:
-            return PathTracker.for_waypoints(vp.waypoints_m)
-        return PathTracker(vp.segments)
+        return make_tracker(self.scenario, vp)
 
     def run(self) -> Trace:
         rows = int((self.timeout_s + 10.0) / (self.ctrl_dt * self.trace_every)) + 2
