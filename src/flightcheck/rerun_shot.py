@@ -5,8 +5,8 @@ ten frames after start-up, whatever has loaded, and a file opened by path goes t
 viewer catalog, which fetches chunks lazily, so large files come out with "Loading…" placeholders.
 Here the viewer runs headless (no window, no X server; it needs a Vulkan driver, e.g. Mesa's
 lavapipe), the file is streamed into it over gRPC (so it is held in memory in full), and the
-picture is taken through the viewer's control API once the recording's timelines have stopped
-growing and nothing is still loading.
+picture is taken through the viewer's control API once every entity of the file is in the
+viewer, its timelines have stopped growing and nothing is still loading.
 """
 
 from __future__ import annotations
@@ -58,12 +58,18 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _timelines(client: ViewerClient, recording_id: str) -> tuple[tuple[str, int, int], ...] | None:
+def _progress(
+    client: ViewerClient, recording_id: str, entities: frozenset[str]
+) -> tuple[tuple[str, int, int], ...] | None:
+    """The recording's timeline ranges once every entity of the file is in the viewer, else None."""
     state = client.get_state()
     if state.loading:
         return None
     for r in state.recordings:
         if r.store_id.endswith(f":{recording_id}") and r.timelines:
+            schema = client.get_recording_schema(r.store_id, paths_only=True)
+            if not entities <= {e.entity_path for e in schema.entities}:
+                return None
             return tuple(sorted((t.name, t.start or 0, t.end or 0) for t in r.timelines))
     return None
 
@@ -91,6 +97,9 @@ def _viewer_env() -> Iterator[None]:
 
 def _render(rrd_path: Path, png_path: Path, *, rid: str, app: str, timeout_s: float) -> None:
     t0 = time.monotonic()
+    entities = frozenset(
+        ch.entity_path for ch in RrdReader(rrd_path).store().stream() if ch.entity_path != "/"
+    )
     try:
         client = ViewerClient.spawn(
             headless=True,
@@ -107,11 +116,11 @@ def _render(rrd_path: Path, png_path: Path, *, rid: str, app: str, timeout_s: fl
         loader.log_file_from_path(rrd_path)
         loader.flush()
         last, stable = None, 0
-        while stable < 3:  # timelines unchanged over three polls, nothing loading
+        while stable < 3:  # every entity in, timelines unchanged over three polls
             if time.monotonic() - t0 > timeout_s:
                 raise ScreenshotError(f"{rrd_path}: not loaded by the viewer in {timeout_s:.0f} s")
             time.sleep(0.25)
-            now = _timelines(client, rid)
+            now = _progress(client, rid, entities)
             stable = stable + 1 if now is not None and now == last else 0
             last = now
         time.sleep(max(0.0, TOAST_S - (time.monotonic() - t0)))
