@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
 from flightcheck.geometry import Arc, Line, circumscribed_vertices
+from flightcheck.graph_search import _range_constrained
 from flightcheck.planner import (
     NoPathError,
     Path,
@@ -23,6 +24,7 @@ from flightcheck.planner import (
     turning_waypoints,
     zones_for,
 )
+from flightcheck.planner_query import Query
 from flightcheck.scenario import PlannerSettings, Radar, Sam
 
 TOL = 1e-6
@@ -496,19 +498,18 @@ def test_range_limits_the_cheapest_path():
 
 def test_range_constrained_search_matches_dijkstra_when_loose():
     """The label-setting search, run with a cap that does not bind, finds Dijkstra's cost."""
-    from flightcheck.planner import _Query
-
     zones = zones_for(
         [Sam(f"s{i}", (8000.0 * i, 3000.0 * (-1) ** i), 2000.0) for i in range(1, 5)], 0.1
     )
     radars = [Radar("r", (16000.0, 0.0), 8000.0), Radar("q", (30000.0, 5000.0), 6000.0)]
     g = TangentGraph(zones, radars, PlannerSettings(threat_weight=0.6), min_turn_radius_m=0.0)
     best = g.shortest((0.0, 0.0), (42000.0, 0.0))
-    q = _Query(g, (0.0, 0.0), [(42000.0, 0.0)], None)
+    q = Query(g, (0.0, 0.0), [(42000.0, 0.0)], None)
     e = q.edges
     cost = g.k * (e.radar + e.sam) + (1 - g.k) * e.length
-    ids = q._range_constrained(cost, best.length_m + 1.0, 1)
-    assert float(np.sum(cost[ids])) == pytest.approx(best.cost, rel=1e-9)
+    route = _range_constrained(e.u, e.v, cost, e.length, q.n_nodes, 0, 1, best.length_m + 1.0)
+    assert route.edges is not None
+    assert float(np.sum(cost[list(route.edges)])) == pytest.approx(best.cost, rel=1e-9)
 
 
 # --- the graph is reused across queries ------------------------------------------------------
@@ -591,8 +592,6 @@ def test_shortest_each_matches_shortest():
 def test_range_constrained_search_against_enumeration():
     """Every simple path of a small graph, enumerated: the capped search returns the cheapest
     one within the cap, for several caps."""
-    from flightcheck.planner import _Query
-
     sams = [
         Sam("a", (8000.0, 1500.0), 2000.0),
         Sam("b", (15000.0, -1500.0), 1800.0),
@@ -601,7 +600,7 @@ def test_range_constrained_search_against_enumeration():
     zones = zones_for(sams, 0.1)
     radars = [Radar("r", (9000.0, 4500.0), 3000.0), Radar("q", (15000.0, -4500.0), 2500.0)]
     g = TangentGraph(zones, radars, PlannerSettings(threat_weight=0.8), min_turn_radius_m=0.0)
-    q = _Query(g, (0.0, 0.0), [(23000.0, 0.0)], None)
+    q = Query(g, (0.0, 0.0), [(23000.0, 0.0)], None)
     e = q.edges
     cost = g.k * (e.radar + e.sam) + (1 - g.k) * e.length
     out: dict[int, list[int]] = {}
@@ -625,7 +624,9 @@ def test_range_constrained_search_against_enumeration():
     lengths = sorted(ln for _, ln in found)
     for cap in lengths[:: max(1, len(lengths) // 8)]:
         best = min(c for c, ln in found if ln <= cap + 1e-9)
-        ids = q._range_constrained(cost, cap + 1e-9, 1)
+        route = _range_constrained(e.u, e.v, cost, e.length, q.n_nodes, 0, 1, cap + 1e-9)
+        assert route.edges is not None
+        ids = list(route.edges)
         assert float(np.sum(e.length[ids])) <= cap + 1e-6
         assert float(np.sum(cost[ids])) == pytest.approx(best, rel=1e-12)
 

@@ -328,3 +328,38 @@ def circumscribed_vertices(arc: Arc, turn_step_rad: float) -> np.ndarray:
     rv = arc.radius_m / math.cos(theta / 2)
     c = np.asarray(arc.center_m)
     return c[None, :] + rv * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+
+
+def consecutive_arcs(
+    node_c: np.ndarray,
+    node_s: np.ndarray,
+    node_a: np.ndarray,
+    mk_c: np.ndarray,
+    mk_a: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Arc edges (from node, to node, sweep) between consecutive contact points of each
+    (circle, direction) group; an arc with an overlap marker between its ends is left out."""
+    grp_n = node_c * 2 + (node_s > 0)
+    grp = np.concatenate([grp_n, mk_c * 2, mk_c * 2 + 1])
+    ang = np.mod(np.concatenate([node_a, mk_a, mk_a]), 2 * math.pi)
+    item = np.concatenate([np.arange(len(node_c)), np.full(2 * len(mk_c), -1)])
+    order = np.lexsort((ang, grp))
+    grp, ang, item = grp[order], ang[order], item[order]
+    N = len(grp)
+    if N == 0:
+        e = np.zeros(0, int)
+        return e, e, np.zeros(0)
+    # the next item in the group, cyclically
+    starts = np.r_[0, np.nonzero(np.diff(grp))[0] + 1]
+    ends = np.r_[starts[1:], N]
+    size = np.repeat(ends - starts, ends - starts)
+    first_of = np.repeat(starts, ends - starts)
+    pos = np.arange(N)
+    nxt = np.where(pos + 1 < first_of + size, pos + 1, first_of)
+    ccw = (grp % 2) == 1
+    # CCW: item → next (up in angle); CW: next → item (down in angle)
+    u = np.where(ccw, item, item[nxt])
+    v = np.where(ccw, item[nxt], item)
+    sweep = np.mod(ang[nxt] - ang, 2 * math.pi)
+    keep = (u >= 0) & (v >= 0) & (size > 1)
+    return u[keep], v[keep], sweep[keep]
