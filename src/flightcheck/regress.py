@@ -13,6 +13,7 @@ expectation, plus one ``expectation`` case per scenario that fails on a mismatch
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import socket
 import xml.etree.ElementTree as ET
@@ -128,7 +129,10 @@ def collect(paths: Sequence[str]) -> list[Entry]:
     entries = []
     for f in dict.fromkeys(files):  # each file once, in the order given
         try:
-            entries.append(Entry(f, load_scenario(f)))
+            scenario = load_scenario(f)  # errors name the file as given
+            # the run log re-reads the file, maybe on another machine's working directory
+            absolute = dataclasses.replace(scenario, source_path=os.path.abspath(f))
+            entries.append(Entry(f, absolute))
         except InputError as exc:
             entries.append(Entry(f, None, str(exc).splitlines()[0]))
     return entries

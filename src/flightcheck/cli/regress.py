@@ -46,7 +46,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--junit {args.junit}: is a folder")
     loaded = [(i, e) for i, e in enumerate(entries) if e.scenario is not None]
     names = log_names(entries)
-    logs = [os.path.join(args.out, names[i]) if args.out else None for i, _ in loaded]
+    # absolute paths: the workers of an outside cluster need not share our working directory
+    out_dir = os.path.abspath(args.out) if args.out else None
+    logs = [os.path.join(out_dir, names[i]) if out_dir else None for i, _ in loaded]
     tasks = fly_tasks([e.scenario for _, e in loaded if e.scenario is not None], logs)
     t0 = time.perf_counter()
     outcomes = run_tasks(

@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--out {args.out}: not a folder")
     logs: list[str | None] = [None] * len(cases)
     if args.logs:
-        runs_dir = os.path.join(args.out, "runs")
+        runs_dir = os.path.abspath(os.path.join(args.out, "runs"))  # as seen by any worker
         cases = write_case_files(cases, runs_dir)
         logs = [os.path.join(runs_dir, f"{c.index:04d}.mcap") for c in cases]
     t0 = time.perf_counter()
