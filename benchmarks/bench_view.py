@@ -6,7 +6,10 @@ JSBSim would take minutes): each vehicle flies its plan exactly (``tests/_synthe
 20 Hz, and the samples are written through the real log writer in one-second chunks, as
 ``fly_mission`` hands them over. Prints the figures; asserts nothing.
 
-    .venv/bin/python benchmarks/bench_view.py [--vehicles 6] [--minutes 30]
+With ``--flown`` the log is a real flight instead: ``bench_log.py``'s six-UAV, 30-minute
+scenario flown in JSBSim (a few minutes); ``--log RUN.mcap`` converts a given log.
+
+    .venv/bin/python benchmarks/bench_view.py [--vehicles 6] [--minutes 30] [--flown | --log F]
 """
 
 from __future__ import annotations
@@ -71,17 +74,12 @@ def chunks(tr: Trace, seconds: float = 1.0) -> list[Trace]:
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--vehicles", type=int, default=6)
-    ap.add_argument("--minutes", type=float, default=30.0)
-    args = ap.parse_args()
-
-    # Stretch the synthetic field until the longest flight lasts the wanted time.
-    scale = 1.0
+def synthesize(n_vehicles: int, minutes: float, mcap: Path) -> None:
+    """A synthetic log: exact flights along a stretched synthetic field, via the real writer."""
+    scale = 1.0  # stretch the field until the longest flight lasts the wanted time
     for _ in range(3):
-        sc0, plan, tr0 = synthetic_run(args.vehicles, scale=scale)
-        scale *= args.minutes * 60.0 / max(t.duration_s for t in tr0)
+        sc0, plan, tr0 = synthetic_run(n_vehicles, scale=scale)
+        scale *= minutes * 60.0 / max(t.duration_s for t in tr0)
     vehicles = tuple(
         dataclasses.replace(v, target=plan.vehicles[i].target_id)
         for i, v in enumerate(sc0.vehicles)
@@ -89,23 +87,52 @@ def main() -> None:
     toml = scenario_toml(dataclasses.replace(sc0, vehicles=vehicles))
     scenario = parse_scenario(toml, path="bench-view.toml")
     traces = tuple(fly_exactly(scenario, vp) for vp in plan.vehicles)
-    n = sum(t.n_samples for t in traces)
-    print(
-        f"{len(traces)} vehicles, {max(t.duration_s for t in traces) / 60:.1f} min, "
-        f"{n} samples at 20 Hz"
-    )
+    print(f"{len(traces)} vehicles, {max(t.duration_s for t in traces) / 60:.1f} min (synthetic)")
+    t = time.perf_counter()
+    with RunLogWriter(mcap, scenario=scenario, scenario_toml=toml.encode(), plan=plan) as w:
+        pieces = [chunks(tr) for tr in traces]
+        for k in range(max(len(p) for p in pieces)):
+            for p in pieces:
+                if k < len(p):
+                    w.write_chunk(p[k].vehicle_id, p[k])
+        w.write_verdict(check_run(scenario, plan, traces))
+    print(f"log written in {time.perf_counter() - t:.2f} s (not part of the target)")
+
+
+def fly_big(tmp: Path, mcap: Path) -> None:
+    """``bench_log.py``'s six-UAV, 30-minute scenario flown in JSBSim and logged."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_log import big_scenario_toml
+    from flightcheck.run import run_scenario
+    from flightcheck.scenario import load_scenario
+
+    toml = tmp / "bench-6x30min.toml"
+    toml.write_text(big_scenario_toml())
+    t = time.perf_counter()
+    r = run_scenario(load_scenario(toml), log_path=mcap)
+    print(f"flown and logged in {time.perf_counter() - t:.0f} s (not part of the target)")
+    print(f"{len(r.traces)} vehicles, {max(tr.duration_s for tr in r.traces) / 60:.1f} min")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--vehicles", type=int, default=6)
+    ap.add_argument("--minutes", type=float, default=30.0)
+    src = ap.add_mutually_exclusive_group()
+    src.add_argument("--flown", action="store_true", help="fly a real 6-UAV 30-minute mission")
+    src.add_argument("--log", metavar="RUN.mcap", help="convert this log")
+    args = ap.parse_args()
 
     with tempfile.TemporaryDirectory() as tmp:
         mcap, rrd = Path(tmp) / "run.mcap", Path(tmp) / "run.rrd"
-        t = time.perf_counter()
-        with RunLogWriter(mcap, scenario=scenario, scenario_toml=toml.encode(), plan=plan) as w:
-            pieces = [chunks(tr) for tr in traces]
-            for k in range(max(len(p) for p in pieces)):
-                for p in pieces:
-                    if k < len(p):
-                        w.write_chunk(p[k].vehicle_id, p[k])
-            w.write_verdict(check_run(scenario, plan, traces))
-        print(f"log written in {time.perf_counter() - t:.2f} s (not part of the target)")
+        if args.log:
+            mcap = Path(args.log)
+        elif args.flown:
+            fly_big(Path(tmp), mcap)
+        else:
+            synthesize(args.vehicles, args.minutes, mcap)
+        n = sum(t.n_samples for t in read_run(mcap).traces)
+        print(f"{n} state samples in the log")
 
         # pyarrow imports pandas on its first array of Python objects (any Rerun logging does it
         # once per process); timed apart, it is paid once by `flightcheck view`.
