@@ -269,6 +269,8 @@ class Query:
     def solve(self, max_length_m: float) -> list[Path | NoPathError]:
         g, e = self.g, self.edges
         cost = g.k * (e.radar + e.sam) + (1 - g.k) * e.length
+        if g.k == 1.0:  # length has no weight: among equally threatening paths take the shortest
+            cost = cost + 1e-9 * e.length
         routes = cheapest_routes(
             e.u,
             e.v,
