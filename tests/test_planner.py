@@ -657,3 +657,28 @@ def test_start_and_goal_on_a_circle_boundary():
         start_course_rad=1.0,
     )
     assert same.length_m == 0.0 and same.cost == 0.0
+
+
+def test_weave_between_circles_uses_an_inner_bitangent():
+    zones = zones_for(
+        [Sam("a", (10000.0, 1200.0), 2000.0), Sam("b", (20000.0, -1200.0), 2000.0)], 0.0
+    )
+    start, goal = (0.0, 0.0), (30000.0, 0.0)
+    path = plan_path(
+        start,
+        goal,
+        zones=zones,
+        radars=[],
+        settings=PlannerSettings(threat_weight=0.0),
+        min_turn_radius_m=0.0,
+    )
+    check_path(path, start, goal, zones, k=0.0)
+    arcs = [s for s in path.segments if isinstance(s, Arc)]
+    assert [a.turn for a in arcs] in (["left", "right"], ["right", "left"])  # an S: inner tangent
+    lower = visibility_length(
+        start, goal, [polygon(z.center_m, z.safe_radius_m, 128, False) for z in zones]
+    )
+    upper = visibility_length(
+        start, goal, [polygon(z.center_m, z.safe_radius_m, 128, True) for z in zones]
+    )
+    assert lower - 1e-6 <= path.length_m <= upper + 1e-6
