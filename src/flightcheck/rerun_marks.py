@@ -1,4 +1,4 @@
-"""What a reviewer is told about a run in Rerun: limit lines, violation marks, the text log.
+"""What a reviewer is told about a run in Rerun: limits, violation marks, text log, properties.
 
 Violations come straight from the samples where the rule is the sample's own (inside a true SAM
 range) and otherwise from the verdict's failed checks (marked at the time and place of their
@@ -11,14 +11,15 @@ verdict is read through ``VerdictLike``/``CheckLike``, the fields of ``checks.Ve
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 import rerun as rr
 
+from . import __version__
 from .errors import InputError
 from .geometry import Vec2
 from .plan import MissionPlan
@@ -236,3 +237,57 @@ def log_text(
             indexes=[rr.TimeColumn(TIMELINE, duration=np.array([r[0] for r in items]))],
             columns=rr.TextLog.columns(text=[r[2] for r in items], level=[r[1] for r in items]),
         )
+
+
+# --- recording properties ----------------------------------------------------------------------
+
+
+def plain(v: Any) -> str:
+    """Property values as text: ``AnyValues`` fixes a field's type per process, so one type."""
+    return v if isinstance(v, str) else str(v)
+
+
+def _versions() -> dict[str, str]:
+    out = {"flightcheck": __version__, "rerun_sdk": rr.__version__}
+    try:
+        from importlib.metadata import version
+
+        out["jsbsim"] = version("jsbsim")
+    except Exception:  # the version is informative only; absent is fine
+        pass
+    return out
+
+
+def log_properties(
+    rec: rr.RecordingStream,
+    scenario: Scenario,
+    verdict: VerdictLike | None,
+    extra: Mapping[str, Mapping[str, Any]] | None,
+) -> None:
+    groups: dict[str, dict[str, Any]] = {
+        "scenario": {
+            "name": scenario.name,
+            "description": scenario.description,
+            "source": scenario.source_path,
+            "vehicles": ", ".join(v.id for v in scenario.vehicles),
+            "sams": ", ".join(s.id for s in scenario.sams),
+            "radars": ", ".join(r.id for r in scenario.radars),
+            "popups": ", ".join(p.id for p in scenario.popups),
+        },
+        "versions": dict(_versions()),
+        "run": {"seed": str(scenario.sim.seed), "wind_seed": str(scenario.wind.seed)},
+    }
+    if verdict is not None:
+        failing = sorted({c.check for c in verdict.checks if not c.passed})
+        groups["verdict"] = {
+            "passed": bool(verdict.passed),
+            "failing": ", ".join(failing) if failing else "-",
+            "truncated": bool(verdict.truncated),
+            "checks": len(verdict.checks),
+        }
+    else:
+        groups["verdict"] = {"failing": "no verdict in the run"}
+    for name, fields in (extra or {}).items():
+        groups[name] = {**groups.get(name, {}), **{k: plain(v) for k, v in fields.items()}}
+    for name, fields in groups.items():
+        rec.send_property(name, rr.AnyValues(**fields))

@@ -40,7 +40,6 @@ import numpy as np
 import pymap3d
 import rerun as rr
 
-from . import __version__
 from .geometry import Vec2
 from .plan import MissionPlan, VehiclePlan
 from .rerun_layout import (
@@ -65,7 +64,16 @@ from .rerun_layout import (
     tint,
     vehicle_rgb,
 )
-from .rerun_marks import Limits, VerdictLike, limits_for, log_text, log_violations, position_at
+from .rerun_marks import (
+    Limits,
+    VerdictLike,
+    limits_for,
+    log_properties,
+    log_text,
+    log_violations,
+    plain,
+    position_at,
+)
 from .scenario import Scenario
 from .trace import Event, Trace
 
@@ -143,7 +151,7 @@ def build_recording(
     extent = extent_of(scenario, plan, traces)
 
     rec.send_recording_name(recording_name or scenario.name)
-    _log_properties(rec, scenario, verdict, properties)
+    log_properties(rec, scenario, verdict, properties)
     rec.log("map/enu", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
     _log_zones(rec, scenario, geo)
     _log_plans(rec, plan, colours, geo)
@@ -206,7 +214,7 @@ def recording_from_log(run_log: Any, *, recording_id: str | None = None) -> rr.R
     ``review`` does, so its violations still show; the ``verdict`` property says so.
     """
     props: dict[str, dict[str, Any]] = {"run": {}, "verdict": {}}
-    props["run"] = {str(k): _plain(v) for k, v in dict(run_log.metadata or {}).items()}
+    props["run"] = {str(k): plain(v) for k, v in dict(run_log.metadata or {}).items()}
     truncated = bool(run_log.truncated)
     props["run"]["log_truncated"] = "yes" if truncated else "no"
     verdict = run_log.verdict
@@ -226,6 +234,21 @@ def recording_from_log(run_log: Any, *, recording_id: str | None = None) -> rr.R
         replans=replans_from_events(run_log.scenario, run_log.plan, run_log.traces),
         properties=props,
         recording_id=recording_id,
+    )
+
+
+def recording_from_result(result: Any) -> rr.RecordingStream:
+    """``build_recording`` over a ``run.RunResult`` (what ``fly --rrd`` writes at the end)."""
+    props: dict[str, dict[str, Any]] = {"verdict": {"source": "written by the run"}}
+    if result.log_path:
+        props["run"] = {"log": str(result.log_path)}
+    return build_recording(
+        result.scenario,
+        result.plan,
+        tuple(result.traces),
+        verdict=result.verdict,
+        replans=replans_from_events(result.scenario, result.plan, result.traces),
+        properties=props,
     )
 
 
@@ -249,57 +272,6 @@ def save_rrd(rec: rr.RecordingStream, path: str | Path) -> None:
     rec.save(str(path))
     rec.flush()
     rec.disconnect()
-
-
-def _plain(v: Any) -> str:
-    """Property values as text: ``AnyValues`` fixes a field's type per process, so one type."""
-    return v if isinstance(v, str) else str(v)
-
-
-def _versions() -> dict[str, str]:
-    out = {"flightcheck": __version__, "rerun_sdk": rr.__version__}
-    try:
-        from importlib.metadata import version
-
-        out["jsbsim"] = version("jsbsim")
-    except Exception:  # the version is informative only; absent is fine
-        pass
-    return out
-
-
-def _log_properties(
-    rec: rr.RecordingStream,
-    scenario: Scenario,
-    verdict: VerdictLike | None,
-    extra: Mapping[str, Mapping[str, Any]] | None,
-) -> None:
-    groups: dict[str, dict[str, Any]] = {
-        "scenario": {
-            "name": scenario.name,
-            "description": scenario.description,
-            "source": scenario.source_path,
-            "vehicles": ", ".join(v.id for v in scenario.vehicles),
-            "sams": ", ".join(s.id for s in scenario.sams),
-            "radars": ", ".join(r.id for r in scenario.radars),
-            "popups": ", ".join(p.id for p in scenario.popups),
-        },
-        "versions": dict(_versions()),
-        "run": {"seed": str(scenario.sim.seed), "wind_seed": str(scenario.wind.seed)},
-    }
-    if verdict is not None:
-        failing = sorted({c.check for c in verdict.checks if not c.passed})
-        groups["verdict"] = {
-            "passed": bool(verdict.passed),
-            "failing": ", ".join(failing) if failing else "-",
-            "truncated": bool(verdict.truncated),
-            "checks": len(verdict.checks),
-        }
-    else:
-        groups["verdict"] = {"failing": "no verdict in the run"}
-    for name, fields in (extra or {}).items():
-        groups[name] = {**groups.get(name, {}), **{k: _plain(v) for k, v in fields.items()}}
-    for name, fields in groups.items():
-        rec.send_property(name, rr.AnyValues(**fields))
 
 
 def _ring(
