@@ -4,7 +4,9 @@ Targets (issue 4 §5): logging adds ≤ 15 % to the time of ``fly``; ≤ 120 byt
 sample on disk; ``review`` of a 6-vehicle 30-minute log ≤ 5 s.
 
 1. Overhead: each scenario is flown with and without a log, alternately, ``--repeat`` times; the
-   fastest of each is compared (the machine is shared, the minimum is the least disturbed).
+   fastest of each is compared (the machine is shared, the minimum is the least disturbed). The
+   time the writer itself is busy is printed too: on a loaded machine it is the steadier figure
+   (the rest of the difference is the flight streaming its chunks to the parent, and noise).
 2. A real 6-vehicle, 30-simulated-minute mission (about 99 km each, a few SAM sites on the way)
    is flown with a log; its bytes per sample, and the time of ``review`` on it: in process
    (``read_run`` + ``check_run``) and as the command (a fresh interpreter, imports included).
@@ -22,9 +24,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from flightcheck import run as run_module
 from flightcheck.checks import check_run
 from flightcheck.run import run_scenario
-from flightcheck.runlog import read_run
+from flightcheck.runlog import RunLogWriter, read_run
 from flightcheck.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
@@ -52,26 +55,51 @@ def big_scenario_toml(n_vehicles: int = 6, length_m: float = 112_000.0) -> str:
     return "\n\n".join(out) + "\n"
 
 
+class TimedWriter(RunLogWriter):
+    """The writer, counting the CPU time of its own work (thread time: not inflated by the
+    flight's workers competing for the cores)."""
+
+    busy_s = 0.0
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        t0 = time.thread_time()
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]  # same signature
+        TimedWriter.busy_s += time.thread_time() - t0
+
+    def write_chunk(self, vehicle_id: str, chunk: object) -> None:
+        t0 = time.thread_time()
+        super().write_chunk(vehicle_id, chunk)  # type: ignore[arg-type]  # a Trace
+        TimedWriter.busy_s += time.thread_time() - t0
+
+    def close(self) -> None:
+        t0 = time.thread_time()
+        super().close()
+        TimedWriter.busy_s += time.thread_time() - t0
+
+
 def overhead(repeat: int, tmp: Path) -> None:
     print("logging overhead on fly (plan + fly + check; min of", repeat, "runs each)")
     for name in OVERHEAD_SCENARIOS:
         sc = load_scenario(REPO / "scenarios" / name)
-        bare, logged = [], []
+        bare, logged, busy = [], [], []
         size = n = 0
         for _ in range(repeat):
             t0 = time.perf_counter()
             run_scenario(sc)
             bare.append(time.perf_counter() - t0)
             log = tmp / f"{Path(name).stem}.mcap"
+            TimedWriter.busy_s = 0.0
             t0 = time.perf_counter()
             r = run_scenario(sc, log_path=log)
             logged.append(time.perf_counter() - t0)
+            busy.append(TimedWriter.busy_s)
             size, n = os.path.getsize(log), sum(t.n_samples for t in r.traces)
         b, w = min(bare), min(logged)
         print(
             f"  {name:18s} {len(sc.vehicles)} vehicle(s): without log {b:6.2f} s, with log "
             f"{w:6.2f} s, overhead {100 * (w - b) / b:+5.1f} % (target ≤ 15 %); "
-            f"{size / n:5.1f} B/sample"
+            f"{size / n:5.1f} B/sample; the writer's own CPU {min(busy):.2f} s "
+            f"({100 * min(busy) / b:.1f} % of the run without log)"
         )
 
 
@@ -117,6 +145,7 @@ def main() -> None:
     ap.add_argument("--skip-overhead", action="store_true")
     ap.add_argument("--skip-big", action="store_true")
     args = ap.parse_args()
+    run_module.RunLogWriter = TimedWriter  # type: ignore[misc]  # time the writer's own work
     with tempfile.TemporaryDirectory(prefix="bench-log-") as d:
         if not args.skip_overhead:
             overhead(args.repeat, Path(d))

@@ -176,7 +176,7 @@ def _track_distance(
 
 
 def _where(tr: Trace, i: int) -> str:
-    return f"({tr.east_m[i]:.0f}, {tr.north_m[i]:.0f}) m"
+    return f"({round(float(tr.east_m[i])) + 0}, {round(float(tr.north_m[i])) + 0}) m"  # no "-0"
 
 
 def _interp_time(tr: Trace, piece: int, frac: float) -> float:
