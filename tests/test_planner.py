@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from flightcheck.geometry import Arc, Line, circumscribed_vertices
+from flightcheck.geometry import Arc, Line, circumscribed_vertices, segment_points
 from flightcheck.graph_search import _range_constrained
 from flightcheck.planner import (
     NoPathError,
@@ -77,6 +77,19 @@ def check_path(path: Path, start, goal, zones, *, k: float, min_r: float = 0.0, 
             assert 0 < seg.sweep_rad < 2 * math.pi + 1e-9
     if course is not None:
         assert angdiff(segs[0].course_at(0.0), course) < 1e-9
+    # SAM threat: r·sweep·(1 + r/R)⁻² on every arc round a site (docs/model.md), nothing else
+    sam = 0.0
+    for seg in segs:
+        for z in zones:  # the zone whose (maybe enlarged) circle the arc runs on, once
+            if (
+                isinstance(seg, Arc)
+                and seg.center_m == z.center_m
+                and seg.radius_m == pytest.approx(max(z.safe_radius_m, min_r))
+            ):
+                if seg.radius_m <= 2 * z.safe_radius_m:
+                    sam += seg.length_m / (1 + seg.radius_m / z.range_m) ** 2
+                break
+    assert path.sam_threat == pytest.approx(sam, rel=1e-9, abs=1e-9)
     assert path.length_m == pytest.approx(math.fsum(s.length_m for s in segs), rel=1e-12)
     assert path.cost == pytest.approx(k * path.threat + (1 - k) * path.length_m, rel=1e-12)
     assert path.waypoints_m[0] == pytest.approx(start)
@@ -682,3 +695,42 @@ def test_weave_between_circles_uses_an_inner_bitangent():
         start, goal, [polygon(z.center_m, z.safe_radius_m, 128, True) for z in zones]
     )
     assert lower - 1e-6 <= path.length_m <= upper + 1e-6
+
+
+def quad_exposure(path: Path, radars) -> float:
+    """Σ over segments and radars of ∫ (R/d)⁴ ds by adaptive quadrature."""
+    from scipy.integrate import quad
+
+    total = 0.0
+    for seg in path.segments:
+        for r in radars:
+
+            def f(s_m, seg=seg, r=r):
+                x = seg.point_at(s_m)
+                return (r.range_m / math.hypot(x[0] - r.position_m[0], x[1] - r.position_m[1])) ** 4
+
+            total += quad(f, 0.0, seg.length_m, limit=500, epsrel=1e-10, epsabs=0)[0]
+    return total
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(fields(max_n=5), st.sampled_from([0.0, 0.5]), st.sampled_from([None, 1.0]))
+def test_reported_exact_radar_threat_is_the_integral_along_the_path(field, k, course):
+    zones, radars, start, goal = field
+    assume(radars)
+    try:
+        path = plan_path(
+            start,
+            goal,
+            zones=zones,
+            radars=radars,
+            settings=PlannerSettings(threat_weight=k, threat_model="exact"),
+            min_turn_radius_m=500.0,
+            start_course_rad=course,
+        )
+    except NoPathError:
+        return
+    pts = np.vstack([segment_points(seg, 400) for seg in path.segments])
+    for r in radars:  # a radar (almost) on the path: the integral diverges, quad cannot judge
+        assume(np.min(np.hypot(*(pts - np.array(r.position_m)).T)) > 0.05 * path.length_m / 400)
+    assert path.radar_threat == pytest.approx(quad_exposure(path, radars), rel=1e-6)

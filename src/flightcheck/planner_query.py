@@ -30,6 +30,18 @@ if TYPE_CHECKING:
     from .planner import TangentGraph
 
 TWO_PI = 2 * math.pi
+
+
+def weighted_cost(k: float, threat: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """k·threat + (1 − k)·length (eq. 50, sign fixed); with k = 0 exactly the length, even where
+    the threat is infinite (a radar on the path), and k = 1 exactly the threat."""
+    if k == 0.0:
+        return np.asarray(length, float).copy()
+    if k == 1.0:
+        return np.asarray(threat, float).copy()
+    return k * threat + (1 - k) * length
+
+
 _MIN_PIECE_M = 1e-9  # pieces shorter than this are dropped from the returned segments
 
 
@@ -268,14 +280,16 @@ class Query:
 
     def solve(self, max_length_m: float) -> list[Path | NoPathError]:
         g, e = self.g, self.edges
-        cost = g.k * (e.radar + e.sam) + (1 - g.k) * e.length
+        cost = weighted_cost(g.k, e.radar + e.sam, e.length)
         if g.k == 1.0:  # length has no weight: among equally threatening paths take the shortest
             cost = cost + 1e-9 * e.length
+        # an edge over a radar (infinite exposure) is no candidate unless threat has no weight
+        use = np.nonzero(np.isfinite(cost))[0]
         routes = cheapest_routes(
-            e.u,
-            e.v,
-            cost,
-            e.length,
+            e.u[use],
+            e.v[use],
+            cost[use],
+            e.length[use],
             n_nodes=self.n_nodes,
             source=0,
             targets=range(1, 1 + len(self.goals)),
@@ -284,7 +298,7 @@ class Query:
         out: list[Path | NoPathError] = []
         for k, route in enumerate(routes):
             if route.edges is not None:
-                out.append(self._path(list(route.edges), k))
+                out.append(self._path([int(use[i]) for i in route.edges], k))
             elif route.reason == "unreachable":
                 out.append(NoPathError(self._reason(k)))
             elif route.reason == "beyond range":
@@ -362,5 +376,5 @@ class Query:
             length_m=length,
             radar_threat=radar,
             sam_threat=sam,
-            cost=kw * (radar + sam) + (1 - kw) * length,
+            cost=float(weighted_cost(kw, np.array(radar + sam), np.array(length))),
         )
