@@ -31,6 +31,8 @@ from flightcheck.runlog_schema import (
 )
 from flightcheck.trace import Trace
 
+pytestmark = pytest.mark.slow  # flies JSBSim (each scenario once per session, see _runs.py)
+
 TWO = SCENARIOS_DIR / "loiter-rendezvous.toml"  # two vehicles, rendezvous: parallel workers
 SIX = SCENARIOS_DIR / "paper-fig15.toml"  # six vehicles
 LONG = SCENARIOS_DIR / "wall.toml"  # one vehicle, about 500 s

@@ -425,6 +425,9 @@ class RunLogWriter:
         self.writer.flush()
 
     def write_verdict(self, verdict: Verdict) -> None:
+        """The check violations as ``/events`` and the ``verdict`` record, after all the data
+        (so a log cut anywhere before its end has no verdict)."""
+        self._drain()
         for c in verdict.checks:
             if not c.passed:
                 t = c.t_s if c.t_s is not None and math.isfinite(c.t_s) else 0.0
