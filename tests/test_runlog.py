@@ -170,10 +170,14 @@ def test_killed_writer_leaves_a_reviewable_log(
     )
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 60.0
-        while not log_path.exists() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        time.sleep(2.5)  # past the first flushes of flown data, well before the end (~5 s)
+        deadline = time.monotonic() + 90.0
+        while time.monotonic() < deadline:  # until flown samples have been flushed to the file
+            time.sleep(0.1)
+            try:
+                if read_run(log_path).traces[0].n_samples > 0:
+                    break
+            except (LogError, FileNotFoundError):
+                continue  # not there yet, or only its first bytes
         assert proc.poll() is None, "the run finished before it could be killed"
         os.kill(proc.pid, signal.SIGKILL)
     finally:
