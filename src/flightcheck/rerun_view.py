@@ -34,7 +34,7 @@ import uuid
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pymap3d
@@ -76,6 +76,10 @@ from .rerun_marks import (
 )
 from .scenario import Scenario
 from .trace import Event, Trace
+
+if TYPE_CHECKING:  # the readers' records, for types only (no MCAP import at run time here)
+    from .run import RunResult
+    from .runlog import RunLog
 
 APP_ID = "flightcheck"
 GEO_MARKER_HZ = 5.0  # rate of the vehicle marker on the geographic map
@@ -207,7 +211,7 @@ def replans_from_events(
     return tuple(out)
 
 
-def recording_from_log(run_log: Any, *, recording_id: str | None = None) -> rr.RecordingStream:
+def recording_from_log(run_log: RunLog, *, recording_id: str | None = None) -> rr.RecordingStream:
     """``build_recording`` over a ``runlog.RunLog`` (its metadata become recording properties).
 
     A log that ends before its verdict (a killed or unfinished run) is checked here, as
@@ -237,7 +241,7 @@ def recording_from_log(run_log: Any, *, recording_id: str | None = None) -> rr.R
     )
 
 
-def recording_from_result(result: Any) -> rr.RecordingStream:
+def recording_from_result(result: RunResult) -> rr.RecordingStream:
     """``build_recording`` over a ``run.RunResult`` (what ``fly --rrd`` writes at the end)."""
     props: dict[str, dict[str, Any]] = {"verdict": {"source": "written by the run"}}
     if result.log_path:
