@@ -734,3 +734,30 @@ def test_reported_exact_radar_threat_is_the_integral_along_the_path(field, k, co
     for r in radars:  # a radar (almost) on the path: the integral diverges, quad cannot judge
         assume(np.min(np.hypot(*(pts - np.array(r.position_m)).T)) > 0.05 * path.length_m / 400)
     assert path.radar_threat == pytest.approx(quad_exposure(path, radars), rel=1e-6)
+
+
+def test_no_path_names_the_enlarged_circles():
+    # small sites 1.5 km apart round the goal: clear at their own size, a wall once enlarged
+    ring = [
+        Sam(f"r{i}", (20000.0 + 1600 * math.cos(a), 1600 * math.sin(a)), 100.0)
+        for i, a in enumerate(np.linspace(0, 2 * math.pi, 8, endpoint=False))
+    ]
+    zones = zones_for(ring, 0.0)
+    path = plan_path(
+        (0.0, 0.0),
+        (20000.0, 0.0),
+        zones=zones,
+        radars=[],
+        settings=PlannerSettings(),
+        min_turn_radius_m=0.0,
+    )
+    check_path(path, (0.0, 0.0), (20000.0, 0.0), zones, k=0.5)
+    with pytest.raises(NoPathError, match="enlarged to the minimum turn radius 900 m"):
+        plan_path(
+            (0.0, 0.0),
+            (20000.0, 0.0),
+            zones=zones,
+            radars=[],
+            settings=PlannerSettings(),
+            min_turn_radius_m=900.0,
+        )

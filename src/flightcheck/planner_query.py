@@ -274,8 +274,18 @@ class Query:
 
     def _reason(self, n: int) -> str:
         why = "no path from start to goal stays clear of the safe circles"
-        if self.notes[n]:
-            why += " (" + "; ".join(self.notes[n]) + ")"
+        notes = list(self.notes[n])
+        g = self.g
+        grown = [z.sam_id for z, r in zip(g.zones, g.radii, strict=True) if r > z.safe_radius_m]
+        if grown:
+            notes.append(
+                f"{len(grown)} safe circle(s) enlarged to the minimum turn radius "
+                f"{g.min_turn_radius_m:.0f} m: "
+                + ", ".join(f'"{i}"' for i in grown[:5])
+                + (", …" if len(grown) > 5 else "")
+            )
+        if notes:
+            why += " (" + "; ".join(notes) + ")"
         return why
 
     def solve(self, max_length_m: float) -> list[Path | NoPathError]:
