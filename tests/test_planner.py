@@ -91,7 +91,8 @@ def check_path(path: Path, start, goal, zones, *, k: float, min_r: float = 0.0, 
                 break
     assert path.sam_threat == pytest.approx(sam, rel=1e-9, abs=1e-9)
     assert path.length_m == pytest.approx(math.fsum(s.length_m for s in segs), rel=1e-12)
-    assert path.cost == pytest.approx(k * path.threat + (1 - k) * path.length_m, rel=1e-12)
+    expect = path.length_m if k == 0 else k * path.threat + (1 - k) * path.length_m
+    assert path.cost == pytest.approx(expect, rel=1e-12)  # k = 0: the length even if threat = ∞
     assert path.waypoints_m[0] == pytest.approx(start)
     assert path.waypoints_m[-1] == pytest.approx(goal)
 
