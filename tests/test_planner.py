@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from flightcheck.geometry import Arc, Line, circumscribed_vertices, segment_points
+from flightcheck.geometry import Arc, Line, circumscribed_vertices
 from flightcheck.graph_search import _range_constrained
 from flightcheck.planner import (
     NoPathError,
@@ -731,9 +731,10 @@ def test_reported_exact_radar_threat_is_the_integral_along_the_path(field, k, co
         )
     except NoPathError:
         return
-    pts = np.vstack([segment_points(seg, 400) for seg in path.segments])
     for r in radars:  # a radar (almost) on the path: the integral diverges, quad cannot judge
-        assume(np.min(np.hypot(*(pts - np.array(r.position_m)).T)) > 0.05 * path.length_m / 400)
+        for seg in path.segments:
+            dist = line_min_dist if isinstance(seg, Line) else arc_min_dist
+            assume(dist(seg, r.position_m) > 10.0)
     assert path.radar_threat == pytest.approx(quad_exposure(path, radars), rel=1e-6)
 
 
