@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 from _batchkit import REPO_DIR, TESTS_DIR, TURN_STEP
-from flightcheck.batch import RunSummary, Task, dask_client, fly_tasks, run_tasks
+from flightcheck.batch import RunSummary, Task, dask_client, fly_tasks, run_tasks, summarize
 from flightcheck.cli import main
-from flightcheck.regress import CaseResult, Entry, collect, junit_xml
+from flightcheck.regress import CaseResult, Entry, collect, junit_xml, write_junit
 from flightcheck.scenario import load_scenario
 
 
@@ -71,37 +71,47 @@ def test_a_scenario_that_raises_inside_a_worker_is_reported_not_fatal(client: ob
 
 
 # --------------------------------------------------------------------------------------------
-# regress over the shipped scenarios, once per session
+# regress over the shipped scenarios: each flown once per session (tests/_runs.py, shared with the
+# log tests), judged by regress's own expectation and report code
+
+
+SCENARIO_FILES = sorted(REPO_DIR.glob("scenarios/*.toml"))
 
 
 @pytest.fixture(scope="module")
-def regress_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, Path, Path]:
-    out = tmp_path_factory.mktemp("regress")
-    junit = out / "report.xml"
-    scenarios = str(REPO_DIR / "scenarios")
-    code = main(["regress", scenarios, "--jobs", "2", "--out", str(out), "--junit", str(junit)])
-    return code, out, junit
+def shipped() -> list[CaseResult]:
+    from _runs import flown
+
+    results = []
+    for path in SCENARIO_FILES:
+        [entry] = collect([str(path)])
+        results.append(CaseResult(entry, summarize(flown(path))))
+    return results
 
 
 @pytest.mark.slow
-def test_regress_over_scenarios_meets_every_expect(regress_run: tuple[int, Path, Path]) -> None:
-    code, out, junit = regress_run
-    root = ET.parse(junit).getroot()
-    mismatched = [
-        f"{c.get('classname')}: {c[0].get('message')}"
-        for c in root.iter("testcase")
-        if c.get("name") == "expectation" and c.find("system-out") is None
-    ]
-    assert mismatched == []
-    assert code == 0
-    files = sorted(REPO_DIR.glob("scenarios/*.toml"))
-    assert sorted(p.name for p in out.glob("*.mcap")) == sorted(f"{p.stem}.mcap" for p in files)
+def test_regress_over_scenarios_meets_every_expect(shipped: list[CaseResult]) -> None:
+    assert [f"{r.name}: {r.reason}" for r in shipped if not r.met] == []
+    failing_on_purpose = [r.name for r in shipped if not r.expect.passed]
+    assert failing_on_purpose, "scenarios/ should hold must-fail scenarios"
+    for r in shipped:  # a must-fail scenario fails exactly what it names
+        assert r.summary is not None
+        if not r.expect.passed:
+            assert set(r.summary.verdict.failing) == set(r.expect.failing)
 
 
 @pytest.mark.slow
-def test_regress_junit_has_the_schema_required_fields(regress_run: tuple[int, Path, Path]) -> None:
-    _, _, junit = regress_run
-    _assert_junit_valid(ET.parse(junit).getroot())
+def test_regress_junit_has_the_schema_required_fields(
+    shipped: list[CaseResult], tmp_path: Path
+) -> None:
+    write_junit(shipped, str(tmp_path / "r.xml"), time_s=1.0)
+    root = ET.parse(tmp_path / "r.xml").getroot()
+    _assert_junit_valid(root)
+    classnames = {c.get("classname") for c in root.iter("testcase")}
+    assert classnames == {r.name for r in shipped}
+    n_checks = sum(len(r.summary.verdict.checks) for r in shipped if r.summary is not None)
+    assert int(root.get("tests", "0")) == len(shipped) + n_checks
+    assert root.get("failures") == "0" and root.get("errors") == "0"
 
 
 def _assert_junit_valid(root: ET.Element) -> None:
@@ -149,8 +159,9 @@ def test_regress_reports_a_broken_file_and_goes_on(
 ) -> None:
     (tmp_path / "a-broken.toml").write_text("name = \n")
     (tmp_path / "b-good.toml").write_text(TURN_STEP.read_text())
-    junit = tmp_path / "r.xml"
-    assert main(["regress", str(tmp_path), "--jobs", "1", "--junit", str(junit)]) == 1
+    junit, logs = tmp_path / "r.xml", tmp_path / "logs"
+    args = ["regress", str(tmp_path), "--jobs", "1", "--junit", str(junit), "--out", str(logs)]
+    assert main(args) == 1
     out = capsys.readouterr().out
     assert "a-broken" in out and "error" in out and "study-turn-step" in out
     root = ET.parse(junit).getroot()
@@ -160,6 +171,7 @@ def test_regress_reports_a_broken_file_and_goes_on(
         if c.get("name") == "expectation"
     }
     assert statuses["a-broken"] == ["error"]
+    assert sorted(p.name for p in logs.iterdir()) == ["b-good.mcap"]
     assert "system-out" in statuses["study-turn-step"] or "failure" in statuses["study-turn-step"]
 
 

@@ -6,9 +6,10 @@ not load, or whose run raises, times out or loses its worker, is an *error* case
 its expectation, and the other scenarios go on.
 
 The JUnit report has one test case per scenario and check (classname = scenario name, name =
-``<vehicle>.<check>`` or ``mission.<check>``), failing when the check's outcome disagrees with the
-expectation, plus one ``expectation`` case per scenario that fails on a mismatch and carries an
-``<error>`` when the run did not complete.
+``<vehicle>.<check>`` or ``mission.<check>``), failing when the check fails and the scenario does
+not expect that check to fail; plus one ``expectation`` case per scenario, which fails on a
+mismatch (an expected failure that did not happen, an unexpected one) and carries an ``<error>``
+(with the traceback) when the run did not complete.
 """
 
 from __future__ import annotations
@@ -191,14 +192,15 @@ def junit_xml(
                 "testcase", name=_check_case_name(c.vehicle, c.check), classname=r.name, time="0"
             )
             text = f"{c.check}: {c.value:g} {c.unit} (limit {c.limit:g} {c.unit}); {c.detail}"
-            should_fail = c.check in expected_failing
-            if c.passed == should_fail:
+            expected = c.check in expected_failing
+            if not c.passed and not expected:
                 failures += 1
-                msg = ("passed but was expected to fail: " if should_fail else "") + text
-                ET.SubElement(tc, "failure", message=msg, type="check").text = msg
+                ET.SubElement(tc, "failure", message=text, type="check").text = text
             else:
-                prefix = "failed as expected: " if should_fail else ""
-                ET.SubElement(tc, "system-out").text = prefix + text
+                # A check the scenario expects to fail need not fail for every vehicle: that it
+                # fails somewhere is the expectation case's business.
+                note = ("failed as expected: " if not c.passed else "") if expected else ""
+                ET.SubElement(tc, "system-out").text = note + text
             cases.append(tc)
     stamp = datetime.now(UTC).replace(microsecond=0).isoformat()
     counts = {"tests": str(len(cases)), "failures": str(failures), "errors": str(errors)}
