@@ -15,6 +15,9 @@ import numpy as np
 import pytest
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
+from mcap.records import Channel as McapChannel
+from mcap.records import Message as McapMessage
+from mcap.stream_reader import StreamReader
 
 from _runs import flown
 from conftest import SCENARIOS_DIR
@@ -22,6 +25,7 @@ from flightcheck.checks import vehicle_airframe, verdict_to_dict
 from flightcheck.cli import main
 from flightcheck.plan import plan_to_dict
 from flightcheck.runlog import EPOCH_NS, LogError, read_run
+from flightcheck.runlog_scan import scan
 from flightcheck.runlog_schema import (
     as_logged,
     decode_states,
@@ -112,6 +116,30 @@ def test_rerun_reads_the_location_fixes(tmp_path: Path) -> None:
     for vid in ("uav1", "uav2"):  # decoded into Rerun's map archetype, not raw bytes
         rows = [ln for ln in printed.splitlines() if f"/{vid}/fix" in ln and "GeoPoints" in ln]
         assert rows, f"/{vid}/fix not decoded as GeoPoints"
+
+
+@pytest.mark.parametrize("fraction", [1.0, 0.6])
+def test_scan_agrees_with_the_mcap_package(fraction: float, tmp_path: Path) -> None:
+    """The fast linear scan keeps exactly the messages the mcap package's StreamReader reads."""
+    run = flown(TWO)
+    assert run.log_path is not None
+    path = tmp_path / "log.mcap"
+    data = Path(run.log_path).read_bytes()
+    path.write_bytes(data[: int(len(data) * fraction)])
+    found = scan(str(path), ("flightcheck.VehicleState",))
+    mine = {found.channels[c].topic: p for c, p in found.messages.items()}
+    theirs: dict[str, list[bytes]] = {t: [] for t in mine}
+    channels: dict[int, str] = {}
+    try:
+        for rec in StreamReader(str(path), validate_crcs=True).records:
+            if isinstance(rec, McapChannel):
+                channels[rec.id] = rec.topic
+            elif isinstance(rec, McapMessage) and channels.get(rec.channel_id) in theirs:
+                theirs[channels[rec.channel_id]].append(rec.data)
+    except Exception:  # the library stops at the cut with an error; what it read stands
+        assert fraction < 1.0
+    assert mine == theirs and found.clean == (fraction == 1.0)
+    assert sum(map(len, mine.values())) > 0
 
 
 def test_bytes_per_state_sample() -> None:

@@ -18,8 +18,8 @@ Metadata ``run`` (format, versions, scenario name and sha256, seeds, wall start 
 ``verdict`` (the ``flightcheck.verdict/1`` JSON) last; attachments ``scenario.toml`` and
 ``plan.json``, byte for byte. The writer finishes the current chunk and flushes the file about once
 a wall-clock second, so a killed run leaves a log short only of its last second; ``read_run``
-scans the file linearly (never trusting the summary), so it reads such a log and marks it
-``truncated``.
+scans the file linearly (``runlog_scan``; it never trusts the summary), so it reads such a log and
+marks it ``truncated``.
 """
 
 from __future__ import annotations
@@ -42,15 +42,13 @@ import pymap3d
 from foxglove import channels as fch
 from foxglove import messages as fm
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
-from mcap.exceptions import InvalidMagic, McapError
-from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
 
 from . import __version__
 from .airframe import Airframe
 from .checks import END_UNKNOWN, Verdict, vehicle_airframe, verdict_from_dict, verdict_to_dict
 from .errors import InputError
 from .plan import MissionPlan, plan_from_dict, plan_to_dict
+from .runlog_scan import NotMcap, scan
 from .runlog_schema import (
     COLUMNS,
     END_TYPE,
@@ -468,33 +466,6 @@ class RunLog:
     airframes: dict[str, Airframe] = field(default_factory=dict)  # as flown (cards + overrides)
 
 
-def _scan(path: str) -> tuple[list[Any], bool]:
-    """Every complete record of the file in order, and whether the file ended cleanly."""
-    out: list[Any] = []
-    with open(path, "rb") as fh:
-        head = fh.read(8)
-        if head != b"\x89MCAP0\r\n":
-            raise LogError(f"{path}: not an MCAP file")
-        fh.seek(0)
-        reader = StreamReader(fh, validate_crcs=True, record_size_limit=1 << 30)
-        it = reader.records
-        while True:
-            try:
-                rec = next(it)
-            except StopIteration:
-                return out, True
-            except InvalidMagic:  # a cut in the closing magic
-                return out, False
-            except (McapError, ValueError, EOFError, OSError, MemoryError, KeyError, IndexError):
-                # A record cut short (or garbage after the last flush): what came before stands.
-                return out, False
-            except Exception:  # the zstd/lz4 bindings raise their own types on a cut chunk
-                return out, False
-            out.append(rec)
-            if isinstance(rec, Footer):
-                return out, True
-
-
 def _airframes(text: str) -> dict[str, Airframe]:
     """The cards the run flew with; a vehicle whose record no longer fits ``Airframe`` (the
     record changed since) is left out, and the review reads its card again."""
@@ -515,31 +486,12 @@ def _airframes(text: str) -> dict[str, Airframe]:
 def read_run(path: str | os.PathLike[str]) -> RunLog:
     """Read a run log (complete, truncated or unfinished) back into records."""
     label = os.fspath(path)
-    records, clean = _scan(label)
-    meta: dict[str, dict[str, str]] = {}
-    attach: dict[str, bytes] = {}
-    schemas: dict[int, Schema] = {}
-    topics: dict[int, str] = {}
-    by_topic: dict[str, list[bytes]] = {}
-    for rec in records:
-        if isinstance(rec, Message):
-            topic = topics.get(rec.channel_id)
-            if topic is not None:
-                by_topic[topic].append(rec.data)
-        elif isinstance(rec, Channel):
-            if schemas.get(rec.schema_id) is not None and schemas[rec.schema_id].name in (
-                STATE_TYPE,
-                EVENT_TYPE,
-                END_TYPE,
-            ):
-                topics[rec.id] = rec.topic
-                by_topic.setdefault(rec.topic, [])
-        elif isinstance(rec, Schema):
-            schemas[rec.id] = rec
-        elif isinstance(rec, Metadata):
-            meta[rec.name] = dict(rec.metadata)
-        elif isinstance(rec, Attachment):
-            attach[rec.name] = bytes(rec.data)
+    try:
+        found = scan(label, (STATE_TYPE, EVENT_TYPE, END_TYPE))
+    except NotMcap:
+        raise LogError(f"{label}: not an MCAP file") from None
+    meta, attach, clean = found.metadata, found.attachments, found.clean
+    by_topic = {found.channels[cid].topic: data for cid, data in found.messages.items()}
     run = meta.get("run")
     if run is None or run.get("format") != RUN_FORMAT:
         raise LogError(f"{label}: not a flightcheck run log (no '{RUN_FORMAT}' run record)")
