@@ -1,0 +1,111 @@
+"""Airframe cards: strict parsing, lookup, overrides, derived limits."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from flightcheck.airframe import (
+    G_MPS2,
+    AirframeError,
+    get_airframe,
+    known_airframes,
+    resolve_airframe,
+)
+
+GOOD = """
+[model]
+jsbsim = "c172x"
+[performance]
+cruise_mps = 50.0
+min_speed_mps = 40.0
+max_speed_mps = 60.0
+range_m = 100000.0
+[limits]
+max_bank_deg = 30.0
+"""
+
+
+def card(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, text: str, name: str = "t1") -> Path:
+    folder = tmp_path / name
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "airframe.toml").write_text(text)
+    monkeypatch.setenv("FLIGHTCHECK_AIRCRAFT_PATH", str(tmp_path))
+    return folder / "airframe.toml"
+
+
+def test_shipped_c172x_card() -> None:
+    af = get_airframe("c172x")
+    assert "c172x" in known_airframes()
+    assert af.model == "c172x" and af.model_path is None
+    assert 0 < af.min_speed_mps <= af.cruise_mps <= af.max_speed_mps
+    assert get_airframe("c172x") is af  # cached
+
+
+def test_derived_turn_rate_and_radius() -> None:
+    af = get_airframe("c172x")
+    v = 55.0
+    omega = G_MPS2 * math.tan(math.radians(af.max_bank_deg)) / v
+    assert af.turn_rate_limit_dps(v) == pytest.approx(math.degrees(omega))
+    assert af.min_turn_radius_m(v) == pytest.approx(v / omega / (1 - af.turn_reserve))
+    given = resolve_airframe("c172x", {"turn_rate_limit_dps": 3.0})
+    assert given.turn_rate_limit_dps(v) == 3.0
+    assert given.min_turn_radius_m(v) == pytest.approx(v / math.radians(3.0) / 0.8)
+
+
+def test_overrides_are_checked() -> None:
+    assert resolve_airframe("c172x", {"max_bank_deg": 25.0}).max_bank_deg == 25.0
+    with pytest.raises(AirframeError, match="not an airframe field"):
+        resolve_airframe("c172x", {"wingspan_m": 10.0})
+    with pytest.raises(AirframeError, match="max_bank_deg"):
+        resolve_airframe("c172x", {"max_bank_deg": 95.0})
+
+
+def test_unknown_airframe() -> None:
+    with pytest.raises(AirframeError, match=r'unknown airframe "b747".*c172x'):
+        get_airframe("b747")
+
+
+@pytest.mark.parametrize(
+    ("extra", "where"),
+    [
+        ("[limits2]\nx = 1\n", "limits2: unknown table"),
+        ("[autopilot]\nroll_kpp = 1.0\n", "autopilot.roll_kpp: unknown key"),
+        ('[autopilot]\nroll_kp = "high"\n', "autopilot.roll_kp: expected a number"),
+        ("[tracking]\nmax_xtrack_leg_m = -5.0\n", "max_xtrack_leg_m: must be > 0"),
+    ],
+)
+def test_bad_card_names_path_and_key(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, extra: str, where: str
+) -> None:
+    path = card(tmp_path, monkeypatch, GOOD + extra)
+    with pytest.raises(AirframeError) as exc:
+        get_airframe("t1")
+    msg = str(exc.value)
+    assert str(path) in msg and where in msg and "\n" not in msg
+
+
+def test_missing_required_and_bad_speed_order(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    card(tmp_path, monkeypatch, GOOD.replace("range_m = 100000.0\n", ""), "t2")
+    with pytest.raises(AirframeError, match="range_m: missing"):
+        get_airframe("t2")
+    card(tmp_path, monkeypatch, GOOD.replace("min_speed_mps = 40.0", "min_speed_mps = 55.0"), "t3")
+    with pytest.raises(AirframeError, match="min_speed_mps <= cruise_mps"):
+        get_airframe("t3")
+
+
+def test_model_kept_in_the_cards_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    text = GOOD.replace('jsbsim = "c172x"', 'jsbsim = "mine"\ndir = "models"')
+    path = card(tmp_path, monkeypatch, text, "t4")
+    with pytest.raises(AirframeError, match=r"model\.dir"):
+        get_airframe("t4")  # no models/ folder yet
+    model = path.parent / "models" / "mine"
+    model.mkdir(parents=True)
+    (model / "mine.xml").write_text("<fdm_config/>")
+    path.write_text(text + "\n")  # a new text: not the cached card
+    af = get_airframe("t4")
+    assert af.model == "mine" and af.model_path == str((path.parent / "models").resolve())
