@@ -336,3 +336,30 @@ def test_a_dead_worker_is_an_error_run_not_a_crash() -> None:
     tr = _result(fut, "u1")
     assert tr.end.reason is EndReason.ERROR and "terminated abruptly" in tr.end.detail
     assert tr.vehicle_id == "u1" and tr.n_samples == 0
+
+
+def test_a_card_with_its_own_model_folder_flies(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import shutil
+
+    import jsbsim
+
+    models = tmp_path / "mine" / "models"
+    shutil.copytree(Path(jsbsim.get_default_root_dir()) / "aircraft" / "c172x", models / "mine")
+    (models / "mine" / "c172x.xml").rename(models / "mine" / "mine.xml")
+    text = (
+        Path(__file__).resolve().parents[1] / "aircraft" / "c172x" / "airframe.toml"
+    ).read_text()
+    text = text.replace('jsbsim = "c172x"', 'jsbsim = "mine"\ndir = "models"')
+    (tmp_path / "mine" / "airframe.toml").write_text(text)
+    monkeypatch.setenv("FLIGHTCHECK_AIRCRAFT_PATH", str(tmp_path))
+    segs = straight(800.0)
+    vp = VehiclePlan("u1", "t1", segs, (segs[0].start_m, segs[-1].end_m), 0.0, 0.0, 50.0, 16.0)
+    sc = Scenario(
+        name="mine",
+        vehicles=(Vehicle("u1", (0.0, 0.0), None, 1000.0, airframe="mine", target="t1"),),
+        targets=(Target("t1", segs[-1].end_m),),
+    )
+    tr = fly_vehicle(sc, MissionPlan("mine", (vp,), None), "u1")
+    assert tr.end.reason is EndReason.ARRIVED
