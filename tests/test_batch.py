@@ -149,8 +149,12 @@ def test_regress_bad_input_is_one_line_and_exit_2(
 ) -> None:
     assert main(["regress", str(tmp_path)]) == 2  # a folder with no scenarios
     assert main(["regress", str(tmp_path / "nope.toml")]) == 2
+    out = tmp_path / "out"
+    assert main(["regress", str(TURN_STEP), "--timeout", "-1", "--out", str(out)]) == 2
+    assert main(["regress", str(TURN_STEP), "--jobs", "0", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and all(line.startswith("error: ") for line in err)
+    assert len(err) == 4 and all(line.startswith("error: ") for line in err)
+    assert not out.exists()  # nothing written
 
 
 @pytest.mark.slow

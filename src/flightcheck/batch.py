@@ -344,6 +344,8 @@ def run_tasks(
     ``client`` reuses an open client (``dask_client``); otherwise one is made from ``jobs`` /
     ``scheduler`` and closed at the end. ``on_outcome`` is called in completion order.
     """
+    if timeout_s <= 0 or not math.isfinite(timeout_s):
+        raise UsageError(f"--timeout {timeout_s:g}: must be a positive number of seconds")
     if client is None:
         with dask_client(jobs, scheduler) as own:
             return run_tasks(
@@ -352,8 +354,6 @@ def run_tasks(
     from distributed import as_completed
     from tqdm import tqdm
 
-    if timeout_s <= 0 or not math.isfinite(timeout_s):
-        raise UsageError(f"--timeout {timeout_s:g}: must be a positive number of seconds")
     client.run(_warm)
     batch_id = uuid.uuid4().hex[:8]
     # Longest first (LPT): a long run started last would leave the other workers idle.

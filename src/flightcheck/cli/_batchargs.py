@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from ..batch import DEFAULT_TIMEOUT_S
+from ..errors import UsageError
 
 
 def add_batch_options(p: argparse.ArgumentParser) -> None:
@@ -28,3 +30,13 @@ def add_batch_options(p: argparse.ArgumentParser) -> None:
         help=f"wall-clock limit per run; a run still going is killed and failed "
         f"(default {DEFAULT_TIMEOUT_S:g} s)",
     )
+
+
+def check_batch_options(args: argparse.Namespace) -> None:
+    """Refuse bad values before anything is started or written (UsageError: one line)."""
+    if not (args.timeout > 0 and math.isfinite(args.timeout)):
+        raise UsageError(f"--timeout {args.timeout:g}: must be a positive number of seconds")
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs {args.jobs}: must be at least 1")
+    if args.jobs is not None and args.scheduler:
+        raise UsageError("--jobs and --scheduler exclude each other (the cluster has its workers)")

@@ -27,7 +27,7 @@ from ..sweep import (
     write_case_files,
     write_table,
 )
-from ._batchargs import add_batch_options
+from ._batchargs import add_batch_options, check_batch_options
 from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table
 
 
@@ -61,6 +61,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
 
 def run(args: argparse.Namespace) -> int:
+    check_batch_options(args)
     base = load_scenario(args.scenario)
     varies = [parse_vary(text, base) for text in args.vary]
     cases = build_grid(base, varies, args.seeds)
