@@ -442,12 +442,13 @@ def check_eta(tr: Trace, scenario: Scenario, plan: MissionPlan) -> CheckResult:
 
 
 def check_rendezvous_spread(
-    traces: Sequence[Trace], scenario: Scenario, truncated: bool
+    traces: Sequence[Trace], scenario: Scenario, plan: MissionPlan, truncated: bool
 ) -> CheckResult:
     tol = scenario.mission.arrival_tolerance_s
+    by_plan = {vp.vehicle_id for vp in plan.vehicles}
     known = [tr for tr in traces if _end_known(tr, truncated)]
     arrived = {tr.vehicle_id: tr.end.t_s for tr in known if tr.end.reason is EndReason.ARRIVED}
-    missing = [v.id for v in scenario.vehicles if v.id not in arrived]
+    missing = [v.id for v in scenario.vehicles if v.id not in arrived and v.id in by_plan]
     if missing:
         return CheckResult(
             None,
@@ -494,7 +495,10 @@ def check_run(
     by_id = {tr.vehicle_id: tr for tr in traces}
     results: list[CheckResult] = []
     follow_arcs = scenario.sim.follow == "arcs"
+    planned = {vp.vehicle_id for vp in plan.vehicles}
     for vehicle in scenario.vehicles:
+        if vehicle.id not in planned:  # a vehicle the plan gives no flight
+            continue
         tr = by_id.get(vehicle.id)
         if tr is None:
             if not truncated:
@@ -516,8 +520,8 @@ def check_run(
         results.append(check_envelope(tr, plan))
         if scenario.mission.rendezvous:
             results.append(check_eta(tr, scenario, plan))
-    if scenario.mission.rendezvous and len(scenario.vehicles) > 1:
-        results.append(check_rendezvous_spread(traces, scenario, truncated))
+    if scenario.mission.rendezvous and len(plan.vehicles) > 1:
+        results.append(check_rendezvous_spread(traces, scenario, plan, truncated))
     return Verdict(scenario=scenario.name, checks=tuple(results), truncated=truncated)
 
 

@@ -509,7 +509,10 @@ def read_run(path: str | os.PathLike[str]) -> RunLog:
     truncated = not clean or verdict is None
     traces = []
     all_events: list[tuple[str, Event]] = []
+    planned = {vp.vehicle_id for vp in plan.vehicles}
     for v in scenario.vehicles:
+        if v.id not in planned:
+            continue
         cols = decode_states(by_topic.get(f"/{v.id}/state", []))
         evs = tuple(sorted((decode_event(b) for b in by_topic.get(f"/{v.id}/events", [])),
                            key=lambda e: e.t_s))  # fmt: skip
