@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ from .scenario import PlannerSettings, Radar, Sam
 from .threat import radar_exposure_arcs, radar_exposure_lines, sam_threat_arcs
 
 _MIN_PIECE_M = 1e-9  # pieces shorter than this are dropped from the returned segments
+_CACHE_SIZE = 64  # start/goal leg sets kept per graph
 
 
 @dataclass(frozen=True)
@@ -146,6 +148,14 @@ class TangentGraph:
         self._markers_circle, self._markers_angle = self._overlap_markers()
         self._build_bitangents()
         self._build_base_arcs()
+        self._cache: dict[tuple[str, object], Any] = {}  # start and goal legs of recent queries
+
+    def _remember(self, key: tuple[str, object], value: Any) -> None:
+        """Keep the legs of the last few starts and goals (a mission asks for every vehicle ×
+        target pair, each start and each goal many times)."""
+        if len(self._cache) >= _CACHE_SIZE:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[key] = value
 
     # --- field-level precomputation ---------------------------------------------------------
     def _live_circles(self) -> np.ndarray:

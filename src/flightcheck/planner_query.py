@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -58,6 +58,35 @@ class _Edges:
     ref: np.ndarray  # index into the kind's own table
 
 
+class _Legs(NamedTuple):
+    """Legs leaving the start (rows): terminal, target code, arrival direction and angle,
+    end points, start-turn sweep, length (turn + leg) and radar exposure."""
+
+    sc: np.ndarray
+    tgt: np.ndarray
+    s2: np.ndarray
+    a2: np.ndarray
+    p1: np.ndarray
+    p2: np.ndarray
+    sweep: np.ndarray
+    length: np.ndarray
+    radar: np.ndarray
+
+
+class _GoalLegs(NamedTuple):
+    """Legs into goals (rows): goal index, circle, direction and angle of departure, end
+    points, length and radar exposure."""
+
+    goal: np.ndarray
+    c1: np.ndarray
+    s1: np.ndarray
+    a1: np.ndarray
+    p1: np.ndarray
+    p2: np.ndarray
+    length: np.ndarray
+    radar: np.ndarray
+
+
 class Query:
     """One start and its goals: adds the start and goal legs and the arcs, then searches.
 
@@ -79,7 +108,6 @@ class Query:
         nl = len(live)
         G = len(self.goals)
         cl, rl = g.centers[live], g.radii[live]
-        model = g.settings.threat_model
         s_pt = np.array(self.start)
         g_pts = np.array(self.goals, float).reshape(G, 2)
 
@@ -107,85 +135,34 @@ class Query:
         ns = len(self.sc_sign)
         first_circle_node = 1 + G + ns
 
-        # legs leaving the start: to every live circle (both directions) and to every goal;
-        # target t < nl·2 is circle t//2 with direction ±1, t ≥ 2·nl is goal t − 2·nl
-        nt = 2 * nl + G
-        si = np.repeat(np.arange(ns), nt)
-        tgt = np.tile(np.arange(nt), ns)
-        is_goal = tgt >= 2 * nl
-        s2 = np.where(is_goal, 1.0, np.where(tgt % 2 == 0, 1.0, -1.0))
-        ci = np.minimum(tgt // 2, max(nl - 1, 0))
-        c2 = np.where(is_goal[:, None], g_pts[np.maximum(tgt - 2 * nl, 0)], cl[ci] if nl else 0.0)
-        r2 = np.where(is_goal, 0.0, rl[ci] if nl else 0.0)
-        ts = directed_tangents(self.sc_center[si], self.sc_r[si], self.sc_sign[si], c2, r2, s2)
-        ok = ts.valid | ((self.sc_r[si] == 0) & is_goal)  # start point == goal: zero leg
-        sweep = np.zeros(len(si))
-        if self.dubins:
-            sweep = np.mod(self.sc_sign[si] * (ts.angle1_rad - self.sc_a0[si]), TWO_PI)
-            sweep = np.where(sweep > TWO_PI - 1e-9, 0.0, sweep)
-            idx = np.nonzero(ok)[0]
-            ok[idx] = arcs_clear(
-                self.sc_center[si[idx]],
-                self.sc_r[si[idx]],
-                self.sc_a0[si[idx]],
-                sweep[idx],
-                self.sc_sign[si[idx]],
-                cl,
-                rl,
+        # legs leaving the start to every live circle (both directions; target code t: circle
+        # t // 2, cached per start) and to every goal (target code 2·nl + goal index)
+        key = (self.start, self.course if self.dubins else None)
+        to_circles = g._cache.get(("start", key))
+        if to_circles is None:
+            codes = np.arange(2 * nl)
+            to_circles = self._start_legs(
+                codes, cl[codes // 2], rl[codes // 2], np.where(codes % 2 == 0, 1.0, -1.0)
             )
-        sel = np.nonzero(ok)[0]
-        self.st_sc = si[sel]
-        self.st_tgt = tgt[sel]
-        self.st_s2 = s2[sel]
-        self.st_a2 = ts.angle2_rad[sel]
-        self.st_p1, self.st_p2 = ts.p1_m[sel], ts.p2_m[sel]
-        self.st_sweep = sweep[sel]
-        st_line_len = ts.length_m[sel]
+            g._remember(("start", key), to_circles)
+        to_goals = self._start_legs(2 * nl + np.arange(G), g_pts, np.zeros(G), np.ones(G))
+        st = _Legs(*(np.concatenate([a, b]) for a, b in zip(to_circles, to_goals, strict=True)))
+        self.st_sc, self.st_tgt, self.st_s2, self.st_a2 = st.sc, st.tgt, st.s2, st.a2
+        self.st_p1, self.st_p2, self.st_sweep = st.p1, st.p2, st.sweep
+        st_len, st_radar = st.length, st.radar
 
-        # legs into each goal from every live circle (both directions)
-        gg = np.repeat(np.arange(G), 2 * nl)
-        gi = np.tile(np.repeat(np.arange(nl), 2), G)
-        gs1 = np.tile([1.0, -1.0], nl * G)
-        tg = directed_tangents(cl[gi], rl[gi], gs1, g_pts[gg], np.zeros(1), np.ones(1))
-        sel = np.nonzero(tg.valid)[0]
-        gg, gi, gs1 = gg[sel], gi[sel], gs1[sel]
-        gp1, gp2, gl_len_all, ga1 = tg.p1_m[sel], tg.p2_m[sel], tg.length_m[sel], tg.angle1_rad[sel]
-
-        # one clearance test and one radar computation for all start and goal legs
-        n_st = len(self.st_sc)
-        clear = g._clear_segments(np.vstack([self.st_p1, gp1]), np.vstack([self.st_p2, gp2]))
-        radar_all = radar_exposure_lines(
-            np.vstack([self.st_p1, gp1]),
-            np.vstack([self.st_p2, gp2]),
-            g.radar_pos,
-            g.radar_range,
-            model=model,
-        )
-        keep_st, keep_gl = np.nonzero(clear[:n_st])[0], np.nonzero(clear[n_st:])[0]
-        st_radar = radar_all[:n_st][keep_st]
-        for name in ("st_sc", "st_tgt", "st_s2", "st_a2", "st_p1", "st_p2", "st_sweep"):
-            setattr(self, name, getattr(self, name)[keep_st])
-        st_line_len = st_line_len[keep_st]
-        st_arc_len = self.sc_r[self.st_sc] * self.st_sweep
-        if self.dubins:
-            st_radar = st_radar + radar_exposure_arcs(
-                self.sc_center[self.st_sc],
-                self.sc_r[self.st_sc],
-                self.sc_a0[self.st_sc],
-                self.st_sweep,
-                self.sc_sign[self.st_sc],
-                g.radar_pos,
-                g.radar_range,
-                model=model,
-                turn_step_rad=g.turn_step_rad,
-            )
-        self.gl_goal = gg[keep_gl]
-        self.gl_c1 = live[gi[keep_gl]]
-        self.gl_s1 = gs1[keep_gl]
-        self.gl_a1 = ga1[keep_gl]
-        self.gl_p1, self.gl_p2 = gp1[keep_gl], gp2[keep_gl]
-        gl_len = gl_len_all[keep_gl]
-        gl_radar = radar_all[n_st:][keep_gl]
+        # legs into each goal from every live circle (both directions), cached per goal
+        parts = []
+        for gi, goal in enumerate(self.goals):
+            legs = g._cache.get(("goal", goal))
+            if legs is None:
+                legs = self._goal_legs(np.array(goal, float))
+                g._remember(("goal", goal), legs)
+            parts.append(legs._replace(goal=np.full(len(legs.c1), gi)))
+        gl = _GoalLegs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
+        self.gl_goal, self.gl_c1, self.gl_s1, self.gl_a1 = gl.goal, gl.c1, gl.s1, gl.a1
+        self.gl_p1, self.gl_p2 = gl.p1, gl.p2
+        gl_len, gl_radar = gl.length, gl.radar
 
         # circle nodes: bitangent ends, start-leg arrivals, goal-leg departures
         E = len(g._bt_len)
@@ -255,7 +232,7 @@ class Query:
             v=np.concatenate(
                 [1 + G + np.arange(ns), base_bt_arr + np.arange(E), st_v, 1 + self.gl_goal, arc_v]
             ),
-            length=np.concatenate([z(ns), g._bt_len, st_line_len + st_arc_len, gl_len, arc_len]),
+            length=np.concatenate([z(ns), g._bt_len, st_len, gl_len, arc_len]),
             radar=np.concatenate([z(ns), g._bt_radar, st_radar, gl_radar, arc_radar]),
             sam=np.concatenate([z(ns + n_bt + n_st + n_gl), arc_sam]),
             kind=np.concatenate(
@@ -269,6 +246,97 @@ class Query:
             ),
             ref=np.concatenate(
                 [np.arange(ns), np.arange(n_bt), np.arange(n_st), np.arange(n_gl), np.arange(n_arc)]
+            ),
+        )
+
+    def _start_legs(
+        self, codes: np.ndarray, c2: np.ndarray, r2: np.ndarray, s2: np.ndarray
+    ) -> _Legs:
+        """Clear legs from every start terminal to targets (circles or goals), with the start
+        turn (Dubins) before each: geometry, length and radar exposure."""
+        g = self.g
+        live = g._live
+        cl, rl = g.centers[live], g.radii[live]
+        ns, nt = len(self.sc_sign), len(codes)
+        si = np.repeat(np.arange(ns), nt)
+        tgt = np.tile(codes, ns)
+        c2, r2, s2 = np.tile(c2, (ns, 1)), np.tile(r2, ns), np.tile(s2, ns)
+        ts = directed_tangents(self.sc_center[si], self.sc_r[si], self.sc_sign[si], c2, r2, s2)
+        ok = ts.valid.copy()
+        sweep = np.zeros(len(si))
+        if self.dubins:
+            sweep = np.mod(self.sc_sign[si] * (ts.angle1_rad - self.sc_a0[si]), TWO_PI)
+            sweep = np.where(sweep > TWO_PI - 1e-9, 0.0, sweep)
+            idx = np.nonzero(ok)[0]
+            ok[idx] = arcs_clear(
+                self.sc_center[si[idx]],
+                self.sc_r[si[idx]],
+                self.sc_a0[si[idx]],
+                sweep[idx],
+                self.sc_sign[si[idx]],
+                cl,
+                rl,
+            )
+        idx = np.nonzero(ok)[0]
+        ok[idx] = g._clear_segments(ts.p1_m[idx], ts.p2_m[idx])
+        k = np.nonzero(ok)[0]
+        si, sweep = si[k], sweep[k]
+        model = g.settings.threat_model
+        radar = radar_exposure_lines(
+            ts.p1_m[k], ts.p2_m[k], g.radar_pos, g.radar_range, model=model
+        )
+        if self.dubins:
+            radar = radar + radar_exposure_arcs(
+                self.sc_center[si],
+                self.sc_r[si],
+                self.sc_a0[si],
+                sweep,
+                self.sc_sign[si],
+                g.radar_pos,
+                g.radar_range,
+                model=model,
+                turn_step_rad=g.turn_step_rad,
+            )
+        return _Legs(
+            sc=si,
+            tgt=tgt[k],
+            s2=s2[k],
+            a2=ts.angle2_rad[k],
+            p1=ts.p1_m[k],
+            p2=ts.p2_m[k],
+            sweep=sweep,
+            length=ts.length_m[k] + self.sc_r[si] * sweep,
+            radar=radar,
+        )
+
+    def _goal_legs(self, goal: np.ndarray) -> _GoalLegs:
+        """Clear legs from every live circle (both directions) into one goal."""
+        g = self.g
+        live = g._live
+        nl = len(live)
+        gi = np.repeat(np.arange(nl), 2)
+        gs1 = np.tile([1.0, -1.0], nl)
+        tg = directed_tangents(
+            g.centers[live][gi], g.radii[live][gi], gs1, goal[None, :], np.zeros(1), np.ones(1)
+        )
+        ok = tg.valid.copy()
+        idx = np.nonzero(ok)[0]
+        ok[idx] = g._clear_segments(tg.p1_m[idx], tg.p2_m[idx])
+        k = np.nonzero(ok)[0]
+        return _GoalLegs(
+            goal=np.zeros(len(k), int),
+            c1=live[gi[k]],
+            s1=gs1[k],
+            a1=tg.angle1_rad[k],
+            p1=tg.p1_m[k],
+            p2=tg.p2_m[k],
+            length=tg.length_m[k],
+            radar=radar_exposure_lines(
+                tg.p1_m[k],
+                tg.p2_m[k],
+                g.radar_pos,
+                g.radar_range,
+                model=g.settings.threat_model,
             ),
         )
 
