@@ -36,7 +36,9 @@ def measure(tasks: list[Task], jobs: int) -> dict[str, float]:
     if failed:
         raise SystemExit(f"a run failed: {failed[0]}")
     busy_s = sum(o.run_s for o in outcomes)
+    cpu_s = sum(o.cpu_s for o in outcomes)
     return {
+        "cpu_s": cpu_s,
         "jobs": jobs,
         "start_s": start_s,
         "wall_s": wall_s,
@@ -55,17 +57,23 @@ def main() -> None:
     tasks = fly_tasks([with_seed(base, i) for i in range(args.runs)])
     print(f"{args.runs} runs of {base.name}")
     rows = [measure(tasks, 1), measure(tasks, 2)]
-    heads = ("workers", "start s", "wall s", "Σ run s", "runs/min", "overhead")
+    heads = ("workers", "start s", "wall s", "Σ run s", "Σ CPU s", "runs/min", "overhead")
     print("  ".join(f"{h:>8}" for h in heads))
     for r in rows:
         print(
             f"{r['jobs']:>8.0f}  {r['start_s']:>8.1f}  {r['wall_s']:>8.1f}  {r['busy_s']:>8.1f}  "
+            f"{r['cpu_s']:>8.1f}  "
             f"{r['runs_per_min']:>8.1f}  {r['overhead']:>8.1%}"
         )
     speedup = rows[1]["runs_per_min"] / rows[0]["runs_per_min"]
     print(f"speed-up 2 vs 1 worker: {speedup:.2f}x (target >= 1.70x)")
     worst = max(r["overhead"] for r in rows)
     print(f"scheduling overhead: {worst:.1%} at worst (target <= 5 %)")
+    contention = rows[1]["busy_s"] / max(rows[1]["cpu_s"], 1e-9)
+    print(
+        f"run wall / run CPU with 2 workers: {contention:.2f} "
+        "(≈ 1 on an idle machine; more means other processes shared the cores)"
+    )
 
 
 if __name__ == "__main__":

@@ -78,6 +78,7 @@ class Outcome:
     error: str = ""  # "" when the task returned; else one line
     run_s: float = 0.0  # wall time spent inside the run process on the call
     detail: str = ""  # the traceback of a task that raised (for reports)
+    cpu_s: float = 0.0  # CPU time of the run process on the call (run_s ≫ cpu_s: a busy machine)
 
     @property
     def ok(self) -> bool:
@@ -107,18 +108,18 @@ def _child_main() -> None:  # pragma: no cover - runs in the subprocess; exercis
         if len(header) < _HEADER.size:
             return
         func_ref, payload = pickle.loads(proto_in.read(_HEADER.unpack(header)[0]))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             module, _, name = func_ref.partition(":")
             value = getattr(importlib.import_module(module), name)(payload)
-            reply: tuple[Any, ...] = ("ok", value, time.perf_counter() - t0)
+            reply: tuple[Any, ...] = ("ok", value, "")
         except BaseException as exc:  # every failure of a run is reported
-            tb = traceback.format_exc(limit=-8)
-            reply = ("error", _one_line(exc), tb, time.perf_counter() - t0)
+            reply = ("error", _one_line(exc), traceback.format_exc(limit=-8))
+        reply += (time.perf_counter() - t0, time.process_time() - c0)
         try:
             data = pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
         except Exception as exc:  # an unpicklable result is the task's
-            data = pickle.dumps(("error", f"result not picklable: {_one_line(exc)}", "", 0.0))
+            data = pickle.dumps(("error", f"result not picklable: {_one_line(exc)}", "", 0.0, 0.0))
         proto_out.write(_HEADER.pack(len(data)) + data)
         proto_out.flush()
 
@@ -211,9 +212,10 @@ class _RunProcess:
         if not body:
             return Outcome(task.index, None, self._death("run crashed"), time.perf_counter() - t0)
         reply = pickle.loads(body)
-        if reply[0] == "ok":
-            return Outcome(task.index, reply[1], "", reply[2])
-        return Outcome(task.index, None, reply[1], reply[3], detail=reply[2])
+        status, value, tb, run_s, cpu_s = reply
+        if status == "ok":
+            return Outcome(task.index, value, "", run_s, cpu_s=cpu_s)
+        return Outcome(task.index, None, value, run_s, detail=tb, cpu_s=cpu_s)
 
     def _death(self, what: str) -> str:
         code = self.proc.wait()
