@@ -218,11 +218,10 @@ def test_bad_tables_exit_2(table: str, tmp_path: Path, capsys: pytest.CaptureFix
 # Issue 3 §6 on the paper scenarios
 
 
-def _captured(tr: Trace, segment_is_arc: np.ndarray) -> np.ndarray:
-    """Samples after each segment's capture (15 s after a segment starts)."""
-    starts = np.concatenate([[True], np.diff(tr.segment) != 0])
-    t_start = np.maximum.accumulate(np.where(starts, tr.t_s, -np.inf))
-    return tr.t_s - t_start >= 15.0
+def _captured(tr: Trace) -> np.ndarray:
+    """Samples after the path was first captured: |xtrack| < 5 m (every segment after that)."""
+    first = int(np.argmax(np.abs(tr.xtrack_m) < 5.0))
+    return np.arange(tr.n_samples) >= first
 
 
 @pytest.fixture(scope="module")
@@ -241,7 +240,8 @@ def test_calm_paper_flight_meets_issue_targets(calm) -> None:  # type: ignore[no
         af = vehicle_airframe(sc, sc.vehicle(tr.vehicle_id))
         assert tr.end.reason is EndReason.ARRIVED, tr.end
         is_arc = np.array([isinstance(vp.segments[int(i)], Arc) for i in tr.segment])
-        ok = _captured(tr, is_arc)
+        ok = _captured(tr)
+        assert ok.mean() > 0.95  # the plan starts where the vehicle is: captured at once
         xt = np.abs(tr.xtrack_m)
         assert np.max(xt[ok & ~is_arc], initial=0.0) <= 25.0
         assert np.max(xt[ok & is_arc], initial=0.0) <= 50.0
