@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
-LABEL_BUDGET = 2_000_000  # the range-constrained search gives up beyond this many labels
+LABEL_BUDGET = 500_000  # the range-constrained search gives up beyond this (≈ 100 MB of labels)
 
 
 @dataclass(frozen=True)
