@@ -290,7 +290,7 @@ def _validated(scenario: Scenario, params: tuple[tuple[str, Value], ...]) -> Sce
     try:
         back = reparse(scenario, scenario.source_path or "<scenario>")
     except ScenarioError as exc:
-        where = " ".join(f"{k}={_fmt(v)}" for k, v in params) or "the base scenario"
+        where = " ".join(f"{k}={format_value(v)}" for k, v in params) or "the base scenario"
         raise UsageError(f"--vary {where}: {exc.key or 'scenario'}: {exc.message}") from None
     return dataclasses.replace(back, source_path="")
 
@@ -404,7 +404,8 @@ def write_table(rows: Sequence[dict[str, Any]], csv_path: str, parquet_path: str
 # Where a constraint starts to bite
 
 
-def _fmt(v: Value) -> str:
+def format_value(v: Value) -> str:
+    """A parameter value as the messages and file names show it (``15``, ``true``, ``arcs``)."""
     if isinstance(v, float):
         return f"{v:g}"
     return str(v).lower() if isinstance(v, bool) else str(v)
@@ -446,82 +447,16 @@ def _describe(label: str, vary: Vary, status: dict[Value, bool]) -> str:
     if not passing:
         return f"{label} fails at every {vary.key} tried"
     if numeric and order[: len(passing)] == passing:
-        return f"{label} passes for {vary.key} ≤ {_fmt(passing[-1])}, fails from {_fmt(failing[0])}"
+        return (
+            f"{label} passes for {vary.key} ≤ {format_value(passing[-1])}, "
+            f"fails from {format_value(failing[0])}"
+        )
     if numeric and order[len(failing) :] == passing:
         return (
-            f"{label} passes for {vary.key} ≥ {_fmt(passing[0])}, "
-            f"fails at {_fmt(failing[-1])} and below"
+            f"{label} passes for {vary.key} ≥ {format_value(passing[0])}, "
+            f"fails at {format_value(failing[-1])} and below"
         )
     return (
-        f"{label} passes at {vary.key} = {', '.join(map(_fmt, passing))}; "
-        f"fails at {', '.join(map(_fmt, failing))}"
+        f"{label} passes at {vary.key} = {', '.join(map(format_value, passing))}; "
+        f"fails at {', '.join(map(format_value, failing))}"
     )
-
-
-# ---------------------------------------------------------------------------------------------
-# Plots
-
-
-def plot_sweep(rows: Sequence[dict[str, Any]], varies: Sequence[Vary], out_dir: str) -> list[str]:
-    """One PNG per varied key: every metric against it, runs that failed a check in red."""
-    import os
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    written = []
-    metrics = [m for m in METRICS if any(r[m] is not None for r in rows)]
-    for vary in varies:
-        if len(vary.values) < 2 or not metrics:
-            continue
-        numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in vary.values)
-        pos = {v: (float(v) if numeric else float(i)) for i, v in enumerate(vary.values)}  # type: ignore[arg-type]  # numeric
-        ncol = 3
-        nrow = math.ceil(len(metrics) / ncol)
-        fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 2.8 * nrow), squeeze=False)
-        for ax, metric in zip(axes.flat, metrics, strict=False):
-            for passed, style in (
-                (True, dict(c="tab:green", marker="o")),
-                (False, dict(c="tab:red", marker="x")),
-            ):
-                pts = [
-                    (pos[r[vary.key]], r[metric])
-                    for r in rows
-                    if r["passed"] is passed and r[metric] is not None
-                ]
-                if pts:
-                    ax.scatter(
-                        *zip(*pts, strict=True), s=22, label="pass" if passed else "fail", **style
-                    )
-            means = []
-            for v in vary.values:
-                ys = [r[metric] for r in rows if r[vary.key] == v and r[metric] is not None]
-                if ys:
-                    means.append((pos[v], sum(ys) / len(ys)))
-            if len(means) > 1:
-                ax.plot(*zip(*means, strict=True), c="0.5", lw=1, zorder=0)
-            if metric == "max_turn_rate_dps":
-                lim = [
-                    r["turn_rate_limit_dps"] for r in rows if r["turn_rate_limit_dps"] is not None
-                ]
-                if lim:
-                    ax.axhline(min(lim), c="tab:orange", ls="--", lw=1, label="limit")
-            if metric == "min_clearance_m":
-                ax.axhline(0.0, c="tab:orange", ls="--", lw=1, label="true range")
-            ax.set_title(metric, fontsize=9)
-            ax.tick_params(labelsize=8)
-            if not numeric:
-                ax.set_xticks(list(pos.values()), [_fmt(v) for v in vary.values])
-        for ax in list(axes.flat)[len(metrics) :]:
-            ax.set_visible(False)
-        axes.flat[0].legend(fontsize=7)
-        fig.suptitle(f"sweep over {vary.key}", fontsize=11)
-        fig.supxlabel(vary.key, fontsize=9)
-        fig.tight_layout()
-        path = os.path.join(out_dir, f"sweep_{vary.key.replace('.', '_').replace('*', 'all')}.png")
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        written.append(path)
-    return written

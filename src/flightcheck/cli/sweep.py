@@ -22,11 +22,11 @@ from ..sweep import (
     bite_lines,
     build_grid,
     parse_vary,
-    plot_sweep,
     sweep_rows,
     write_case_files,
     write_table,
 )
+from ..sweep_plot import plot_sweep
 from ._batchargs import add_batch_options, check_batch_options
 from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table
 
