@@ -348,6 +348,8 @@ def run_tasks(
     """
     if timeout_s <= 0 or not math.isfinite(timeout_s):
         raise UsageError(f"--timeout {timeout_s:g}: must be a positive number of seconds")
+    if not tasks:
+        return []
     if client is None:
         with dask_client(jobs, scheduler) as own:
             return run_tasks(
