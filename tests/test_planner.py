@@ -763,3 +763,39 @@ def test_no_path_names_the_enlarged_circles():
             settings=PlannerSettings(),
             min_turn_radius_m=900.0,
         )
+
+
+def test_turning_waypoints_keep_out_of_a_circle_the_arc_passes_closely():
+    """The arc squeezes through a 5 m gap; the polygon's bulge (17 m at 10°) would clip the
+    other circle, so the steps next to the gap are refined until the polyline is clear."""
+    zones = (
+        Zone("i", (0.0, 0.0), 4000.0, 4400.0),
+        Zone("j", (0.0, 8805.0), 4000.0, 4400.0),
+        Zone("under", (0.0, -5000.0), 3000.0, 3300.0),
+    )
+    start, goal = (-20000.0, 0.0), (20000.0, 0.0)
+    path = plan_path(
+        start,
+        goal,
+        zones=zones,
+        radars=[],
+        settings=PlannerSettings(threat_weight=0.0),
+        min_turn_radius_m=0.0,
+    )
+    check_path(path, start, goal, zones, k=0.0)
+    step = math.radians(10.0)
+    plain = turning_waypoints(path.segments, step)
+    assert path.waypoints_m == turning_waypoints(path.segments, step, clear_of=zones)
+    assert len(path.waypoints_m) > len(plain)
+
+    def deepest(wp):
+        return max(
+            z.safe_radius_m - line_min_dist(Line(a, b), z.center_m)
+            for a, b in itertools.pairwise(wp)
+            for z in zones
+        )
+
+    assert deepest(plain) > 1.0  # the plain polygon clips "j"
+    assert deepest(path.waypoints_m) <= 1e-3
+    heading = np.arctan2(*np.diff(np.array(path.waypoints_m), axis=0).T[::-1])
+    assert max(angdiff(a, b) for a, b in itertools.pairwise(heading)) <= step + 1e-9

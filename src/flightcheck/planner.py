@@ -92,27 +92,61 @@ class NoPathError(InfeasibleError):
     """No path from start to goal clears the safe circles (within range); says why."""
 
 
-def turning_waypoints(segments: Sequence[Segment], turn_step_rad: float) -> tuple[Vec2, ...]:
+def turning_waypoints(
+    segments: Sequence[Segment], turn_step_rad: float, *, clear_of: Sequence[Zone] = ()
+) -> tuple[Vec2, ...]:
     """Start, the turning-step points of every arc on its circumscribed polygon, the goal.
 
     Each arc is cut into ceil(sweep/step) equal steps; the step points are the vertices of the
     polygon circumscribed about the arc (radius r/cos(θ/2)), so the polyline through them lies
-    on the tangent legs and outside the circle, and turns by ≤ step at every point.
+    on the tangent legs and outside the arc's circle, and turns by ≤ step at every point. The
+    polygon bulges out by up to r·(1/cos(θ/2) − 1): where an arc passes another safe circle
+    closer than that, the polyline could clip it, so with ``clear_of`` the steps of the arcs
+    next to any polyline piece entering one of those zones' safe circles are halved (up to 12
+    times) until the polyline keeps out of them (to 1 mm).
     """
     if not segments:
         return ()
+    steps = [
+        arc_step_count(s.sweep_rad, turn_step_rad) if isinstance(s, Arc) else 0 for s in segments
+    ]
+    pts, owner = _polyline(segments, steps)
+    if not clear_of:
+        return pts
+    centers = np.array([z.center_m for z in clear_of], float)
+    radii = np.array([z.safe_radius_m for z in clear_of], float)
+    for _ in range(12):
+        p = np.array(pts)
+        bad = np.nonzero(~segments_clear(p[:-1], p[1:], centers, radii, tol_m=1e-3))[0]
+        if not len(bad):
+            break
+        for k in {owner[b] for b in bad} | {owner[b + 1] for b in bad}:
+            if k >= 0:
+                steps[k] *= 2
+        pts, owner = _polyline(segments, steps)
+    return pts
+
+
+def _polyline(
+    segments: Sequence[Segment], steps: Sequence[int]
+) -> tuple[tuple[Vec2, ...], list[int]]:
+    """The waypoints with ``steps[i]`` equal steps on arc i, and the segment each belongs to
+    (−1 for the start and the goal)."""
     pts: list[Vec2] = [segments[0].start_m]
-    for seg in segments:
+    owner = [-1]
+    for k, seg in enumerate(segments):
         if isinstance(seg, Arc):  # as geometry.circumscribed_vertices, in plain floats (fast)
-            n = arc_step_count(seg.sweep_rad, turn_step_rad)
+            n = steps[k]
             theta = seg.sweep_rad / n
             rv = seg.radius_m / math.cos(theta / 2)
             cx, cy = seg.center_m
             for i in range(n):
                 a = seg.start_angle_rad + seg.sign * theta * (i + 0.5)
                 pts.append((cx + rv * math.cos(a), cy + rv * math.sin(a)))
+                owner.append(k)
     pts.append(segments[-1].end_m)
-    return tuple(pts)
+    owner.append(-1)
+    return tuple(pts), owner
 
 
 class TangentGraph:

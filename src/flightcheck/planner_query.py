@@ -450,7 +450,7 @@ class Query:
         kw = g.k
         return Path(
             segments=tuple(segs),
-            waypoints_m=turning_waypoints(segs, g.turn_step_rad),
+            waypoints_m=turning_waypoints(segs, g.turn_step_rad, clear_of=g.zones),
             length_m=length,
             radar_threat=radar,
             sam_threat=sam,
