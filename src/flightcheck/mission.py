@@ -370,7 +370,7 @@ def _timed_plan(
         vehicle_id=flyer.vehicle.id,
         target_id=target_id,
         segments=segments,
-        waypoints_m=tuple(planner.turning_waypoints(segments, step)),
+        waypoints_m=tuple(planner.turning_waypoints(segments, step, clear_of=zones)),
         threat=threat,
         cost=k * threat + (1 - k) * total,
         speed_mps=speed,
