@@ -31,7 +31,7 @@ from flightcheck.runlog import RunLogWriter, read_run
 from flightcheck.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
-OVERHEAD_SCENARIOS = ("paper-fig13.toml", "paper-fig15.toml")
+OVERHEAD_SCENARIOS = ("wall.toml", "paper-fig15.toml")
 
 
 def big_scenario_toml(n_vehicles: int = 6, length_m: float = 112_000.0) -> str:

@@ -63,3 +63,21 @@ def test_fly_writes_the_log_and_verdict(tmp_path: Path, capsys: pytest.CaptureFi
     assert main(["review", str(log), "--json", str(again)]) == 1
     assert again.read_bytes() == verdict.read_bytes()
     assert json.loads(verdict.read_text())["failing"] == ["turn_rate"]
+
+
+def test_bad_input_writes_no_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The plan is made before the log is opened: bad or infeasible input writes nothing."""
+    text = (SCENARIOS_DIR / "direct-line.toml").read_text()
+    cases = {
+        "broken.toml": text.replace("[origin]", "[origin"),  # not TOML
+        "infeasible.toml": text + '\n[[sam]]\nid = "s9"\nposition_m = [20000.0, 5000.0]\n'
+        "range_m = 2000.0\n",  # a SAM site on the target
+    }
+    for name, body in cases.items():
+        scenario = tmp_path / name
+        scenario.write_text(body)
+        log, verdict = tmp_path / f"{name}.mcap", tmp_path / f"{name}.json"
+        assert main(["fly", str(scenario), "-o", str(log), "--json", str(verdict)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"error: {scenario}"), err
+        assert not log.exists() and not verdict.exists()
