@@ -111,7 +111,7 @@ def turning_waypoints(
         arc_step_count(s.sweep_rad, turn_step_rad) if isinstance(s, Arc) else 0 for s in segments
     ]
     pts, owner = _polyline(segments, steps)
-    if not clear_of:
+    if not clear_of or not _may_clip(segments, steps, clear_of):
         return pts
     centers = np.array([z.center_m for z in clear_of], float)
     radii = np.array([z.safe_radius_m for z in clear_of], float)
@@ -125,6 +125,21 @@ def turning_waypoints(
                 steps[k] *= 2
         pts, owner = _polyline(segments, steps)
     return pts
+
+
+def _may_clip(segments: Sequence[Segment], steps: Sequence[int], zones: Sequence[Zone]) -> bool:
+    """False when no polygon can reach another safe circle: every piece added to the path lies
+    within r/cos(θ/2) of its arc's centre (the end pieces run on the legs, clear up to the
+    contact points), so a zone further than that plus its radius is out of reach."""
+    for seg, n in zip(segments, steps, strict=True):
+        if isinstance(seg, Arc):
+            reach = seg.radius_m / math.cos(seg.sweep_rad / n / 2)
+            cx, cy = seg.center_m
+            for z in zones:
+                d = math.hypot(z.center_m[0] - cx, z.center_m[1] - cy)
+                if d < reach + z.safe_radius_m and not (d == 0 and z.safe_radius_m <= seg.radius_m):
+                    return True
+    return False
 
 
 def _polyline(
