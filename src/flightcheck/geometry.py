@@ -174,7 +174,7 @@ def directed_tangents(
     on_circle = ((r1 == 0) | (r2 == 0)) & (h2 > -1e-9 * d2)
     valid = ((h2 > 0.0) | on_circle) & (d > 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        h = np.sqrt(np.where(valid, h2, 0.0))
+        h = np.sqrt(np.where(valid, np.maximum(h2, 0.0), 0.0))
         dd = np.where(d > 0, d, 1.0)
         ux, uy = dx / dd, dy / dd
         mx = (rho * ux + h * uy) / dd
