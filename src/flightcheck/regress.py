@@ -170,7 +170,6 @@ def junit_xml(
             name="expectation",
             classname=r.name,
             time=f"{r.run_s:.3f}",
-            file=r.entry.path,
         )
         if r.summary is None:
             errors += 1
@@ -180,9 +179,10 @@ def junit_xml(
             failures += 1
             ET.SubElement(case, "failure", message=r.reason, type="expectation").text = r.reason
         else:
+            got = describe_outcome(r.summary)
             ET.SubElement(
                 case, "system-out"
-            ).text = f"expected {describe_expect(r.expect)}, got {describe_outcome(r.summary)}"
+            ).text = f"{r.entry.path}: expected {describe_expect(r.expect)}, got {got}"
         cases.append(case)
         if r.summary is None:
             continue
@@ -205,7 +205,9 @@ def junit_xml(
     stamp = datetime.now(UTC).replace(microsecond=0).isoformat()
     counts = {"tests": str(len(cases)), "failures": str(failures), "errors": str(errors)}
     root = ET.Element("testsuites", {"name": suite, "time": f"{time_s:.3f}", **counts})
+    # the attributes Ant's and Jenkins' JUnit schemas require (id and package: inside testsuites)
     attrs = {"name": suite, **counts, "skipped": "0", "time": f"{time_s:.3f}"}
+    attrs |= {"id": "0", "package": "flightcheck"}
     attrs |= {"timestamp": stamp, "hostname": socket.gethostname()}
     ts = ET.SubElement(root, "testsuite", attrs)
     ts.extend(cases)
