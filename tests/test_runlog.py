@@ -201,6 +201,8 @@ def test_killed_writer_leaves_a_reviewable_log(
         deadline = time.monotonic() + 90.0
         while time.monotonic() < deadline:  # until flown samples have been flushed to the file
             time.sleep(0.1)
+            if proc.poll() is not None:
+                break
             try:
                 if read_run(log_path).traces[0].n_samples > 0:
                     break
