@@ -12,8 +12,10 @@ import pytest
 
 from conftest import SCENARIOS_DIR, scenario_files
 from flightcheck.cli import main
+from flightcheck.mission import steady_wind
 from flightcheck.plan import plan_from_dict
 from flightcheck.scenario import load_scenario
+from flightcheck.timing import path_time_s
 
 VEHICLE_KEYS = {
     "id",
@@ -70,7 +72,6 @@ def test_plan_writes_table_json_and_png(
         assert math.isclose(v["length_m"], math.fsum(segment_length(s) for s in segs), rel_tol=1e-9)
         assert math.isclose(v["cost"], k * v["threat"] + (1 - k) * v["length_m"], rel_tol=1e-9)
         assert v["threat"] >= 0 and v["loiter_m"] >= 0 and v["speed_mps"] > 0
-        assert math.isclose(v["eta_s"] * v["speed_mps"], v["length_m"], rel_tol=1e-9)
         assert math.dist(segs[0]["start"], vehicle.position_m) < 1e-6
         assert math.dist(segs[-1]["end"], scenario.target(v["target"]).position_m) < 1e-6
         for a, b in itertools.pairwise(segs):
@@ -89,6 +90,9 @@ def test_plan_writes_table_json_and_png(
     else:
         assert doc["rendezvous_time_s"] is None
     back = plan_from_dict(doc)
+    for vp in back.vehicles:  # the ETA is the path flown at the planned airspeed in the wind
+        flown = path_time_s(vp.segments, airspeed_mps=vp.speed_mps, wind=steady_wind(scenario))
+        assert math.isclose(vp.eta_s, flown, rel_tol=1e-9)
     assert [round(v.length_m, 6) for v in back.vehicles] == [
         round(v["length_m"], 6) for v in doc["vehicles"]
     ]

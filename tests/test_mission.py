@@ -1,15 +1,18 @@
-"""The mission layer: assignment (vs brute force), rendezvous speeds, loiter, re-planning."""
+"""The mission layer: assignment (vs brute force), wind-aware timing (vs closed forms and
+quadrature), rendezvous speeds with the speed reserve, loiter, re-planning."""
 
 from __future__ import annotations
 
 import itertools
 import math
+import re
 from collections.abc import Sequence
 
 import numpy as np
 import pytest
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
+from scipy.integrate import quad
 
 from conftest import SCENARIOS_DIR, planned
 from flightcheck import planner
@@ -20,10 +23,20 @@ from flightcheck.mission import (
     plan_mission,
     planning_turn_radius_m,
     replan_vehicle,
+    steady_wind,
     vehicle_airframe,
 )
 from flightcheck.plan import VehiclePlan
 from flightcheck.scenario import Sam, Scenario, ScenarioError, parse_scenario
+from flightcheck.timing import (
+    PathTimer,
+    SteadyWind,
+    UnflyableError,
+    airspeed_for_time,
+    circle_time_s,
+    groundspeed_mps,
+    path_time_s,
+)
 
 TWO_PI = 2 * math.pi
 
@@ -91,6 +104,155 @@ def assert_g1(segments: Sequence[Segment], start: Vec2, goal: Vec2) -> None:
 
 def original_length(vp: VehiclePlan) -> float:
     return vp.length_m - vp.loiter_m
+
+
+def top_speed(s: Scenario, vehicle_id: str) -> float:
+    """The planning top speed: maximum speed minus the mission's speed reserve."""
+    return vehicle_airframe(s, s.vehicle(vehicle_id)).max_speed_mps - s.mission.speed_reserve_mps
+
+
+def with_tables(path: str, extra: str) -> Scenario:
+    """A shipped scenario with ``extra`` TOML appended (new tables or a replaced [mission])."""
+    text = (SCENARIOS_DIR / path).read_text(encoding="utf-8")
+    if "[mission]" in extra:
+        text = text[: text.index("[mission]")]
+    return parse_scenario(text + "\n" + extra, path)
+
+
+# --- wind-aware timing -------------------------------------------------------------------------
+
+
+def gs_by_vectors(airspeed_mps: float, course_rad: float, wind: SteadyWind) -> float:
+    """Ground speed g along the track u: |g·u − W| = V solved numerically (independent check)."""
+    from scipy.optimize import brentq
+
+    u = (math.sin(course_rad), math.cos(course_rad))
+    we = wind.speed_mps * math.sin(wind.to_course_rad)
+    wn = wind.speed_mps * math.cos(wind.to_course_rad)
+    return float(
+        brentq(
+            lambda g: math.hypot(g * u[0] - we, g * u[1] - wn) - airspeed_mps,
+            0.0,
+            airspeed_mps + wind.speed_mps + 1.0,
+            xtol=1e-13,
+        )
+    )
+
+
+def quad_time_s(seg: Segment, airspeed_mps: float, wind: SteadyWind) -> float:
+    """∫ ds / gs(course(s)) by adaptive quadrature, with the vector ground speed."""
+    total, step = 0.0, 2 * math.pi * seg.radius_m if isinstance(seg, Arc) else seg.length_m
+    s0 = 0.0
+    while s0 < seg.length_m:  # one turn at a time keeps quad accurate on loiter arcs
+        s1 = min(s0 + step, seg.length_m)
+        part, _ = quad(
+            lambda x: 1.0 / gs_by_vectors(airspeed_mps, seg.course_at(x), wind),
+            s0,
+            s1,
+            epsabs=0.0,
+            epsrel=1e-11,
+            limit=200,
+        )
+        total, s0 = total + part, s1
+    return total
+
+
+EAST_WIND = SteadyWind.blowing_from(speed_mps=10.0, from_deg=90.0)  # blows towards the west
+
+
+def test_groundspeed_is_the_wind_triangle() -> None:
+    v, w = 50.0, 10.0
+    east, west, north = math.radians(90.0), math.radians(270.0), 0.0
+    assert math.isclose(groundspeed_mps(airspeed_mps=v, course_rad=east, wind=EAST_WIND), v - w)
+    assert math.isclose(groundspeed_mps(airspeed_mps=v, course_rad=west, wind=EAST_WIND), v + w)
+    cross = math.sqrt(v * v - w * w)  # crab asin(w/V) to hold the track
+    assert math.isclose(groundspeed_mps(airspeed_mps=v, course_rad=north, wind=EAST_WIND), cross)
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        wind = SteadyWind.blowing_from(
+            speed_mps=float(rng.uniform(0, 30)), from_deg=float(rng.uniform(-360, 720))
+        )
+        va, course = float(rng.uniform(31, 70)), float(rng.uniform(-7, 7))
+        got = groundspeed_mps(airspeed_mps=va, course_rad=course, wind=wind)
+        assert math.isclose(got, gs_by_vectors(va, course, wind), rel_tol=1e-10)
+    with pytest.raises(UnflyableError):
+        groundspeed_mps(airspeed_mps=10.0, course_rad=east, wind=EAST_WIND)
+
+
+def test_line_times_are_closed_forms() -> None:
+    leg = (Line((0.0, 0.0), (10000.0, 0.0)),)  # due east
+    v, w = 50.0, 10.0
+    calm = path_time_s(leg, airspeed_mps=v, wind=SteadyWind())
+    assert calm == 10000.0 / v
+    head = path_time_s(leg, airspeed_mps=v, wind=EAST_WIND)
+    tail = path_time_s(
+        leg, airspeed_mps=v, wind=SteadyWind.blowing_from(speed_mps=w, from_deg=270.0)
+    )
+    cross = path_time_s(leg, airspeed_mps=v, wind=SteadyWind.blowing_from(speed_mps=w, from_deg=0))
+    assert math.isclose(head, 10000.0 / (v - w), rel_tol=1e-12)
+    assert math.isclose(tail, 10000.0 / (v + w), rel_tol=1e-12)
+    assert math.isclose(cross, 10000.0 / math.sqrt(v * v - w * w), rel_tol=1e-12)
+    assert head + tail > 2 * calm  # out and back in a wind always takes longer
+
+
+ARCS = (
+    Arc((0.0, 0.0), 900.0, 0.3, 1.1, "left"),
+    Arc((100.0, -50.0), 1200.0, 2.0, 2.5, "right"),
+    Arc((0.0, 0.0), 850.0, -1.0, math.pi, "left"),
+    Arc((0.0, 0.0), 1000.0, 0.7, 2.5 * 2 * math.pi, "right"),  # a loiter of 2.5 turns
+)
+
+
+@pytest.mark.parametrize("arc", ARCS, ids=["left", "right", "half", "loiter"])
+@pytest.mark.parametrize("from_deg", [0.0, 37.0, 90.0, 200.0])
+def test_arc_time_matches_quadrature(arc: Arc, from_deg: float) -> None:
+    for w in (0.0, 8.0, 25.0):
+        wind = SteadyWind.blowing_from(speed_mps=w, from_deg=from_deg)
+        got = path_time_s((arc,), airspeed_mps=45.0, wind=wind)
+        assert math.isclose(got, quad_time_s(arc, 45.0, wind), rel_tol=1e-9)
+
+
+def test_full_circle_in_wind() -> None:
+    r, v, w = 1000.0, 45.0, 12.0
+    wind = SteadyWind.blowing_from(speed_mps=w, from_deg=123.0)
+    one = circle_time_s(radius_m=r, airspeed_mps=v, wind=wind)
+    by_course, _ = quad(
+        lambda c: r / gs_by_vectors(v, c, wind), 0.0, 2 * math.pi, epsabs=0, epsrel=1e-12
+    )
+    assert math.isclose(one, by_course, rel_tol=1e-10)
+    # wherever it starts and whichever way it turns: a full turn sees every course once
+    for start in (0.0, 1.0, 2.5, -2.0):
+        for turn in ("left", "right"):
+            circle = Arc((5.0, 7.0), r, start, 2 * math.pi, turn)
+            assert math.isclose(path_time_s((circle,), airspeed_mps=v, wind=wind), one)
+            three = Arc((5.0, 7.0), r, start, 6 * math.pi, turn)
+            assert math.isclose(path_time_s((three,), airspeed_mps=v, wind=wind), 3 * one)
+    calm = circle_time_s(radius_m=r, airspeed_mps=v, wind=SteadyWind())
+    assert math.isclose(calm, 2 * math.pi * r / v, rel_tol=1e-14)
+    assert one > calm  # a closed loop in wind always takes longer
+    assert circle_time_s(radius_m=2 * r, airspeed_mps=v, wind=wind) == pytest.approx(2 * one)
+
+
+def test_path_time_is_additive_monotone_and_invertible() -> None:
+    wind = SteadyWind.blowing_from(speed_mps=9.0, from_deg=300.0)
+    arc = Arc((0.0, 0.0), 900.0, 0.2, 2.0, "right")
+    half_a = Arc((0.0, 0.0), 900.0, 0.2, 0.8, "right")
+    half_b = Arc((0.0, 0.0), 900.0, 0.2 - 0.8, 1.2, "right")
+    assert math.isclose(half_b.start_m[0], half_a.end_m[0], abs_tol=1e-9)
+    whole = path_time_s((arc,), airspeed_mps=50.0, wind=wind)
+    parts = path_time_s((half_a, half_b), airspeed_mps=50.0, wind=wind)
+    assert math.isclose(whole, parts, rel_tol=1e-12)
+    timer = PathTimer.of((Line((0.0, 0.0), (3000.0, 4000.0)), arc), wind)
+    times = [timer.time_s(v) for v in np.linspace(40.0, 62.0, 23)]
+    assert all(a > b for a, b in itertools.pairwise(times))
+    for v in (40.0, 47.3, 58.0):
+        assert math.isclose(
+            airspeed_for_time(timer.time_s(v), timer, min_mps=40.0, max_mps=58.0), v, rel_tol=1e-11
+        )
+    assert airspeed_for_time(1.0, timer, min_mps=40.0, max_mps=58.0) == 58.0  # too late: max
+    assert airspeed_for_time(1e6, timer, min_mps=40.0, max_mps=58.0) == 40.0  # too early: min
+    with pytest.raises(UnflyableError):
+        timer.time_s(9.0)
 
 
 # --- assignment --------------------------------------------------------------------------------
@@ -196,18 +358,21 @@ def test_more_vehicles_than_targets_all_fly_and_all_targets_served() -> None:
 def test_rendezvous_all_arrive_at_T_within_speed_range() -> None:
     s, plan = planned(SCENARIOS_DIR / "paper-fig15.toml")
     assert s.mission.rendezvous and len(plan.vehicles) == 6
+    assert s.mission.speed_reserve_mps == 4.0  # the default
     T = plan.rendezvous_time_s
     assert T is not None
     afs = [vehicle_airframe(s, s.vehicle(v.vehicle_id)) for v in plan.vehicles]
+    # calm air: the paper's rule at the planning top speed
     assert math.isclose(
         T,
         max(
-            original_length(v) / af.max_speed_mps for v, af in zip(plan.vehicles, afs, strict=True)
+            original_length(v) / (af.max_speed_mps - 4.0)
+            for v, af in zip(plan.vehicles, afs, strict=True)
         ),
     )
     for v, af in zip(plan.vehicles, afs, strict=True):
         assert math.isclose(v.eta_s, T, rel_tol=1e-12)
-        assert af.min_speed_mps - 1e-9 <= v.speed_mps <= af.max_speed_mps + 1e-9
+        assert af.min_speed_mps - 1e-9 <= v.speed_mps <= af.max_speed_mps - 4.0 + 1e-9
         assert math.isclose(v.speed_mps * T, v.length_m, rel_tol=1e-9)
         assert_clear(v.segments, s.sams, s.planner.safety_margin)
     assert {v.target_id for v in plan.vehicles} == {t.id for t in s.targets}
@@ -249,8 +414,8 @@ def test_loiter_makes_the_near_vehicle_arrive_at_T() -> None:
 
 
 def test_loiter_impossible_is_infeasible_naming_the_vehicle() -> None:
-    # T = 6000 m / 60 m/s = 100 s; the near vehicle would fly 3000 m (30 m/s) and one loiter
-    # turn of ≥ 850 m radius needs more than 60 m/s
+    # T = 6000 m / 58 m/s = 103 s; the near vehicle would fly 3000 m (29 m/s) and one loiter
+    # turn of ≥ 850 m radius needs more than the 58 m/s planning top speed
     body = vehicles(("far", (0, 0), "t1"), ("near", (0, 5000), "t2"))
     body += targets(("t1", (6000, 0)), ("t2", (3000, 5000)))
     with pytest.raises(InfeasibleError, match=r'vehicle\[1\] "near": cannot lose'):
@@ -308,9 +473,146 @@ def test_airframe_overrides_reach_the_plan() -> None:
     af = vehicle_airframe(s, s.vehicles[0])
     assert af.max_speed_mps == 57.0 and af.max_bank_deg == 20.0
     plan = plan_mission(s)
-    assert math.isclose(max(v.speed_mps for v in plan.vehicles), 57.0)
+    assert math.isclose(max(v.speed_mps for v in plan.vehicles), 57.0 - 4.0)  # the reserve
     assert plan.rendezvous_time_s is not None
-    assert math.isclose(plan.rendezvous_time_s, 20000.0 / 57.0)
+    assert math.isclose(plan.rendezvous_time_s, 20000.0 / (57.0 - 4.0))
+
+
+# --- rendezvous in wind and the speed reserve ---------------------------------------------------
+
+
+def windy(path: str, *, speed_mps: float, from_deg: float) -> Scenario:
+    return with_tables(path, f"[wind]\nspeed_mps = {speed_mps}\nfrom_deg = {from_deg}\n")
+
+
+@pytest.mark.parametrize("from_deg", [0.0, 90.0, 180.0, 270.0, 45.0])
+@pytest.mark.parametrize("name", ["paper-fig14.toml", "paper-fig15.toml"])
+def test_rendezvous_in_wind_all_arrive_at_T(name: str, from_deg: float) -> None:
+    s = windy(name, speed_mps=10.0, from_deg=from_deg)
+    plan = plan_mission(s)
+    T = plan.rendezvous_time_s
+    assert T is not None
+    wind = steady_wind(s)
+    assert math.isclose(wind.speed_mps, 10.0)
+    # T is the longest wind-aware time at the planning top speed (the paper's rule, in wind)
+    expected = max(
+        path_time_s(v.segments, airspeed_mps=top_speed(s, v.vehicle_id), wind=wind)
+        for v in plan.vehicles
+        if v.loiter_m == 0
+    )
+    assert math.isclose(T, expected, rel_tol=1e-12)
+    for v in plan.vehicles:
+        af = vehicle_airframe(s, s.vehicle(v.vehicle_id))
+        assert v.eta_s == T
+        assert af.min_speed_mps - 1e-9 <= v.speed_mps <= top_speed(s, v.vehicle_id) + 1e-9
+        flown = path_time_s(v.segments, airspeed_mps=v.speed_mps, wind=wind)
+        assert math.isclose(flown, T, rel_tol=1e-9)
+        assert_clear(v.segments, s.sams, s.planner.safety_margin)
+    assert any(math.isclose(v.speed_mps, top_speed(s, v.vehicle_id)) for v in plan.vehicles)
+    calm = plan_mission(with_tables(name, ""))
+    assert calm.rendezvous_time_s is not None
+    if from_deg == 90.0:  # the targets lie east: a headwind
+        assert T - calm.rendezvous_time_s > 20.0
+    if from_deg == 270.0:
+        assert calm.rendezvous_time_s - T > 20.0
+
+
+@pytest.mark.parametrize("from_deg", [0.0, 90.0, 270.0])
+def test_loiter_in_wind_arrives_at_T(from_deg: float) -> None:
+    s = windy("loiter-rendezvous.toml", speed_mps=10.0, from_deg=from_deg)
+    plan = plan_mission(s)
+    T = plan.rendezvous_time_s
+    assert T is not None
+    near = plan.vehicle("uav2")
+    af = vehicle_airframe(s, s.vehicle("uav2"))
+    assert near.loiter_m > 0 and near.eta_s == T
+    assert af.min_speed_mps <= near.speed_mps <= top_speed(s, "uav2")
+    wind = steady_wind(s)
+    assert math.isclose(
+        path_time_s(near.segments, airspeed_mps=near.speed_mps, wind=wind), T, rel_tol=1e-9
+    )
+    loiters = [g for g in near.segments if isinstance(g, Arc) and g.sweep_rad >= TWO_PI - 1e-9]
+    assert loiters and all(g.radius_m >= planning_turn_radius_m(af) - 1e-9 for g in loiters)
+    assert_g1(near.segments, s.vehicle("uav2").position_m, s.target("t2").position_m)
+    assert_clear(near.segments, s.sams, s.planner.safety_margin)
+
+
+def test_calm_air_with_no_reserve_is_the_papers_rule() -> None:
+    s = with_tables("paper-fig15.toml", "[mission]\nspeed_reserve_mps = 0.0\n")
+    assert s.mission.rendezvous and s.mission.speed_reserve_mps == 0.0
+    plan = plan_mission(s)
+    T = plan.rendezvous_time_s
+    assert T is not None
+    maxes = {
+        v.vehicle_id: vehicle_airframe(s, s.vehicle(v.vehicle_id)).max_speed_mps
+        for v in plan.vehicles
+    }
+    longest = max(plan.vehicles, key=lambda v: original_length(v) / maxes[v.vehicle_id])
+    assert math.isclose(T, original_length(longest) / maxes[longest.vehicle_id], rel_tol=1e-12)
+    assert longest.speed_mps == maxes[longest.vehicle_id]
+    for v in plan.vehicles:
+        assert v.eta_s == T
+        assert math.isclose(v.speed_mps, v.length_m / T, rel_tol=1e-9)
+
+
+def test_without_rendezvous_the_cruise_eta_is_wind_aware() -> None:
+    body = vehicles(("u1", (0, 0), "t1")) + targets(("t1", (20000, 0)))
+    s = field(body + "[wind]\nspeed_mps = 10.0\nfrom_deg = 90.0\n")
+    (vp,) = plan_mission(s).vehicles
+    cruise = vehicle_airframe(s, s.vehicles[0]).cruise_mps
+    assert vp.speed_mps == cruise
+    assert math.isclose(vp.eta_s, 20000.0 / (cruise - 10.0), rel_tol=1e-12)  # a pure headwind
+
+
+def test_replan_in_wind_keeps_T_with_wind_aware_timing() -> None:
+    s = windy("paper-fig14.toml", speed_mps=10.0, from_deg=180.0)
+    plan = plan_mission(s)
+    T = plan.rendezvous_time_s
+    assert T is not None
+    old = min(plan.vehicles, key=lambda v: v.speed_mps)
+    pos, course, _ = _state(old, 0.4)
+    flown = path_time_s(old.segments, airspeed_mps=old.speed_mps, wind=steady_wind(s))
+    t_s = 0.4 * flown  # roughly where it is: any time that leaves T reachable will do
+    new = replan_vehicle(
+        s,
+        old.vehicle_id,
+        position_m=pos,
+        course_rad=course,
+        t_s=t_s,
+        extra_sams=[],
+        arrival_time_s=T,
+    )
+    assert new.eta_s == T
+    assert math.isclose(
+        t_s + path_time_s(new.segments, airspeed_mps=new.speed_mps, wind=steady_wind(s)), T
+    )
+    assert new.speed_mps <= top_speed(s, old.vehicle_id) + 1e-9
+
+
+def test_speed_reserve_is_validated() -> None:
+    body = vehicles(("u1", (0, 0), None)) + targets(("t1", (20000, 0)))
+    for value, message in (
+        ("-1.0", "mission.speed_reserve_mps: must be >= 0"),
+        ('"4"', "mission.speed_reserve_mps: must be a number"),
+        ("22.0", "mission.speed_reserve_mps: must be below the speed range of vehicle[0]"),
+    ):
+        with pytest.raises(ScenarioError, match=re.escape(f"t.toml: {message}")):
+            field(body + f"[mission]\nspeed_reserve_mps = {value}\n")
+    # the range the check uses is the card's with the [airframe] overrides
+    with pytest.raises(ScenarioError, match="speed_reserve_mps: must be below"):
+        field(body + "[mission]\nspeed_reserve_mps = 12.0\n[airframe]\nmax_speed_mps = 52.0\n")
+    ok = field(body + "[mission]\nspeed_reserve_mps = 21.5\n")
+    assert plan_mission(ok).vehicles[0].speed_mps == 50.0  # no rendezvous: it cruises
+
+
+def test_wind_not_below_the_minimum_airspeed_is_infeasible() -> None:
+    body = vehicles(("u1", (0, 0), None)) + targets(("t1", (20000, 0)))
+    s = field(body + "[wind]\nspeed_mps = 40.0\nfrom_deg = 10.0\n")
+    with pytest.raises(InfeasibleError) as err:
+        plan_mission(s)
+    text = str(err.value)
+    assert "\n" not in text
+    assert 'vehicle[0] "u1": the 40 m/s wind is not below its minimum airspeed 40 m/s' in text
 
 
 # --- re-planning -------------------------------------------------------------------------------

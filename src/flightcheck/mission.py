@@ -8,15 +8,20 @@ owns the paper's §4–5 multi-vehicle part, made explicit:
   (``scipy.optimize.linear_sum_assignment``). With fewer free vehicles than open targets each
   vehicle gets its own target and the rest stay unserved; with more, every open target gets one
   vehicle and the extra vehicles join the target that is cheapest for them (``assign_targets``).
-- **Rendezvous** (§5): every vehicle arrives at T = max over vehicles of length / max speed; the
-  others fly length / T. A vehicle that cannot fly that slowly flies loiter circles (full turns,
-  radius ≥ its minimum turn radius, tangent to one of its straight legs, clear of every safe
-  circle) so that it still arrives at T at a speed within its range.
+- **Rendezvous** (§5): every vehicle arrives at T, the longest of the vehicles' flight times at
+  their *planning* top speed (maximum speed − ``mission.speed_reserve_mps``, the room the
+  time-of-arrival controller keeps for gusts); each other vehicle's airspeed is solved so that
+  its flight time equals T. A vehicle that cannot fly that slowly flies loiter circles (full
+  turns, radius ≥ its minimum turn radius, tangent to one of its straight legs, clear of every
+  safe circle) so that it still arrives at T at a speed within its range.
+- **Timing**: every flight time is the path flown at constant airspeed in the scenario's steady
+  ``[wind]``, through the wind triangle (``timing.PathTimer``, exact on lines and arcs).
 - **Re-planning** (``replan_vehicle``): from any state, around the scenario's SAM sites plus the
   ones that popped up, keeping the arrival time where it can still be met.
 
 Each vehicle's minimum turn radius is taken at its maximum speed: the time-of-arrival controller
-may fly up to that speed, so the plan must be flyable there.
+may fly up to that speed, so the plan must be flyable there. ``VehiclePlan.speed_mps`` is the
+planned airspeed and ``eta_s`` the wind-aware arrival time.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
+from scipy.optimize import brentq, linear_sum_assignment
 
 from . import planner, threat
 from .airframe import Airframe, get_airframe
@@ -37,6 +42,7 @@ from .errors import InfeasibleError
 from .geometry import Arc, Line, Segment, Vec2
 from .plan import MissionPlan, VehiclePlan
 from .scenario import Sam, Scenario, Vehicle
+from .timing import PathTimer, SteadyWind, airspeed_for_time, circle_time_s
 
 # Loitering vehicles aim for this fraction of the way from their minimum to their cruise speed, so
 # that the time-of-arrival controller keeps room to slow down as well as to speed up.
@@ -130,6 +136,7 @@ class _Flyer:
     vehicle: Vehicle
     airframe: Airframe
     turn_radius_m: float
+    top_mps: float  # planning top speed: maximum speed − the mission's speed reserve
 
     @property
     def start_course_rad(self) -> float | None:
@@ -143,10 +150,30 @@ class _Flyer:
 
 def _flyers(scenario: Scenario) -> tuple[_Flyer, ...]:
     out = []
+    reserve = scenario.mission.speed_reserve_mps
+    wind = scenario.wind.speed_mps
     for i, v in enumerate(scenario.vehicles):
         af = vehicle_airframe(scenario, v)
-        out.append(_Flyer(i, v, af, planning_turn_radius_m(af)))
+        f = _Flyer(i, v, af, planning_turn_radius_m(af), af.max_speed_mps - reserve)
+        if not 0.0 <= reserve < af.max_speed_mps - af.min_speed_mps:
+            raise InfeasibleError(
+                f"{f.label(scenario)}: mission.speed_reserve_mps = {reserve:g} m/s leaves no "
+                f"planning speed in {af.min_speed_mps:g}..{af.max_speed_mps:g} m/s"
+            )
+        if wind >= af.min_speed_mps:  # the controller may slow to min speed, on any course
+            raise InfeasibleError(
+                f"{f.label(scenario)}: the {wind:g} m/s wind is not below its minimum airspeed "
+                f"{af.min_speed_mps:g} m/s: some courses cannot be flown"
+            )
+        out.append(f)
     return tuple(out)
+
+
+def steady_wind(scenario: Scenario) -> SteadyWind:
+    """The scenario's steady ``[wind]`` (turbulence aside) as the timing uses it."""
+    return SteadyWind.blowing_from(
+        speed_mps=scenario.wind.speed_mps, from_deg=scenario.wind.from_deg
+    )
 
 
 class _Graphs:
@@ -225,10 +252,11 @@ def plan_mission(scenario: Scenario) -> MissionPlan:
     flyers = _flyers(scenario)
     assignment = _assign(scenario)
     zones = planner.zones_for(scenario.sams, scenario.planner.safety_margin)
+    wind = steady_wind(scenario)
     rendezvous_s: float | None = None
-    if scenario.mission.rendezvous:
+    if scenario.mission.rendezvous:  # the paper's rule, at the planning top speed, in the wind
         rendezvous_s = max(
-            p.length_m / f.airframe.max_speed_mps
+            PathTimer.of(p.segments, wind).time_s(f.top_mps)
             for f, p in zip(flyers, assignment.paths, strict=True)
         )
     plans = []
@@ -262,9 +290,10 @@ def replan_vehicle(
     """Plan again from the vehicle's current state around ``scenario.sams + extra_sams``.
 
     The target is ``target_id``, else the one ``plan_mission`` assigns. ``eta_s`` is absolute
-    mission time. With ``arrival_time_s`` the vehicle keeps that arrival time when it can (slower,
-    or with loiter circles when early); when it cannot, it flies at maximum speed and arrives as
-    soon as possible. Without it the vehicle cruises. The range limit applies to the new path.
+    mission time, wind-aware like ``plan_mission``'s. With ``arrival_time_s`` the vehicle keeps
+    that arrival time when it can at or below its planning top speed (slower, or with loiter
+    circles when early); when it cannot, it flies at maximum speed and arrives as soon as
+    possible. Without it the vehicle cruises. The range limit applies to the new path.
     An extra SAM whose safe circle already contains the vehicle (it popped up close by) has its
     safe circle shrunk to just inside the vehicle's distance (``SHRINK_KEEP``), as long as the
     vehicle is outside the SAM's true range; inside it there is no safe way out: infeasible.
@@ -335,25 +364,29 @@ def _timed_plan(
     arrival_s: float | None,
     late_ok: bool,
 ) -> VehiclePlan:
-    """Speed, ETA and loiter for ``path`` flown from mission time ``t0_s``."""
+    """Airspeed, ETA and loiter for ``path`` flown from mission time ``t0_s`` in the wind."""
     af = flyer.airframe
     segments: tuple[Segment, ...] = tuple(path.segments)
     length = math.fsum(s.length_m for s in segments)
+    timer = PathTimer.of(segments, steady_wind(scenario))
     threat = path.threat
     loiter_m = 0.0
     if arrival_s is None:
-        speed, eta = af.cruise_mps, t0_s + length / af.cruise_mps
+        speed, eta = af.cruise_mps, t0_s + timer.time_s(af.cruise_mps)
     else:
         time_left = arrival_s - t0_s
-        if time_left <= 0 or length / time_left > af.max_speed_mps * (1 + 1e-9):
+        if time_left <= 0 or timer.time_s(flyer.top_mps) > time_left * (1 + 1e-9):
             if not late_ok:  # plan_mission sets T so this cannot happen there
                 raise InfeasibleError(f"{flyer.label(scenario)}: cannot arrive by {arrival_s} s")
-            speed, eta = af.max_speed_mps, t0_s + length / af.max_speed_mps
-        elif length / time_left >= af.min_speed_mps:
-            speed, eta = min(length / time_left, af.max_speed_mps), arrival_s
+            speed, eta = af.max_speed_mps, t0_s + timer.time_s(af.max_speed_mps)
+        elif timer.time_s(af.min_speed_mps) >= time_left:
+            speed = airspeed_for_time(
+                time_left, timer, min_mps=af.min_speed_mps, max_mps=flyer.top_mps
+            )
+            eta = arrival_s
         else:
             speed, segments, added_threat = _loiter(
-                scenario, flyer, segments, time_left_s=time_left, zones=zones
+                scenario, flyer, segments, timer=timer, time_left_s=time_left, zones=zones
             )
             loiter_m = math.fsum(s.length_m for s in segments) - length
             threat += added_threat
@@ -384,35 +417,51 @@ def _loiter(
     flyer: _Flyer,
     segments: tuple[Segment, ...],
     *,
+    timer: PathTimer,
     time_left_s: float,
     zones: Sequence[planner.Zone],
 ) -> tuple[float, tuple[Segment, ...], float]:
-    """Speed, segments with one loiter arc (n full turns) inserted, and the threat it adds.
+    """Airspeed, segments with one loiter arc (n full turns) inserted, and the threat it adds.
 
-    At speed v the vehicle flies ``v·time_left`` metres; the surplus E over the path is absorbed
-    by ``n = ⌊E / (2π r_min)⌋`` full turns on a circle of radius ``E / (2πn)`` ∈ [r_min, 2 r_min),
-    tangent to a straight leg (so the joints stay G1), clear of every safe circle and away from
-    the target. Of the clear places the one with the least added radar threat is taken (the
-    first, nearest the start, among equals). The preferred speed is tried first; when no place
-    is clear, other speeds in the range (hence other radii) are tried, nearest first.
+    At airspeed v the path takes t(v) (wind-aware), leaving a surplus S = time_left − t(v). A
+    full turn of radius r takes r·c(v) in the wind (``timing.circle_time_s``: linear in r and
+    independent of where the turn starts; 2πr/v in calm air), so S is absorbed by
+    ``n = ⌊S / (r_min·c(v))⌋`` full turns on a circle of radius ``S / (n·c(v))`` ∈ [r_min, 2 r_min),
+    tangent to a straight leg (so the joints stay G1; splitting a leg does not change its
+    time), clear of every safe circle and away from the target. Of the clear places the one with
+    the least added radar threat is taken (the first, nearest the start, among equals). The
+    preferred speed is tried first; when no place is clear, other speeds up to the planning top
+    speed (hence other radii) are tried, nearest first.
     """
     af = flyer.airframe
-    length = math.fsum(s.length_m for s in segments)
     r_min = flyer.turn_radius_m
-    lo = max(af.min_speed_mps, (length + 2 * math.pi * r_min) / time_left_s)
-    if lo > af.max_speed_mps:
+    top = flyer.top_mps
+
+    def surplus_s(v: float) -> float:
+        return time_left_s - timer.time_s(v)
+
+    def turn_s_per_m(v: float) -> float:
+        return circle_time_s(radius_m=1.0, airspeed_mps=v, wind=timer.wind)
+
+    def room_s(v: float) -> float:  # rises with v: what is left after one r_min turn
+        return surplus_s(v) - r_min * turn_s_per_m(v)
+
+    if room_s(top) < 0.0:
         raise InfeasibleError(
-            f"{flyer.label(scenario)}: cannot lose {time_left_s - length / af.min_speed_mps:.1f} s"
+            f"{flyer.label(scenario)}: cannot lose {surplus_s(af.min_speed_mps):.1f} s"
             f" for the rendezvous: one loiter turn (radius {r_min:.0f} m) takes longer"
         )
+    lo = af.min_speed_mps
+    if room_s(lo) < 0.0:
+        lo = float(brentq(room_s, lo, top, xtol=1e-12, rtol=1e-13))
     prefer = af.min_speed_mps + LOITER_SPEED_FRACTION * (af.cruise_mps - af.min_speed_mps)
-    prefer = min(max(prefer, lo), af.max_speed_mps)
-    others = sorted(np.linspace(lo, af.max_speed_mps, 9), key=lambda v: abs(v - prefer))
+    prefer = min(max(prefer, lo), top)
+    others = sorted(np.linspace(lo, top, 9), key=lambda v: abs(v - prefer))
     radius = r_min
     for speed in (prefer, *(float(v) for v in others)):
-        surplus = speed * time_left_s - length
-        turns = max(1, math.floor(surplus / (2 * math.pi * r_min) * (1 + 1e-12)))
-        radius = surplus / (2 * math.pi * turns)
+        surplus, per_m = surplus_s(speed), turn_s_per_m(speed)
+        turns = max(1, math.floor(surplus / (r_min * per_m) * (1 + 1e-12)))
+        radius = surplus / (turns * per_m)
         place = _place_loiter(scenario, segments, radius, zones)
         if place is not None:
             i, p, side, per_turn = place

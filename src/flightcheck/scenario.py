@@ -91,6 +91,8 @@ class Mission:
     rendezvous: bool = False  # the loader's default: true when there is more than one vehicle
     arrival_tolerance_s: float = 5.0
     capture_radius_m: float = 150.0
+    # planning top speed = max_speed_mps − this: room the time-of-arrival control keeps (gusts)
+    speed_reserve_mps: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -349,7 +351,7 @@ class _Reader:
         for i, v in enumerate(vehicles):
             if v.target is not None and v.target not in target_ids:
                 raise self.err(f"vehicle[{i}].target", f'no target "{v.target}"')
-        self.airframes(vehicles, overrides)
+        self.airframes(vehicles, overrides, speed_reserve_mps=mission.speed_reserve_mps)
         points = [(f"vehicle[{i}].position_m", v.position_m) for i, v in enumerate(vehicles)]
         points += [(f"target[{i}].position_m", t.position_m) for i, t in enumerate(targets)]
         for key, pos in points:
@@ -453,14 +455,17 @@ class _Reader:
 
     def mission(self, d: dict[str, Any], *, n_vehicles: int) -> Mission:
         w = "mission"
-        self.keys(d, w, ("rendezvous", "arrival_tolerance_s", "capture_radius_m"))
+        keys = ("rendezvous", "arrival_tolerance_s", "capture_radius_m", "speed_reserve_mps")
+        self.keys(d, w, keys)
         dflt = Mission()
         tol = self.get(d, w, "arrival_tolerance_s", dflt.arrival_tolerance_s, self.as_float)
         cap = self.get(d, w, "capture_radius_m", dflt.capture_radius_m, self.as_float)
+        reserve = self.get(d, w, "speed_reserve_mps", dflt.speed_reserve_mps, self.as_float)
         return Mission(
             rendezvous=self.get(d, w, "rendezvous", n_vehicles > 1, self.as_bool),
             arrival_tolerance_s=self.positive(tol, "mission.arrival_tolerance_s"),
             capture_radius_m=self.positive(cap, "mission.capture_radius_m"),
+            speed_reserve_mps=self.positive(reserve, "mission.speed_reserve_mps", allow_zero=True),
         )
 
     def wind(self, d: dict[str, Any]) -> Wind:
@@ -547,7 +552,11 @@ class _Reader:
             seen[item_id] = here
 
     def airframes(
-        self, vehicles: tuple[Vehicle, ...], overrides: tuple[tuple[str, float], ...]
+        self,
+        vehicles: tuple[Vehicle, ...],
+        overrides: tuple[tuple[str, float], ...],
+        *,
+        speed_reserve_mps: float = 0.0,
     ) -> None:
         from . import airframe as af  # the airframe module owns card lookup and validation
 
@@ -557,6 +566,7 @@ class _Reader:
             except af.AirframeError as exc:
                 raise self.err(f"vehicle[{i}].airframe", str(exc)) from None
             if not overrides:
+                self.reserve_fits(card, i, speed_reserve_mps)
                 continue
             try:
                 values: dict[str, Any] = dict(overrides)
@@ -573,6 +583,17 @@ class _Reader:
                 raise self.err("airframe.max_bank_deg", "must be within (0, 90)")
             if card.range_m <= 0.0:
                 raise self.err("airframe.range_m", "must be > 0")
+            self.reserve_fits(card, i, speed_reserve_mps)
+
+    def reserve_fits(self, card: Any, i: int, reserve_mps: float) -> None:
+        """The speed reserve leaves a planning top speed above the vehicle's minimum speed."""
+        span = card.max_speed_mps - card.min_speed_mps
+        if reserve_mps >= span:
+            raise self.err(
+                "mission.speed_reserve_mps",
+                f"must be below the speed range of vehicle[{i}] ({card.name}: "
+                f"{card.min_speed_mps:g}..{card.max_speed_mps:g} m/s)",
+            )
 
     def outside_safe_circles(
         self, pos: Vec2, key: str, sams: tuple[Sam, ...], margin: float
