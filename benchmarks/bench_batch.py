@@ -12,10 +12,12 @@ overhead ≤ 5 %. The machine must be otherwise idle for the figures to mean any
 from __future__ import annotations
 
 import argparse
+import multiprocessing as mp
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from flightcheck.batch import Task, dask_client, fly_tasks, run_tasks
+from flightcheck.batch import Task, dask_client, fly_job, fly_tasks, run_tasks
 from flightcheck.scenario import load_scenario
 from flightcheck.sweep import with_seed
 
@@ -48,6 +50,21 @@ def measure(tasks: list[Task], jobs: int) -> dict[str, float]:
     }
 
 
+def _timed_fly(job: object) -> float:
+    t0 = time.perf_counter()
+    fly_job(job)  # type: ignore[arg-type]  # a FlyJob
+    return time.perf_counter() - t0
+
+
+def bare(tasks: list[Task], jobs: int) -> float:
+    """Wall time of the same runs on a plain process pool (no Dask): what the cores allow now."""
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+        list(pool.map(_timed_fly, [tasks[0].payload] * jobs))  # warm: imports in every process
+        t0 = time.perf_counter()
+        list(pool.map(_timed_fly, [t.payload for t in tasks]))
+        return time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=8)
@@ -67,6 +84,11 @@ def main() -> None:
         )
     speedup = rows[1]["runs_per_min"] / rows[0]["runs_per_min"]
     print(f"speed-up 2 vs 1 worker: {speedup:.2f}x (target >= 1.70x)")
+    b1, b2 = bare(tasks, 1), bare(tasks, 2)
+    print(
+        f"reference, plain process pool: 1 process {b1:.1f} s, 2 processes {b2:.1f} s, "
+        f"speed-up {b1 / b2:.2f}x (what the cores gave at the time)"
+    )
     worst = max(r["overhead"] for r in rows)
     print(f"scheduling overhead: {worst:.1%} at worst (target <= 5 %)")
     contention = rows[1]["busy_s"] / max(rows[1]["cpu_s"], 1e-9)
