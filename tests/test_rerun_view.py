@@ -334,3 +334,25 @@ def test_view_save_of_two_runs_writes_two_recordings(
     assert capsys.readouterr().out.split() == ["wrote", str(outs[0]), "wrote", str(outs[1])]
     ids = [Rrd(p).recordings[0].recording_id for p in outs]
     assert ids[0] != ids[1]  # one recording per run, even of the same content
+
+
+@pytest.mark.slow
+def test_fly_rrd_writes_the_recording_of_a_failing_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "popup.rrd"
+    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "fail-popup.toml"
+    assert main(["fly", str(scenario), "--rrd", str(out)]) == 1  # its nfz_clearance fails
+    assert f"rerun: {out}" in capsys.readouterr().out
+    got = Rrd(out)
+    assert len(got.blueprints) == 1 and got.rows("/series/uav1/samples") > 0
+    assert got.instances("/__properties/verdict", "failing") == ["nfz_clearance"]
+    assert got.rows("/map/enu/popups/pop1/range") == 1  # the site, from its time on
+    assert got.rows("/map/enu/violations/uav1/nfz", None) == 1
+    rows = zip(got.instances("/log/uav1", "level"), got.instances("/log/uav1", "text"), strict=True)
+    assert ("ERROR", "replan_failed") in [(lv, tx.split(":")[0]) for lv, tx in rows]
+
+
+def test_fly_rrd_wants_an_rrd_name(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["fly", "scenarios/paper-fig14.toml", "--rrd", "out.png"]) == 2
+    assert capsys.readouterr().err.startswith("error: out.png: --rrd:")

@@ -1,7 +1,8 @@
 """``flightcheck fly SCENARIO [-o run.mcap|run.npz] [--json verdict.json] [--processes N]``.
 
 Plans, flies every vehicle in JSBSim and checks the run (``run.run_scenario``); exit 1 when a
-check fails. ``-o run.mcap`` writes the MCAP run log, ``--json`` the verdict.
+check fails. ``-o run.mcap`` writes the MCAP run log, ``--json`` the verdict, ``--rrd x.rrd`` a
+Rerun recording of the run (``rerun_view``) at the end.
 
 Prints one row per vehicle (how it ended, arrival time against its ETA, the largest turn rate
 against the airframe's limit, the smallest clearance to a true SAM range). ``-o x.npz`` saves
@@ -44,6 +45,9 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         "-o", "--output", metavar="OUT", help="write the MCAP run log (.mcap) or the traces (.npz)"
     )
     p.add_argument("--json", metavar="OUT", help="write the verdict (flightcheck.verdict/1)")
+    p.add_argument(
+        "--rrd", metavar="OUT.rrd", help="write a Rerun recording of the run (review layout)"
+    )
     p.add_argument(
         "--processes", type=int, metavar="N", help="worker processes (default: one per vehicle)"
     )
@@ -148,6 +152,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--processes: must be ≥ 1")
     if args.json and not os.path.isdir(os.path.dirname(os.path.abspath(args.json))):
         raise UsageError(f"{args.json}: --json: no such directory")
+    if args.rrd and not args.rrd.endswith(".rrd"):
+        raise UsageError(f"{args.rrd}: --rrd: the file must end in .rrd")
+    if args.rrd and not os.path.isdir(os.path.dirname(os.path.abspath(args.rrd))):
+        raise UsageError(f"{args.rrd}: --rrd: no such directory")
     scenario = load_scenario(args.scenario)
     # plan → fly → check (→ MCAP log): the pipeline regress and sweep share (run.run_scenario)
     mcap = args.output if args.output and args.output.endswith(".mcap") else None
@@ -166,4 +174,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         _write_json(args.json, verdict_to_dict(result.verdict))
         print(f"verdict: {args.json}")
+    if args.rrd:
+        from .. import rerun_view  # Rerun is imported only when a recording is asked for
+
+        rerun_view.save_rrd(rerun_view.recording_from_result(result), args.rrd)
+        print(f"rerun: {args.rrd}")
     return EXIT_OK if result.verdict.passed else EXIT_CHECK_FAILED
