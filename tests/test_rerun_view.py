@@ -104,7 +104,7 @@ def test_rrd_verifies_with_the_rerun_cli(rrd: Rrd) -> None:
 
 def test_one_recording_one_timeline(rrd: Rrd) -> None:
     assert len(rrd.recordings) == 1
-    assert rrd.recordings[0].application_id == rerun_view.APP_ID
+    assert rrd.recordings[0].application_id == "flightcheck-synthetic"
     assert rrd.timelines == {"sim_time"}  # no wall-clock log_time / log_tick
 
 

@@ -82,6 +82,14 @@ if TYPE_CHECKING:  # the readers' records, for types only (no MCAP import at run
     from .runlog import RunLog
 
 APP_ID = "flightcheck"
+
+
+def application_id(scenario: Scenario) -> str:
+    """One application per scenario: the viewer keeps one blueprint per application, so runs of
+    one scenario share their layout and runs of different scenarios keep their own."""
+    return f"{APP_ID}-{scenario.name}"
+
+
 GEO_MARKER_HZ = 5.0  # rate of the vehicle marker on the geographic map
 
 
@@ -140,7 +148,7 @@ def build_recording(
     ``properties`` adds or overrides recording-property groups (name → {field: value}).
     """
     rec = rr.RecordingStream(
-        APP_ID,
+        application_id(scenario),
         recording_id=recording_id or default_recording_id(scenario, traces),
         send_properties=True,
     )
