@@ -78,8 +78,9 @@ PLOTS: tuple[Plot, ...] = (
     ),
 )
 
-# 2-D draw order: zones under plans under tracks under markers.
-ORDER_ZONE, ORDER_PLAN, ORDER_TRACK, ORDER_MARK = 10.0, 20.0, 30.0, 40.0
+# 2-D draw order: zones, then tracks, then the thinner plans on top (a deviation shows as the
+# plan's light line leaving the middle of the track), then markers.
+ORDER_ZONE, ORDER_TRACK, ORDER_PLAN, ORDER_MARK = 10.0, 20.0, 30.0, 40.0
 
 
 def vehicle_rgb(index: int) -> Rgb:

@@ -421,7 +421,7 @@ def _log_path(
         rr.LineStrips2D(
             [pts],
             colors=[rgb],
-            radii=rr.Radius.ui_points(1.0),
+            radii=rr.Radius.ui_points(0.6),
             labels=[label],
             show_labels=False,
             draw_order=ORDER_PLAN,
@@ -472,7 +472,7 @@ def _log_trace(
     # Whole flown track, static: the reviewer sees all of it at any time cursor.
     rec.log(
         f"map/enu/vehicles/{vid}/track",
-        rr.LineStrips2D([en], colors=[rgb], radii=rr.Radius.ui_points(1.5), draw_order=ORDER_TRACK),
+        rr.LineStrips2D([en], colors=[rgb], radii=rr.Radius.ui_points(2.0), draw_order=ORDER_TRACK),
         static=True,
     )
     rec.log(
