@@ -21,6 +21,7 @@ from flightcheck.autopilot import (
     wrap_pi,
 )
 from flightcheck.geometry import Arc, Line
+from flightcheck.timing import CALM, SteadyWind, path_time_s
 
 
 def test_l1_zero_on_track_and_aligned() -> None:
@@ -164,6 +165,28 @@ def test_toa_command_tracks_eta() -> None:
     for _ in range(2000):  # the command is slewed at 0.5 m/s²
         cmd = ap.step(s)
     assert cmd.airspeed_cmd_mps == pytest.approx(50.0, abs=0.2)
+
+
+def test_toa_uses_the_forecast_wind_for_the_legs_ahead() -> None:
+    """On schedule the command stays at the plan speed although the legs ahead meet the wind
+    differently from this one; with no forecast the measured wind here is taken for all of it."""
+    legs = [Line((0.0, 0.0), (0.0, 5000.0)), Line((0.0, 5000.0), (5000.0, 5000.0))]
+    wind = SteadyWind.blowing_from(speed_mps=10.0, from_deg=90.0)  # crosswind, then headwind
+    eta = path_time_s(legs, airspeed_mps=55.0, wind=wind)
+    crabbed = math.sqrt(55.0**2 - 10.0**2)  # ground speed on the first leg
+    s = Sensors(alt_m=1000.0, v_north_mps=crabbed, airspeed_mps=55.0)
+
+    def settle(forecast: SteadyWind) -> float:
+        ap = _autopilot(eta_s=eta, wind=forecast)
+        ap.replace_path(PathTracker(legs), eta_s=eta, speed_mps=55.0)
+        for _ in range(2000):
+            cmd = ap.step(s)
+        return cmd.airspeed_cmd_mps
+
+    assert settle(wind) == pytest.approx(55.0, abs=1e-6)
+    # the measured-wind law: remaining / time to go − this leg's tailwind, far too slow here
+    assert settle(CALM) == pytest.approx(10000.0 / eta - (crabbed - 55.0), abs=1e-3)
+    assert settle(CALM) < 51.0
 
 
 def test_wrap_pi() -> None:

@@ -7,8 +7,9 @@ lateral acceleration, to which an arc adds its centripetal feed-forward V²/R; t
 atan(a/g) is clipped to the airframe's bank and turn-rate limits and slewed at the roll-rate
 limit; a PID roll loop drives the ailerons, a sideslip-zeroing loop the rudder. Altitude is held
 through pitch (altitude → climb rate → pitch → elevator), airspeed through throttle, and the
-airspeed command comes from the time-of-arrival law. Everything is SI and scalar ``math``: it
-runs once per control step inside the flight loop.
+airspeed command comes from the time-of-arrival law (with the plan's forecast wind, when given,
+for the legs still ahead). Everything is SI and scalar ``math``: it runs once per control step
+inside the flight loop.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import NamedTuple
 
 from .airframe import G_MPS2, Airframe
 from .geometry import Arc, Line, Segment, Vec2
+from .timing import CALM, PathTimer, SteadyWind, groundspeed_mps
 
 TWO_PI = 2.0 * math.pi
 
@@ -244,7 +246,7 @@ class LoopState:
     climb_int: float = 0.0
     speed_int: float = 0.0
     airspeed_cmd_mps: float = 0.0
-    tailwind_mps: float = 0.0
+    tailwind_mps: float = 0.0  # measured along-track wind minus the forecast's, low-passed
     toa_started: bool = False
 
 
@@ -273,15 +275,50 @@ class Autopilot:
     dt_s: float
     eta_s: float = math.inf  # planned arrival (absolute mission time); inf: no ToA control
     limit_turn_rate: bool = True
+    wind: SteadyWind = CALM  # the steady wind the plan was timed in (the forecast)
     state: LoopState = field(default_factory=LoopState)
 
     def __post_init__(self) -> None:
         self.state.airspeed_cmd_mps = self.plan_speed_mps
         self.state.bank_cmd_rad = self.trim.bank_rad
+        self._forecast()
 
     def replace_path(self, tracker: PathTracker, *, eta_s: float, speed_mps: float) -> None:
         """Fly a new plan (a re-plan) from the current state."""
         self.tracker, self.eta_s, self.plan_speed_mps = tracker, eta_s, speed_mps
+        self._forecast()
+
+    def _forecast(self) -> None:
+        """Forecast time of each tracker segment at the plan speed in ``wind``, and the suffixes.
+
+        Without a wind above the plan speed's reach (or in calm air) it is length / speed, which
+        makes the forecast tailwind zero and the law the measured-wind one.
+        """
+        v, segs = max(self.plan_speed_mps, 1.0), self.tracker.segments
+        wind = self.wind if v > self.wind.speed_mps else CALM
+        self._seg_len = [g.length_m for g in segs]
+        self._seg_time = [PathTimer.of((g,), wind).time_s(v) for g in segs]
+        # forecast time and length from the start of segment i to the end
+        self._time_from = [0.0] * (len(segs) + 1)
+        self._len_from = [0.0] * (len(segs) + 1)
+        for i in range(len(segs) - 1, -1, -1):
+            self._time_from[i] = self._time_from[i + 1] + self._seg_time[i]
+            self._len_from[i] = self._len_from[i + 1] + self._seg_len[i]
+        self._fc_wind = wind
+
+    def forecast_tailwind_mps(self, remaining_m: float) -> float:
+        """Average effective tailwind (ground speed − plan airspeed) over the rest of the path.
+
+        The forecast time to go at the plan speed is the active segment's share plus the time
+        of the segments after it; remaining / that − plan speed is the tailwind that makes the
+        ToA law's ``remaining / time_to_go − tailwind`` exact when on schedule.
+        """
+        if self._fc_wind.calm:
+            return 0.0
+        i = self.tracker.index
+        frac = clip((remaining_m - self._len_from[i + 1]) / self._seg_len[i], 0.0, 1.0)
+        tau = self._time_from[i + 1] + frac * self._seg_time[i]
+        return remaining_m / tau - self.plan_speed_mps if tau > 0.0 else 0.0
 
     def step(self, s: Sensors) -> Command:
         af, st, dt = self.airframe, self.state, self.dt_s
@@ -346,14 +383,22 @@ class Autopilot:
         time_to_go = self.eta_s - s.t_s
         if math.isfinite(time_to_go) and time_to_go > af.toa_min_time_s:
             along = vn * math.cos(tp.course_rad) + ve * math.sin(tp.course_rad)
-            # 20 s low-pass on the along-track wind estimate, started from the first measurement
-            k = dt / 20.0 if st.toa_started else 1.0
+            measured = along - va * math.cos(s.beta_rad)
+            # the forecast's tailwind here; the measured excess over it is low-passed (20 s)
+            # and added to the forecast for the rest of the path, whose legs may meet the wind
+            # at other angles than this one. Without a forecast the filter starts from the
+            # first measurement; with one, from the forecast (excess 0).
+            here, fc = 0.0, self._fc_wind
+            if not fc.calm and va > fc.speed_mps:
+                here = groundspeed_mps(airspeed_mps=va, course_rad=tp.course_rad, wind=fc) - va
+            k = dt / 20.0 if st.toa_started or not fc.calm else 1.0
             st.toa_started = True
-            st.tailwind_mps += k * ((along - va * math.cos(s.beta_rad)) - st.tailwind_mps)
+            st.tailwind_mps += k * ((measured - here) - st.tailwind_mps)
+            ahead = self.forecast_tailwind_mps(tp.remaining_m)
             target = toa_airspeed_mps(
                 remaining_m=tp.remaining_m,
                 time_to_go_s=time_to_go,
-                tailwind_mps=st.tailwind_mps,
+                tailwind_mps=ahead + st.tailwind_mps,
                 min_mps=af.min_speed_mps,
                 max_mps=af.max_speed_mps,
             )

@@ -12,7 +12,12 @@ Pop-up SAM sites trigger ``mission.replan_vehicle`` from the current state. The 
 ``trim_failed`` or ``error`` — never an exception out of the loop.
 
 ``fly_mission`` flies every vehicle, in spawned worker processes when there is more than one, and
-streams chunks of about one simulated second to ``on_chunk`` in the parent.
+streams chunks to ``on_chunk`` in the parent: in process, about one simulated second each; from a
+worker, whatever was flown in the last ``WORKER_CHUNK_WALL_S`` of wall time (many simulated
+seconds at a few hundred times real time), sent as one contiguous (columns × samples) float64
+array plus its events — a handful of queue messages per wall second, not one per simulated
+second of 23 separately pickled arrays. Without ``on_chunk`` (and no progress bar) the workers
+send nothing until their whole trace.
 """
 
 from __future__ import annotations
@@ -36,9 +41,12 @@ from .errors import InfeasibleError, InputError
 from .geometry import Arc
 from .plan import MissionPlan, VehiclePlan
 from .scenario import Sam, Scenario, Vehicle
+from .timing import SteadyWind
 from .trace import End, EndReason, Event, Trace
 
 ChunkCallback = Callable[[str, Trace], None]
+# a chunk as the flight loop hands it on: (columns × samples) block, its events, the End if last
+BlockSink = Callable[[np.ndarray, tuple[Event, ...], End | None], None]
 COLUMNS = Trace.column_names()
 _COL = {name: i for i, name in enumerate(COLUMNS)}
 
@@ -49,6 +57,7 @@ TURBULENCE = {
     "moderate": (4, 15.4),  # 30 kt, 1e-3
     "severe": (6, 23.1),  # 45 kt, 1e-5
 }
+WORKER_CHUNK_WALL_S = 0.25  # a worker sends its new samples at most this often (wall clock)
 LAST_LOOP_WALL_S = math.nan  # wall time of the last flight loop in this process (benchmarks)
 WIND_RAMP_S = 10.0  # the steady wind is ramped in over this time after a calm-air trim
 STALL_HOLD_S = 1.0  # alpha must stay past the stall this long to count as a stall
@@ -294,10 +303,41 @@ def _empty_trace(vehicle_id: str, end: End, events: Sequence[Event]) -> Trace:
     return _slice(vehicle_id, np.zeros((0, len(COLUMNS))), 0, 0, events, end)
 
 
+def block_trace(
+    vehicle_id: str, block: np.ndarray, events: Sequence[Event], end: End | None
+) -> Trace:
+    """A chunk's Trace slice from its (columns × samples) block (columns are views of rows)."""
+    cols: dict[str, Any] = {name: block[i] for i, name in enumerate(COLUMNS)}
+    extra: dict[str, Any] = {} if end is None else {"end": end}
+    return Trace(vehicle_id=vehicle_id, events=tuple(events), **cols, **extra)
+
+
+def _chunk_sink(vehicle_id: str, on_chunk: ChunkCallback | None) -> BlockSink | None:
+    if on_chunk is None:
+        return None
+
+    def sink(block: np.ndarray, events: tuple[Event, ...], end: End | None) -> None:
+        on_chunk(vehicle_id, block_trace(vehicle_id, block, events, end))
+
+    return sink
+
+
 def fly_vehicle(
     scenario: Scenario, plan: MissionPlan, vehicle_id: str, *, on_chunk: ChunkCallback | None = None
 ) -> Trace:
-    """Fly one vehicle's plan in JSBSim; the whole trace (also streamed as chunks)."""
+    """Fly one vehicle's plan in JSBSim; the whole trace (also streamed as chunks of about one
+    simulated second to ``on_chunk``)."""
+    return _fly(scenario, plan, vehicle_id, _chunk_sink(vehicle_id, on_chunk), 0.0)
+
+
+def _fly(
+    scenario: Scenario,
+    plan: MissionPlan,
+    vehicle_id: str,
+    sink: BlockSink | None,
+    chunk_wall_s: float,
+) -> Trace:
+    """``fly_vehicle`` with the chunks as blocks, at least ``chunk_wall_s`` of wall time apart."""
     vehicle = scenario.vehicle(vehicle_id)
     vp = plan.vehicle(vehicle_id)
     airframe = vehicle_airframe(scenario, vehicle)
@@ -313,11 +353,11 @@ def fly_vehicle(
             0.0,
             f"vehicle {vehicle_id}: trim failed at {ic.describe()}: {exc}",
         )
-        trace = _empty_trace(vehicle_id, end, (Event(0.0, "end", end.detail),))
-        if on_chunk is not None:
-            on_chunk(vehicle_id, trace)
-        return trace
-    loop = _FlightLoop(scenario, vp, vehicle, airframe, frame, fdm, props, on_chunk)
+        events = (Event(0.0, "end", end.detail),)
+        if sink is not None:
+            sink(np.zeros((len(COLUMNS), 0)), events, end)
+        return _empty_trace(vehicle_id, end, events)
+    loop = _FlightLoop(scenario, vp, vehicle, airframe, frame, fdm, props, sink, chunk_wall_s)
     return loop.run()
 
 
@@ -333,10 +373,12 @@ class _FlightLoop:
         frame: LocalFrame,
         fdm: Any,
         props: jp.Properties,
-        on_chunk: ChunkCallback | None,
+        sink: BlockSink | None,
+        chunk_wall_s: float = 0.0,
     ) -> None:
         self.scenario, self.vp, self.vehicle, self.airframe = scenario, vp, vehicle, airframe
-        self.frame, self.fdm, self.props, self.on_chunk = frame, fdm, props, on_chunk
+        self.frame, self.fdm, self.props, self.sink = frame, fdm, props, sink
+        self.chunk_wall_s = chunk_wall_s
         sim = scenario.sim
         self.steps_per_ctrl = max(1, round(1.0 / (sim.dt_s * sim.control_hz)))
         self.ctrl_dt = self.steps_per_ctrl * sim.dt_s
@@ -360,6 +402,9 @@ class _FlightLoop:
             dt_s=self.ctrl_dt,
             eta_s=vp.eta_s,
             limit_turn_rate=sim.limit_turn_rate,
+            wind=SteadyWind.blowing_from(  # the plan's timing wind, for the ToA law's forecast
+                speed_mps=scenario.wind.speed_mps, from_deg=scenario.wind.from_deg
+            ),
         )
 
     def _tracker(self, vp: VehiclePlan) -> PathTracker:
@@ -373,6 +418,7 @@ class _FlightLoop:
         self.sent_events = 0
         global LAST_LOOP_WALL_S
         t0 = time.perf_counter()
+        self.next_emit_wall = t0 + self.chunk_wall_s
         try:
             end = self._loop()
         except Exception as exc:  # a failed run is a result, never a crash of the tool
@@ -536,7 +582,11 @@ class _FlightLoop:
                     segment,
                     tp.xtrack_m,
                 )
-                if self.on_chunk is not None and self.n - self.sent >= chunk_every:
+                if (
+                    self.sink is not None
+                    and self.n - self.sent >= chunk_every
+                    and (not self.chunk_wall_s or time.perf_counter() >= self.next_emit_wall)
+                ):
                     self._emit(None)
             d = math.hypot(east - tx, north - ty)
             # arrival is judged near the end of the path only: a loiter turn may pass the target
@@ -643,15 +693,16 @@ class _FlightLoop:
         return self.vp.eta_s if self.scenario.mission.rendezvous else None
 
     def _emit(self, end: End | None) -> None:
-        assert self.on_chunk is not None
-        chunk = _slice(
-            self.vehicle.id, self.buf, self.sent, self.n, self.events[self.sent_events :], end
-        )
+        assert self.sink is not None
+        block = np.ascontiguousarray(self.buf[self.sent : self.n].T)  # one copy, row per column
+        events = tuple(self.events[self.sent_events :])
         self.sent, self.sent_events = self.n, len(self.events)
-        self.on_chunk(self.vehicle.id, chunk)
+        if self.chunk_wall_s:
+            self.next_emit_wall = time.perf_counter() + self.chunk_wall_s
+        self.sink(block, events, end)
 
     def _finish(self, end: End) -> Trace:
-        if self.on_chunk is not None:
+        if self.sink is not None:
             self._emit(end)
         return _slice(self.vehicle.id, self.buf, 0, self.n, self.events, end)
 
@@ -669,12 +720,12 @@ def _init_worker(stream: Any) -> None:
     _silence_jsbsim()
 
 
-def _stream_chunk(vehicle_id: str, chunk: Trace) -> None:
-    _STREAM.put((vehicle_id, chunk))
-
-
 def _worker(scenario: Scenario, plan: MissionPlan, vehicle_id: str, stream: bool) -> Trace:
-    return fly_vehicle(scenario, plan, vehicle_id, on_chunk=_stream_chunk if stream else None)
+    def send(block: np.ndarray, events: tuple[Event, ...], end: End | None) -> None:
+        _STREAM.put((vehicle_id, block, events, end))  # one array: one pickled buffer
+
+    sink = send if stream else None
+    return _fly(scenario, plan, vehicle_id, sink, WORKER_CHUNK_WALL_S)
 
 
 def fly_mission(
@@ -689,7 +740,9 @@ def fly_mission(
 
     With more than one vehicle (and ``processes`` ≠ 1) each vehicle flies in a spawned worker
     process that builds its own JSBSim. ``on_chunk(vehicle_id, chunk)`` runs in the calling
-    process about once per simulated second per vehicle; a vehicle's last chunk carries its End.
+    process about once per simulated second per vehicle in process, about every
+    ``WORKER_CHUNK_WALL_S`` of wall time per worker (with every sample flown since); a vehicle's
+    last chunk carries its End.
     ``progress`` shows a tqdm bar of simulated seconds on stderr.
     """
     ids = [v.vehicle_id for v in plan.vehicles]
@@ -734,15 +787,15 @@ def _fly_parallel(
         open_ids = set(ids) if deliver is not None else set()
         while open_ids:
             try:
-                vid, chunk = stream.get(timeout=0.2)
+                vid, block, events, end = stream.get(timeout=0.2)
             except queue_mod.Empty:
                 failed = [f for f in futures if f.done() and f.exception() is not None]
                 if failed:
                     break
                 continue
             assert deliver is not None
-            deliver(vid, chunk)
-            if chunk.end.reason is not EndReason.ERROR or chunk.end.detail != "not flown":
+            deliver(vid, block_trace(vid, block, events, end))
+            if end is not None:
                 open_ids.discard(vid)
         traces = tuple(_result(f, vid) for f, vid in zip(futures, ids, strict=True))
     stream.close()
