@@ -3,21 +3,24 @@
 Targets (issue 4 §5): logging adds ≤ 15 % to the time of ``fly``; ≤ 120 bytes per vehicle state
 sample on disk; ``review`` of a 6-vehicle 30-minute log ≤ 5 s.
 
-1. Overhead: each scenario is flown with and without a log, alternately, ``--repeat`` times; the
-   fastest of each is compared (the machine is shared, the minimum is the least disturbed). The
-   time the writer itself is busy is printed too: on a loaded machine it is the steadier figure
-   (the rest of the difference is the flight streaming its chunks to the parent, and noise).
+1. Overhead: each scenario (one vehicle: wall.toml; six: paper-fig15.toml) is flown with and
+   without a log, alternately, ``--repeat`` times; the fastest wall time of each is compared (the
+   machine is shared, the minimum is the least disturbed), and so is the CPU time of the parent
+   and its worker processes together (steadier on a loaded machine: what logging costs in work,
+   whatever the other jobs take of the cores). The writer's own CPU time and the number of chunks
+   it was handed are printed too (the rest of the difference is the chunks' transport).
 2. A real 6-vehicle, 30-simulated-minute mission (about 99 km each, a few SAM sites on the way)
    is flown with a log; its bytes per sample, and the time of ``review`` on it: in process
    (``read_run`` + ``check_run``) and as the command (a fresh interpreter, imports included).
 
-    python benchmarks/bench_log.py [--repeat 2] [--skip-overhead] [--skip-big]
+    python benchmarks/bench_log.py [--repeat 3] [--skip-overhead] [--skip-big]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -26,9 +29,9 @@ from pathlib import Path
 
 from flightcheck import run as run_module
 from flightcheck.checks import check_run
-from flightcheck.run import run_scenario
+from flightcheck.run import RunResult, run_scenario
 from flightcheck.runlog import RunLogWriter, read_run
-from flightcheck.scenario import load_scenario
+from flightcheck.scenario import Scenario, load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 OVERHEAD_SCENARIOS = ("wall.toml", "paper-fig15.toml")
@@ -60,6 +63,7 @@ class TimedWriter(RunLogWriter):
     flight's workers competing for the cores)."""
 
     busy_s = 0.0
+    chunks = 0
 
     def __init__(self, *args: object, **kwargs: object) -> None:
         t0 = time.thread_time()
@@ -70,6 +74,7 @@ class TimedWriter(RunLogWriter):
         t0 = time.thread_time()
         super().write_chunk(vehicle_id, chunk)  # type: ignore[arg-type]  # a Trace
         TimedWriter.busy_s += time.thread_time() - t0
+        TimedWriter.chunks += 1
 
     def close(self) -> None:
         t0 = time.thread_time()
@@ -77,30 +82,57 @@ class TimedWriter(RunLogWriter):
         TimedWriter.busy_s += time.thread_time() - t0
 
 
+def _cpu_s() -> float:
+    """CPU time of this process and of its reaped children (the flight's worker processes)."""
+    own, kids = (
+        resource.getrusage(resource.RUSAGE_SELF),
+        resource.getrusage(resource.RUSAGE_CHILDREN),
+    )
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _timed(sc: Scenario, log: Path | None) -> tuple[float, float, RunResult]:
+    """Wall and CPU time of one run (with a log when ``log`` is given)."""
+    w0, c0 = time.perf_counter(), _cpu_s()
+    out = run_scenario(sc, log_path=log)
+    return time.perf_counter() - w0, _cpu_s() - c0, out
+
+
 def overhead(repeat: int, tmp: Path) -> None:
-    print("logging overhead on fly (plan + fly + check; min of", repeat, "runs each)")
+    print(f"logging overhead on fly (plan + fly + check; best of {repeat} runs each)")
+    summary = []
     for name in OVERHEAD_SCENARIOS:
         sc = load_scenario(REPO / "scenarios" / name)
-        bare, logged, busy = [], [], []
-        size = n = 0
+        bare, logged, bare_cpu, logged_cpu, busy = [], [], [], [], []
+        size = n = chunks = 0
+        log = tmp / f"{Path(name).stem}.mcap"
         for _ in range(repeat):
-            t0 = time.perf_counter()
-            run_scenario(sc)
-            bare.append(time.perf_counter() - t0)
-            log = tmp / f"{Path(name).stem}.mcap"
-            TimedWriter.busy_s = 0.0
-            t0 = time.perf_counter()
-            r = run_scenario(sc, log_path=log)
-            logged.append(time.perf_counter() - t0)
+            wall, cpu, _ = _timed(sc, None)
+            bare.append(wall)
+            bare_cpu.append(cpu)
+            TimedWriter.busy_s, TimedWriter.chunks = 0.0, 0
+            wall, cpu, r = _timed(sc, log)
+            logged.append(wall)
+            logged_cpu.append(cpu)
             busy.append(TimedWriter.busy_s)
+            chunks = TimedWriter.chunks
             size, n = os.path.getsize(log), sum(t.n_samples for t in r.traces)
         b, w = min(bare), min(logged)
+        bc, wc = min(bare_cpu), min(logged_cpu)
         print(
-            f"  {name:18s} {len(sc.vehicles)} vehicle(s): without log {b:6.2f} s, with log "
-            f"{w:6.2f} s, overhead {100 * (w - b) / b:+5.1f} % (target ≤ 15 %); "
-            f"{size / n:5.1f} B/sample; the writer's own CPU {min(busy):.2f} s "
-            f"({100 * min(busy) / b:.1f} % of the run without log)"
+            f"  {name} — {len(sc.vehicles)} vehicle(s), {n} samples, {chunks} chunks:\n"
+            f"    wall: without log {b:6.2f} s, with log {w:6.2f} s, "
+            f"overhead {100 * (w - b) / b:+5.1f} % (target ≤ 15 %)\n"
+            f"    CPU (parent + workers): without log {bc:6.2f} s, with log {wc:6.2f} s, "
+            f"overhead {100 * (wc - bc) / bc:+5.1f} %\n"
+            f"    {size / n:5.1f} B/sample; the writer's own CPU {min(busy):.2f} s "
+            f"({100 * min(busy) / b:.1f} % of the wall time without log)"
         )
+        summary.append(
+            f"{len(sc.vehicles)} vehicle(s) {100 * (w - b) / b:+.1f} % wall, "
+            f"{100 * (wc - bc) / bc:+.1f} % CPU"
+        )
+    print("  overhead (target ≤ 15 %): " + "; ".join(summary))
 
 
 def big(tmp: Path) -> None:
@@ -141,7 +173,7 @@ def big(tmp: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-overhead", action="store_true")
     ap.add_argument("--skip-big", action="store_true")
     args = ap.parse_args()
