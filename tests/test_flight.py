@@ -224,11 +224,18 @@ def _captured(tr: Trace) -> np.ndarray:
     return np.arange(tr.n_samples) >= first
 
 
+CALM_CHUNKS: dict[str, list[Trace]] = {}  # what the calm flight's workers streamed
+
+
 @pytest.fixture(scope="module")
 def calm() -> tuple[Scenario, MissionPlan, tuple[Trace, ...]]:
     sc = load_scenario(SCENARIOS / "paper-fig15.toml")
     plan = plan_mission(sc)
-    return sc, plan, fly_mission(sc, plan)
+    CALM_CHUNKS.clear()
+    traces = fly_mission(
+        sc, plan, on_chunk=lambda vid, ch: CALM_CHUNKS.setdefault(vid, []).append(ch)
+    )
+    return sc, plan, traces
 
 
 @pytest.mark.slow
@@ -259,6 +266,23 @@ def test_parallel_flight_equals_in_process_flight(calm) -> None:  # type: ignore
     again = fly_vehicle(sc, plan, traces[-1].vehicle_id)
     for name in Trace.column_names():
         np.testing.assert_array_equal(again.column(name), traces[-1].column(name), err_msg=name)
+
+
+@pytest.mark.slow
+def test_worker_chunks_add_up_to_the_trace(calm) -> None:  # type: ignore[no-untyped-def]
+    # the workers' chunks (one block per ~0.25 s of wall time) rebuild every trace exactly, in
+    # order, events included; each but the last holds at least a simulated second; the last
+    # one carries the End
+    _, _, traces = calm
+    for tr in traces:
+        chunks = CALM_CHUNKS[tr.vehicle_id]
+        for name in Trace.column_names():
+            got = np.concatenate([c.column(name) for c in chunks])
+            np.testing.assert_array_equal(got, tr.column(name), err_msg=name)
+        assert [e for c in chunks for e in c.events] == list(tr.events)
+        assert all(c.duration_s >= 0.9 for c in chunks[:-1])
+        assert chunks[-1].end == tr.end
+        assert all(c.end.detail == "not flown" for c in chunks[:-1])
 
 
 @pytest.mark.slow
