@@ -333,6 +333,32 @@ def test_waypoint_mode_flies_fly_by_turns() -> None:
 
 
 @pytest.mark.slow
+def test_waypoint_mode_with_the_limiter_holds_a_low_turn_rate_limit() -> None:
+    # 10° turning steps flown by, the limiter on, a vehicle limit of 4 °/s (tighter than the
+    # 30° bank allows): the heading rate and the ground-track rate stay within the limit + 5 %,
+    # judged as checks.py judges them (1 s centred average). Before the roll-rate rudder
+    # feed-forward the sideslip built up in each roll-in swung the nose to ~4.9 °/s.
+    from flightcheck.checks import SMOOTH_WINDOW_S, _smooth, check_run
+
+    text = (Path(__file__).parent / "data" / "study-turn-step.toml").read_text()
+    text = text.replace("limit_turn_rate = false", "limit_turn_rate = true")
+    sc = parse_scenario(text, "waypoints-limited")
+    assert sc.sim.limit_turn_rate and sc.vehicles[0].turn_rate_limit_dps == 4.0
+    plan = plan_mission(sc)
+    tr = fly_vehicle(sc, plan, "uav1")
+    assert tr.end.reason is EndReason.ARRIVED
+    limit = math.radians(4.0)
+    heading = np.abs(_smooth(tr.heading_rate_rps, tr.t_s, SMOOTH_WINDOW_S))
+    ground = np.abs(_smooth(tr.turn_rate_rps, tr.t_s, SMOOTH_WINDOW_S))
+    assert np.max(heading) <= 1.05 * limit
+    assert np.max(ground) <= 1.05 * limit
+    assert np.max(ground) >= 0.8 * limit  # the turns do use the limit: the test can bite
+    assert np.max(np.abs(tr.beta_rad)) < math.radians(0.5)  # coordinated through the roll-ins
+    (rate,) = [c for c in check_run(sc, plan, (tr,)).checks if c.check == "turn_rate"]
+    assert rate.passed, rate.detail
+
+
+@pytest.mark.slow
 def test_steady_crosswind_crab_angle_and_groundspeed() -> None:
     # eastbound in 10 m/s from the north: the nose points asin(10/V) north of the track and the
     # ground speed is √(V² − 10²)

@@ -65,6 +65,7 @@ class Airframe:
     yaw_kbeta: float = 4.0  # rudder per rad of sideslip
     yaw_kibeta: float = 2.0  # rudder per rad·s of sideslip
     yaw_kr: float = 3.0  # rudder per rad/s of yaw rate beyond the coordinated g·sinφ/V
+    yaw_kroll: float = 0.5  # rudder per rad/s of roll rate (cancels the roll's adverse yaw)
     pitch_kp: float = 3.0  # elevator per rad of pitch error
     pitch_ki: float = 0.5  # elevator per rad·s of pitch error
     pitch_kd: float = 1.0  # elevator per rad/s of pitch rate
@@ -132,6 +133,7 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
         "yaw_kbeta",
         "yaw_kibeta",
         "yaw_kr",
+        "yaw_kroll",
         "pitch_kp",
         "pitch_ki",
         "pitch_kd",

@@ -368,13 +368,17 @@ class Autopilot:
             af.roll_kp * e_phi + af.roll_ki * st.roll_int - af.roll_kd * s.roll_rate_rps, -1.0, 1.0
         )
         # sideslip loop → rudder (+ rudder gives + β, so oppose β); yaw damper on the yaw rate
-        # beyond that of a coordinated turn, r = g·sinφ/V
+        # beyond that of a coordinated turn, r = g·sinφ/V; and a roll-rate feed-forward against
+        # the adverse yaw of rolling (the yaw moment due to roll rate). Without it β builds to
+        # ~1° through every roll-in and the β loop's late correction swings the nose faster than
+        # the turn (a fly-by turn's heading rate 20 % above the bank's g·tanφ/V).
         st.beta_int = clip(st.beta_int + s.beta_rad * dt, -0.2, 0.2)
         r_turn = G_MPS2 * math.sin(s.bank_rad) / va
         rudder = clip(
             -af.yaw_kbeta * s.beta_rad
             - af.yaw_kibeta * st.beta_int
-            + af.yaw_kr * (s.yaw_rate_rps - r_turn),
+            + af.yaw_kr * (s.yaw_rate_rps - r_turn)
+            - af.yaw_kroll * s.roll_rate_rps,
             -1.0,
             1.0,
         )
