@@ -1,10 +1,12 @@
 """Batch throughput on Dask: 1 worker against 2, and the scheduling overhead.
 
-Flies the same ≥ 8 runs (a sweep base from tests/data, one run per seed) on a local cluster of 1
+Flies the same ≥ 8 runs (scenarios/paper-fig13.toml, one run per seed) on a local cluster of 1
 and then 2 worker processes and prints, for each: wall time of the batch (cluster already up and
 its run processes started), the sum of the in-worker run times, throughput, and the overhead
-1 − Σ run time / (wall × workers). Targets (issue 6 §5): 2 workers ≥ 1.7 × the throughput of 1,
-overhead ≤ 5 %. The machine must be otherwise idle for the figures to mean anything.
+1 − Σ run time / (wall × workers); then the same runs on a plain process pool of 1 and 2
+processes, a reference for what the cores gave at the time. Targets (issue 6 §5): 2 workers
+≥ 1.7 × the throughput of 1, overhead ≤ 5 %. The machine must be otherwise idle for the figures
+to mean anything (the last line, run wall / run CPU, says how busy it was).
 
     .venv/bin/python benchmarks/bench_batch.py [--runs 8] [--scenario PATH]
 """
@@ -47,6 +49,7 @@ def measure(tasks: list[Task], jobs: int) -> dict[str, float]:
         "busy_s": busy_s,
         "runs_per_min": 60.0 * len(tasks) / wall_s,
         "overhead": 1.0 - busy_s / (wall_s * jobs),
+        "idle_ms_per_run": 1000.0 * (wall_s * jobs - busy_s) / len(tasks),
     }
 
 
@@ -68,7 +71,7 @@ def bare(tasks: list[Task], jobs: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=8)
-    ap.add_argument("--scenario", default=str(REPO / "tests/data/study-turn-step.toml"))
+    ap.add_argument("--scenario", default=str(REPO / "scenarios/paper-fig13.toml"))
     args = ap.parse_args()
     base = load_scenario(args.scenario)
     tasks = fly_tasks([with_seed(base, i) for i in range(args.runs)])
@@ -91,6 +94,11 @@ def main() -> None:
     )
     worst = max(r["overhead"] for r in rows)
     print(f"scheduling overhead: {worst:.1%} at worst (target <= 5 %)")
+    print(
+        "worker time not spent in a run, per run: "
+        + ", ".join(f"{r['idle_ms_per_run']:.0f} ms ({r['jobs']:.0f} worker)" for r in rows)
+        + " — the tail (one worker finishing while the other idles) included"
+    )
     contention = rows[1]["busy_s"] / max(rows[1]["cpu_s"], 1e-9)
     print(
         f"run wall / run CPU with 2 workers: {contention:.2f} "
