@@ -375,6 +375,49 @@ def test_steady_crosswind_crab_angle_and_groundspeed() -> None:
     assert np.max(np.abs(tr.xtrack_m[steady])) < 5.0
 
 
+def _arc_offsets(radius_m: float, wind: Wind) -> tuple[np.ndarray, np.ndarray]:
+    """Distance from the centre minus the radius while on a 270° left arc (all, and from 15 s
+    after its entry to 5 s before its end)."""
+    arc = Arc((2000.0, radius_m), radius_m, -math.pi / 2, 1.5 * math.pi, "left")
+    exit_line = Line(arc.end_m, (arc.end_m[0], arc.end_m[1] - 2000.0))
+    sc, plan = hand_plan((Line((0.0, 0.0), (2000.0, 0.0)), arc, exit_line), wind=wind)
+    tr = fly_vehicle(sc, plan, "u1")
+    assert tr.end.reason is EndReason.ARRIVED
+    on = tr.segment == 1
+    d = np.hypot(tr.east_m[on] - 2000.0, tr.north_m[on] - radius_m) - radius_m
+    t = tr.t_s[on]
+    return d, d[(t > t[0] + 15.0) & (t < t[-1] - 5.0)]
+
+
+@pytest.mark.slow
+def test_arcs_are_centred_and_a_bank_limited_arc_is_pushed_outside() -> None:
+    # calm air: no steady inward bias on an arc (steady state within a metre, entry transient
+    # under a metre inside)
+    d, core = _arc_offsets(1500.0, Wind())
+    assert abs(float(np.mean(core))) < 1.0 and float(np.min(d)) > -1.0
+    # 20 m/s from the north on a 600 m arc: downwind the 30° bank cannot give the ground-track
+    # rate (it would need ~40°), and the track is pushed outside the arc, not inside
+    d, _ = _arc_offsets(600.0, Wind(20.0, 0.0, "none", 0))
+    assert float(np.max(d)) > 20.0 and float(np.min(d)) > -1.5
+
+
+@pytest.mark.slow
+def test_margin_zero_in_a_crosswind_fails_clearance_and_its_twin_passes() -> None:
+    from flightcheck.run import run_scenario
+
+    failing = run_scenario(load_scenario(SCENARIOS / "fail-margin-crosswind.toml"))
+    assert failing.verdict.failing == ("nfz_clearance",)
+    (worst,) = [c for c in failing.verdict.checks if c.check == "nfz_clearance"]
+    assert -2.0 < worst.value < 0.0  # inside the true range, by the arc-entry transient
+    twin = load_scenario(Path(__file__).parent / "data" / "margin-crosswind-ok.toml")
+    assert twin.wind == failing.scenario.wind and twin.planner.safety_margin == 0.1
+    passing = run_scenario(twin)
+    assert passing.verdict.passed, passing.verdict.failing
+    assert twin.expect.passed
+    (clear,) = [c for c in passing.verdict.checks if c.check == "nfz_clearance"]
+    assert clear.value > 100.0
+
+
 def test_a_dead_worker_is_an_error_run_not_a_crash() -> None:
     from concurrent.futures import Future
     from concurrent.futures.process import BrokenProcessPool
