@@ -1,15 +1,12 @@
-"""One vehicle in JSBSim, and every vehicle of a mission: initial conditions, trim, loop, end.
+"""One vehicle in JSBSim, and every vehicle of a mission: the flight loop and how a run ends.
 
-``fly_vehicle`` builds a JSBSim instance for one vehicle (outputs and banner silenced), sets the
-initial condition from the scenario (local [east, north] → latitude/longitude with pymap3d around
-``[origin]``, altitude above the origin, the plan's first course, the plan's airspeed), starts the
-engine, trims (a failed trim rebuilds the FDM and tries once more; it is never flown with NaN
-state), sets wind and turbulence, and flies the plan under ``autopilot.Autopilot``: JSBSim steps
-at ``sim.dt_s``, the autopilot runs every ``round(1 / (dt·control_hz))`` steps (40 Hz by default)
-and the trace samples every ``floor(control_hz / trace_hz)`` control steps (20 Hz by default).
-Pop-up SAM sites trigger ``mission.replan_vehicle`` from the current state. The run ends
-``arrived``, ``timeout`` (1.5 × ETA + 60 s), ``crashed``, ``diverged``, ``stalled``,
-``trim_failed`` or ``error`` — never an exception out of the loop.
+``fly_vehicle`` has ``fdm`` build and trim one vehicle's JSBSim instance at the scenario's initial
+condition and flies the plan under ``autopilot.Autopilot``: JSBSim steps at ``sim.dt_s``, the
+autopilot runs every ``round(1 / (dt·control_hz))`` steps (40 Hz by default) and the trace
+samples every ``floor(control_hz / trace_hz)`` control steps (20 Hz by default). Pop-up SAM sites
+trigger ``mission.replan_vehicle`` from the current state. The run ends ``arrived``, ``timeout``
+(1.5 × ETA + 60 s), ``crashed``, ``diverged``, ``stalled``, ``trim_failed`` or ``error`` — never
+an exception out of the loop.
 
 ``fly_mission`` flies every vehicle, in spawned worker processes when there is more than one, and
 streams chunks to ``on_chunk`` in the parent: in process, about one simulated second each; from a
@@ -29,7 +26,6 @@ import queue as queue_mod
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,6 +34,9 @@ from . import jsbsim_props as jp
 from .airframe import G_MPS2, Airframe, resolve_airframe
 from .autopilot import Autopilot, PathTracker, Sensors, Trim, curvature_1pm, wrap_pi
 from .errors import InfeasibleError, InputError
+from .fdm import TURBULENCE as TURBULENCE
+from .fdm import InitialCondition, LocalFrame, TrimError, set_wind, silence_jsbsim, trim
+from .fdm import build_fdm as build_fdm
 from .geometry import Arc
 from .plan import MissionPlan, VehiclePlan
 from .scenario import Sam, Scenario, Vehicle
@@ -48,190 +47,12 @@ ChunkCallback = Callable[[str, Trace], None]
 # a chunk as the flight loop hands it on: (columns × samples) block, its events, the End if last
 BlockSink = Callable[[np.ndarray, tuple[Event, ...], End | None], None]
 COLUMNS = Trace.column_names()
-_COL = {name: i for i, name in enumerate(COLUMNS)}
 
-# MIL-F-8785C turbulence: (severity index of JSBSim's milspec model, wind at 20 ft in m/s)
-TURBULENCE = {
-    "none": (0, 0.0),
-    "light": (3, 7.7),  # 15 kt, probability of exceedance 1e-2
-    "moderate": (4, 15.4),  # 30 kt, 1e-3
-    "severe": (6, 23.1),  # 45 kt, 1e-5
-}
 WORKER_CHUNK_WALL_S = 0.25  # a worker sends its new samples at most this often (wall clock)
 LAST_LOOP_WALL_S = math.nan  # wall time of the last flight loop in this process (benchmarks)
 WIND_RAMP_S = 10.0  # the steady wind is ramped in over this time after a calm-air trim
 STALL_HOLD_S = 1.0  # alpha must stay past the stall this long to count as a stall
 STALL_SPEED_FRACTION = 0.6  # or the airspeed below this fraction of the card's minimum speed
-
-
-class TrimError(RuntimeError):
-    """The initial condition could not be trimmed."""
-
-
-# ---------------------------------------------------------------------------------------------
-# Local frame
-
-
-class LocalFrame:
-    """WGS-84 geodetic ↔ local ENU around the scenario origin.
-
-    Initial conditions use pymap3d; the per-step conversion is the same closed form (geodetic →
-    ECEF → ENU rotation) written with ``math`` because it runs 40 times per simulated second.
-    """
-
-    A_M = 6378137.0
-    E2 = 6.69437999014e-3
-
-    def __init__(self, lat_deg: float, lon_deg: float, alt_m: float) -> None:
-        self.lat0, self.lon0, self.h0 = lat_deg, lon_deg, alt_m
-        phi, lam = math.radians(lat_deg), math.radians(lon_deg)
-        self._sp, self._cp = math.sin(phi), math.cos(phi)
-        self._sl, self._cl = math.sin(lam), math.cos(lam)
-        self._x0, self._y0, self._z0 = self._ecef(lat_deg, lon_deg, alt_m)
-
-    def _ecef(self, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
-        phi, lam = math.radians(lat_deg), math.radians(lon_deg)
-        sp, cp = math.sin(phi), math.cos(phi)
-        n = self.A_M / math.sqrt(1.0 - self.E2 * sp * sp)
-        return (
-            (n + alt_m) * cp * math.cos(lam),
-            (n + alt_m) * cp * math.sin(lam),
-            (n * (1.0 - self.E2) + alt_m) * sp,
-        )
-
-    def to_enu(self, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
-        x, y, z = self._ecef(lat_deg, lon_deg, alt_m)
-        dx, dy, dz = x - self._x0, y - self._y0, z - self._z0
-        east = -self._sl * dx + self._cl * dy
-        north = -self._sp * self._cl * dx - self._sp * self._sl * dy + self._cp * dz
-        up = self._cp * self._cl * dx + self._cp * self._sl * dy + self._sp * dz
-        return east, north, up
-
-    def to_geodetic(self, east_m: float, north_m: float, up_m: float) -> tuple[float, float, float]:
-        import pymap3d
-
-        lat, lon, alt = pymap3d.enu2geodetic(east_m, north_m, up_m, self.lat0, self.lon0, self.h0)
-        return float(lat), float(lon), float(alt)
-
-
-# ---------------------------------------------------------------------------------------------
-# JSBSim instance
-
-
-def _silence_jsbsim() -> None:
-    os.environ.setdefault("JSBSIM_DEBUG", "0")
-    import jsbsim
-
-    jsbsim.FGJSBBase().debug_lvl = 0
-
-
-def build_fdm(airframe: Airframe, dt_s: float) -> Any:
-    """A fresh JSBSim FDM with the airframe's model loaded, outputs off, step ``dt_s``."""
-    _silence_jsbsim()
-    import jsbsim
-
-    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
-    fdm.set_debug_level(0)
-    if airframe.model_path:
-        fdm.set_aircraft_path(airframe.model_path)
-    if not fdm.load_model(airframe.model):
-        raise TrimError(f'JSBSim could not load model "{airframe.model}"')
-    fdm.disable_output()  # the model's CSV file and sockets
-    fdm.set_dt(dt_s)
-    return fdm
-
-
-@dataclass(frozen=True)
-class InitialCondition:
-    lat_deg: float
-    lon_deg: float
-    alt_msl_m: float
-    terrain_m: float
-    heading_rad: float
-    airspeed_mps: float
-    bank_rad: float = 0.0  # the first segment's steady bank (0 on a line): trimmed in the turn
-
-    def describe(self) -> str:
-        return (
-            f"{self.alt_msl_m - self.terrain_m:.0f} m, {self.airspeed_mps:.1f} m/s, "
-            f"heading {math.degrees(self.heading_rad) % 360:.0f}°"
-        )
-
-
-def _trim_once(
-    airframe: Airframe,
-    ic: InitialCondition,
-    dt_s: float,
-    seed: int,
-    throttle_guess: float = 0.6,
-) -> tuple[Any, jp.Properties]:
-    fdm = build_fdm(airframe, dt_s)
-    props = jp.Properties(fdm)
-    props.set(jp.SIM_RANDOM_SEED, float(seed))
-    if props.has(jp.ATMOS_RANDOM_SEED):
-        props.set(jp.ATMOS_RANDOM_SEED, float(seed))
-    props.set(jp.IC_TERRAIN_M, ic.terrain_m)
-    props.set(jp.IC_LAT_DEG, ic.lat_deg)  # position before altitude and speed
-    props.set(jp.IC_LON_DEG, ic.lon_deg)
-    props.set(jp.IC_ALT_M, ic.alt_msl_m)
-    props.set(jp.IC_TAS_MPS, ic.airspeed_mps)
-    props.set(jp.IC_HEADING_RAD, ic.heading_rad)
-    props.set(jp.IC_GAMMA_RAD, 0.0)
-    props.set(jp.IC_BANK_RAD, ic.bank_rad)
-    if not fdm.run_ic():
-        raise TrimError("run_ic failed")
-    props.set(jp.SET_RUNNING, -1.0)
-    props.set(jp.MIXTURE_CMD, 1.0)
-    props.set(jp.THROTTLE_CMD, throttle_guess)
-    try:
-        props.trim(jp.TRIM_TURN if ic.bank_rad else jp.TRIM_FULL)
-    except jp.TrimFailed as exc:
-        raise TrimError(str(exc)) from None
-    state = [
-        props.get(p)
-        for p in (
-            jp.TAS_MPS,
-            jp.PITCH_RAD,
-            jp.BANK_RAD,
-            jp.ALPHA_RAD,
-            jp.THROTTLE_CMD,
-            jp.PITCH_TRIM_CMD,
-        )
-    ]
-    if not all(math.isfinite(v) for v in state):
-        raise TrimError("trim left a non-finite state")
-    if abs(state[0] - ic.airspeed_mps) > 0.05 * ic.airspeed_mps:
-        raise TrimError(f"trimmed airspeed {state[0]:.1f} m/s")
-    if math.degrees(state[3]) > airframe.stall_alpha_deg or not 0.0 <= state[4] <= 1.0:
-        raise TrimError("trim out of the flight envelope")
-    return fdm, props
-
-
-def trim(
-    airframe: Airframe, ic: InitialCondition, dt_s: float, seed: int
-) -> tuple[Any, jp.Properties]:
-    """Trimmed FDM; after a failure the FDM is rebuilt from scratch and trimmed once more.
-
-    The second try starts the trim's throttle search from near full power (a condition near the
-    top of the speed range may not be found from the first guess); the failed FDM is dropped.
-    """
-    try:
-        return _trim_once(airframe, ic, dt_s, seed)
-    except TrimError:
-        return _trim_once(airframe, ic, dt_s, seed, throttle_guess=0.9)
-
-
-def _set_wind(props: jp.Properties, wind: Any, *, fraction: float, turbulence: bool) -> None:
-    """``fraction`` of the steady wind from ``wind.from_deg`` (NED: where the air goes)."""
-    to = math.radians(wind.from_deg) + math.pi
-    props.set(jp.WIND_NORTH_MPS, fraction * wind.speed_mps * math.cos(to))
-    props.set(jp.WIND_EAST_MPS, fraction * wind.speed_mps * math.sin(to))
-    props.set(jp.WIND_DOWN_MPS, 0.0)
-    if turbulence and wind.turbulence != "none":
-        severity, w20 = TURBULENCE[wind.turbulence]
-        props.set(jp.TURB_TYPE, 3.0)
-        props.set(jp.TURB_WIND20_MPS, w20)
-        props.set(jp.TURB_SEVERITY, float(severity))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -458,7 +279,7 @@ class _FlightLoop:
         set_ail, set_elev = p.writer(jp.AILERON_CMD), p.writer(jp.ELEVATOR_CMD)
         set_rud, set_thr = p.writer(jp.RUDDER_CMD), p.writer(jp.THROTTLE_CMD)
         wind = self.scenario.wind
-        _set_wind(p, wind, fraction=0.0, turbulence=True)
+        set_wind(p, wind, fraction=0.0, turbulence=True)
         run = self.fdm.run
         to_enu = self.frame.to_enu
         ap = self.autopilot
@@ -539,7 +360,7 @@ class _FlightLoop:
                 )
             if ramping:  # the steady wind comes in over WIND_RAMP_S (trimmed in calm air)
                 ramping = t < WIND_RAMP_S
-                _set_wind(p, wind, fraction=min(t / WIND_RAMP_S, 1.0), turbulence=False)
+                set_wind(p, wind, fraction=min(t / WIND_RAMP_S, 1.0), turbulence=False)
             if self.popups and t >= self.popups[0].t_s:
                 self._popup(t, east, north, course)
             sens.t_s, sens.east_m, sens.north_m, sens.alt_m = t, east, north, up
@@ -717,7 +538,7 @@ _STREAM: Any = None  # the worker's queue to the parent (set by the pool initial
 def _init_worker(stream: Any) -> None:
     global _STREAM
     _STREAM = stream
-    _silence_jsbsim()
+    silence_jsbsim()
 
 
 def _worker(scenario: Scenario, plan: MissionPlan, vehicle_id: str, stream: bool) -> Trace:
