@@ -303,6 +303,25 @@ def test_windy_paper_flight_stays_clear_and_on_time() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("from_deg", [90.0, 180.0])
+def test_windy_rendezvous_holds(from_deg: float) -> None:
+    # issue 3 §6: 10 m/s of wind with light turbulence — never inside a true range, every
+    # arrival within 5 s of its ETA, the rendezvous within the mission's tolerance
+    text = (SCENARIOS / "paper-fig14.toml").read_text()
+    text += f'\n[wind]\nspeed_mps = 10.0\nfrom_deg = {from_deg}\nturbulence = "light"\nseed = 3\n'
+    sc = parse_scenario(text, "fig14-wind")
+    plan = plan_mission(sc)
+    traces = fly_mission(sc, plan)
+    assert len(traces) == 2
+    for tr in traces:
+        assert tr.end.reason is EndReason.ARRIVED, tr.end
+        assert np.all(tr.sam_clearance_m > 0.0)
+        assert abs(tr.end.t_s - plan.vehicle(tr.vehicle_id).eta_s) <= 5.0
+    spread = max(t.end.t_s for t in traces) - min(t.end.t_s for t in traces)
+    assert spread <= sc.mission.arrival_tolerance_s
+
+
+@pytest.mark.slow
 def test_popup_replans_and_stays_clear() -> None:
     text = (SCENARIOS / "direct-line.toml").read_text()
     text += (
