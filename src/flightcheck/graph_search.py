@@ -44,12 +44,19 @@ def cheapest_routes(
 
     Edges are (u[i], v[i]) with cost[i], length[i] ≥ 0; at most one edge per (u, v) pair.
     """
-    mat = sp.csr_array((cost, (u, v)), shape=(n_nodes, n_nodes))
-    if mat.nnz != len(cost):  # duplicate (u, v) pairs would be summed
-        raise ValueError("duplicate edges")
-    dist, pred = dijkstra(mat, indices=source, return_predecessors=True)
+    # the CSR matrix built directly from the edges sorted by (u, v): the same matrix scipy's
+    # COO conversion makes (canonical: sorted columns), without its conversion work
     keys = u.astype(np.int64) * n_nodes + v
-    order = np.argsort(keys)
+    order = np.argsort(keys, kind="stable")
+    skeys = keys[order]
+    if len(skeys) > 1 and not np.all(skeys[1:] != skeys[:-1]):  # would be summed
+        raise ValueError("duplicate edges")
+    indptr = np.searchsorted(skeys, np.arange(n_nodes + 1, dtype=np.int64) * n_nodes)
+    mat = sp.csr_array(
+        (cost[order], v[order].astype(np.int32), indptr.astype(np.int32)),
+        shape=(n_nodes, n_nodes),
+    )
+    dist, pred = dijkstra(mat, indices=source, return_predecessors=True)
     out = []
     for t in targets:
         if not np.isfinite(dist[t]):
@@ -60,7 +67,7 @@ def cheapest_routes(
             nodes.append(int(pred[nodes[-1]]))
         nodes.reverse()
         want = np.asarray(nodes[:-1], np.int64) * n_nodes + np.asarray(nodes[1:])
-        ids = order[np.searchsorted(keys[order], want)]
+        ids = order[np.searchsorted(skeys, want)]
         if float(np.sum(length[ids])) <= max_length:
             out.append(Route(tuple(int(i) for i in ids)))
         else:

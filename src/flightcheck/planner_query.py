@@ -139,14 +139,22 @@ class Query:
         # t // 2, cached per start) and to every goal (target code 2·nl + goal index)
         key = (self.start, self.course if self.dubins else None)
         to_circles = g._cache.get(("start", key))
-        if to_circles is None:
+        goal_codes = 2 * nl + np.arange(G)
+        if to_circles is None:  # circles and goals in one call, rows: circles first, as cached
             codes = np.arange(2 * nl)
-            to_circles = self._start_legs(
-                codes, cl[codes // 2], rl[codes // 2], np.where(codes % 2 == 0, 1.0, -1.0)
+            both = self._start_legs(
+                np.concatenate([codes, goal_codes]),
+                np.concatenate([cl[codes // 2], g_pts]),
+                np.concatenate([rl[codes // 2], np.zeros(G)]),
+                np.concatenate([np.where(codes % 2 == 0, 1.0, -1.0), np.ones(G)]),
             )
-            g._remember(("start", key), to_circles)
-        to_goals = self._start_legs(2 * nl + np.arange(G), g_pts, np.zeros(G), np.ones(G))
-        st = _Legs(*(np.concatenate([a, b]) for a, b in zip(to_circles, to_goals, strict=True)))
+            order = np.argsort(both.tgt >= 2 * nl, kind="stable")
+            st = _Legs(*(col[order] for col in both))
+            n_circ = int(np.count_nonzero(both.tgt < 2 * nl))
+            g._remember(("start", key), _Legs(*(col[:n_circ] for col in st)))
+        else:
+            to_goals = self._start_legs(goal_codes, g_pts, np.zeros(G), np.ones(G))
+            st = _Legs(*(np.concatenate([a, b]) for a, b in zip(to_circles, to_goals, strict=True)))
         self.st_sc, self.st_tgt, self.st_s2, self.st_a2 = st.sc, st.tgt, st.s2, st.a2
         self.st_p1, self.st_p2, self.st_sweep = st.p1, st.p2, st.sweep
         st_len, st_radar = st.length, st.radar
