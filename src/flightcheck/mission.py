@@ -194,6 +194,17 @@ class _Graphs:
             )
         return self._graphs[turn_radius_m]
 
+    def prepare(self, wanted: Sequence[tuple[_Flyer, Sequence[Vec2]]]) -> None:
+        """Make the start legs of every (vehicle, goals) query at once (speed only: ``paths``
+        returns exactly the same)."""
+        by_radius: dict[float, list[tuple[Vec2, float | None, Sequence[Vec2]]]] = {}
+        for f, goals in wanted:
+            if goals:
+                q = (f.vehicle.position_m, f.start_course_rad, goals)
+                by_radius.setdefault(f.turn_radius_m, []).append(q)
+        for radius, queries in by_radius.items():
+            self.graph(radius).prepare(queries)
+
     def paths(
         self, flyer: _Flyer, start_m: Vec2, goals_m: Sequence[Vec2], course: float | None
     ) -> tuple[planner.Path | planner.NoPathError, ...]:
@@ -221,6 +232,12 @@ def _assign(scenario: Scenario) -> _Assignment:
     pre: list[int | None] = []
     if not target_ids:
         raise InfeasibleError(f"{scenario.source_path or scenario.name}: no targets")
+    graphs.prepare(
+        [
+            (f, [t.position_m for t in scenario.targets if f.vehicle.target in (None, t.id)])
+            for f in flyers
+        ]
+    )
     for f in flyers:
         if f.vehicle.target is not None and f.vehicle.target not in target_ids:
             raise InfeasibleError(f'{f.label(scenario)}: no target "{f.vehicle.target}"')

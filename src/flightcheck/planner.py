@@ -197,9 +197,9 @@ class TangentGraph:
         self._markers_circle, self._markers_angle = self._overlap_markers()
         self._build_bitangents()
         self._build_base_arcs()
-        self._cache: dict[tuple[str, object], Any] = {}  # start and goal legs of recent queries
+        self._cache: dict[tuple[object, ...], Any] = {}  # start and goal legs of recent queries
 
-    def _remember(self, key: tuple[str, object], value: Any) -> None:
+    def _remember(self, key: tuple[object, ...], value: Any) -> None:
         """Keep the legs of the last few starts and goals (a mission asks for every vehicle ×
         target pair, each start and each goal many times)."""
         if len(self._cache) >= _CACHE_SIZE:
@@ -364,6 +364,20 @@ class TangentGraph:
         if isinstance(out, NoPathError):
             raise out
         return out
+
+    def prepare(self, queries: Sequence[tuple[Vec2, float | None, Sequence[Vec2]]]) -> None:
+        """Get ready for several ``shortest_each`` calls, each (start, start course, goals):
+        their start and goal legs are made in one vectorised pass and kept for those calls
+        (which return exactly what they would without it; this only saves time)."""
+        from .planner_query import prepare  # imports this module: import it when first used
+
+        prepare(
+            self,
+            [
+                ((float(s[0]), float(s[1])), c, [(float(x[0]), float(x[1])) for x in gs])
+                for s, c, gs in queries
+            ],
+        )
 
     def shortest_each(
         self,

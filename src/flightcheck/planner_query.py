@@ -23,7 +23,7 @@ from .geometry import (
     directed_tangents,
 )
 from .graph_search import cheapest_routes
-from .planner import NoPathError, Path, turning_waypoints
+from .planner import _CACHE_SIZE, NoPathError, Path, turning_waypoints
 from .threat import radar_exposure_arcs, radar_exposure_lines
 
 if TYPE_CHECKING:
@@ -108,30 +108,16 @@ class Query:
         nl = len(live)
         G = len(self.goals)
         cl, rl = g.centers[live], g.radii[live]
-        s_pt = np.array(self.start)
         g_pts = np.array(self.goals, float).reshape(G, 2)
 
         # start circles (Dubins) or the start point: terminals with radius, orientation
+        self.terms = terms = start_terminals(g, self.start, self.course if self.dubins else None)
+        self.sc_center, self.sc_sign, self.sc_r, self.sc_a0 = terms[:4]
         if self.dubins:
-            assert self.course is not None
-            R = g.min_turn_radius_m
-            chi = self.course
-            left_n = np.array([-math.cos(chi), math.sin(chi)])
-            self.sc_center = np.array([s_pt + R * left_n, s_pt - R * left_n])
-            self.sc_sign = np.array([1.0, -1.0])
-            self.sc_r = np.array([R, R])
-            self.sc_a0 = np.array(
-                [math.atan2(-left_n[1], -left_n[0]), math.atan2(left_n[1], left_n[0])]
-            )
             for k, side in enumerate(("left", "right")):
-                inside = np.hypot(*(g_pts - self.sc_center[k]).T) < R
+                inside = np.hypot(*(g_pts - self.sc_center[k]).T) < g.min_turn_radius_m
                 for n in np.nonzero(inside)[0]:
                     self.notes[n].append(f"the goal lies inside the {side} start turn circle")
-        else:
-            self.sc_center = s_pt[None, :]
-            self.sc_sign = np.array([1.0])
-            self.sc_r = np.array([0.0])
-            self.sc_a0 = np.array([0.0])
         ns = len(self.sc_sign)
         first_circle_node = 1 + G + ns
 
@@ -139,10 +125,13 @@ class Query:
         # t // 2, cached per start) and to every goal (target code 2·nl + goal index)
         key = (self.start, self.course if self.dubins else None)
         to_circles = g._cache.get(("start", key))
+        to_goals = g._cache.get(("start-goals", key, self.goals))
         goal_codes = 2 * nl + np.arange(G)
         if to_circles is None:  # circles and goals in one call, rows: circles first, as cached
             codes = np.arange(2 * nl)
-            both = self._start_legs(
+            (both,) = start_legs(
+                g,
+                [terms],
                 np.concatenate([codes, goal_codes]),
                 np.concatenate([cl[codes // 2], g_pts]),
                 np.concatenate([rl[codes // 2], np.zeros(G)]),
@@ -153,18 +142,22 @@ class Query:
             n_circ = int(np.count_nonzero(both.tgt < 2 * nl))
             g._remember(("start", key), _Legs(*(col[:n_circ] for col in st)))
         else:
-            to_goals = self._start_legs(goal_codes, g_pts, np.zeros(G), np.ones(G))
+            if to_goals is None:
+                (to_goals,) = start_legs(g, [terms], goal_codes, g_pts, np.zeros(G), np.ones(G))
             st = _Legs(*(np.concatenate([a, b]) for a, b in zip(to_circles, to_goals, strict=True)))
         self.st_sc, self.st_tgt, self.st_s2, self.st_a2 = st.sc, st.tgt, st.s2, st.a2
         self.st_p1, self.st_p2, self.st_sweep = st.p1, st.p2, st.sweep
         st_len, st_radar = st.length, st.radar
 
         # legs into each goal from every live circle (both directions), cached per goal
+        missing = [x for x in dict.fromkeys(self.goals) if ("goal", x) not in g._cache]
+        made = dict(zip(missing, goal_legs(g, missing), strict=True)) if missing else {}
         parts = []
         for gi, goal in enumerate(self.goals):
-            legs = g._cache.get(("goal", goal))
+            legs = made.get(goal)
             if legs is None:
-                legs = self._goal_legs(np.array(goal, float))
+                legs = g._cache[("goal", goal)]
+            else:
                 g._remember(("goal", goal), legs)
             parts.append(legs._replace(goal=np.full(len(legs.c1), gi)))
         gl = _GoalLegs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
@@ -257,97 +250,6 @@ class Query:
             ),
         )
 
-    def _start_legs(
-        self, codes: np.ndarray, c2: np.ndarray, r2: np.ndarray, s2: np.ndarray
-    ) -> _Legs:
-        """Clear legs from every start terminal to targets (circles or goals), with the start
-        turn (Dubins) before each: geometry, length and radar exposure."""
-        g = self.g
-        live = g._live
-        cl, rl = g.centers[live], g.radii[live]
-        ns, nt = len(self.sc_sign), len(codes)
-        si = np.repeat(np.arange(ns), nt)
-        tgt = np.tile(codes, ns)
-        c2, r2, s2 = np.tile(c2, (ns, 1)), np.tile(r2, ns), np.tile(s2, ns)
-        ts = directed_tangents(self.sc_center[si], self.sc_r[si], self.sc_sign[si], c2, r2, s2)
-        ok = ts.valid.copy()
-        sweep = np.zeros(len(si))
-        if self.dubins:
-            sweep = np.mod(self.sc_sign[si] * (ts.angle1_rad - self.sc_a0[si]), TWO_PI)
-            sweep = np.where(sweep > TWO_PI - 1e-9, 0.0, sweep)
-            idx = np.nonzero(ok)[0]
-            ok[idx] = arcs_clear(
-                self.sc_center[si[idx]],
-                self.sc_r[si[idx]],
-                self.sc_a0[si[idx]],
-                sweep[idx],
-                self.sc_sign[si[idx]],
-                cl,
-                rl,
-            )
-        idx = np.nonzero(ok)[0]
-        ok[idx] = g._clear_segments(ts.p1_m[idx], ts.p2_m[idx])
-        k = np.nonzero(ok)[0]
-        si, sweep = si[k], sweep[k]
-        model = g.settings.threat_model
-        radar = radar_exposure_lines(
-            ts.p1_m[k], ts.p2_m[k], g.radar_pos, g.radar_range, model=model
-        )
-        if self.dubins:
-            radar = radar + radar_exposure_arcs(
-                self.sc_center[si],
-                self.sc_r[si],
-                self.sc_a0[si],
-                sweep,
-                self.sc_sign[si],
-                g.radar_pos,
-                g.radar_range,
-                model=model,
-                turn_step_rad=g.turn_step_rad,
-            )
-        return _Legs(
-            sc=si,
-            tgt=tgt[k],
-            s2=s2[k],
-            a2=ts.angle2_rad[k],
-            p1=ts.p1_m[k],
-            p2=ts.p2_m[k],
-            sweep=sweep,
-            length=ts.length_m[k] + self.sc_r[si] * sweep,
-            radar=radar,
-        )
-
-    def _goal_legs(self, goal: np.ndarray) -> _GoalLegs:
-        """Clear legs from every live circle (both directions) into one goal."""
-        g = self.g
-        live = g._live
-        nl = len(live)
-        gi = np.repeat(np.arange(nl), 2)
-        gs1 = np.tile([1.0, -1.0], nl)
-        tg = directed_tangents(
-            g.centers[live][gi], g.radii[live][gi], gs1, goal[None, :], np.zeros(1), np.ones(1)
-        )
-        ok = tg.valid.copy()
-        idx = np.nonzero(ok)[0]
-        ok[idx] = g._clear_segments(tg.p1_m[idx], tg.p2_m[idx])
-        k = np.nonzero(ok)[0]
-        return _GoalLegs(
-            goal=np.zeros(len(k), int),
-            c1=live[gi[k]],
-            s1=gs1[k],
-            a1=tg.angle1_rad[k],
-            p1=tg.p1_m[k],
-            p2=tg.p2_m[k],
-            length=tg.length_m[k],
-            radar=radar_exposure_lines(
-                tg.p1_m[k],
-                tg.p2_m[k],
-                g.radar_pos,
-                g.radar_range,
-                model=g.settings.threat_model,
-            ),
-        )
-
     def _reason(self, n: int) -> str:
         why = "no path from start to goal stays clear of the safe circles"
         notes = list(self.notes[n])
@@ -419,42 +321,58 @@ class Query:
             else:
                 segs.append(Arc(center, r, a0, sweep, turn))
 
-        def add_line(p: np.ndarray, q: np.ndarray) -> None:
+        def add_line(p: list[float], q: list[float]) -> None:
             if math.hypot(q[0] - p[0], q[1] - p[1]) >= _MIN_PIECE_M:
-                segs.append(Line((float(p[0]), float(p[1])), (float(q[0]), float(q[1]))))
+                segs.append(Line((p[0], p[1]), (q[0], q[1])))
 
-        for i in edge_ids:
-            kind, ref = int(e.kind[i]), int(e.ref[i])
+        # everything the pieces need, gathered per kind in one go and as Python floats
+        ids = np.asarray(edge_ids, int)
+        kinds, refs = e.kind[ids], e.ref[ids]
+        r0, r1, r2, r4 = (refs[kinds == k] for k in (0, 1, 2, 4))
+        lines = iter(zip(g._bt_p1[r0].tolist(), g._bt_p2[r0].tolist(), strict=True))
+        goal_lines = iter(zip(self.gl_p1[r4].tolist(), self.gl_p2[r4].tolist(), strict=True))
+        au = self.arc_u[r1]
+        ac = self.node_c[au]
+        arcs = iter(
+            zip(
+                g.centers[ac].tolist(),
+                g.radii[ac].tolist(),
+                self.node_a[au].tolist(),
+                self.arc_sw[r1].tolist(),
+                self.node_s[au].tolist(),
+                strict=True,
+            )
+        )
+        sk = self.st_sc[r2]
+        starts = iter(
+            zip(
+                self.sc_center[sk].tolist(),
+                self.sc_r[sk].tolist(),
+                self.sc_a0[sk].tolist(),
+                self.st_sweep[r2].tolist(),
+                self.sc_sign[sk].tolist(),
+                self.st_p1[r2].tolist(),
+                self.st_p2[r2].tolist(),
+                strict=True,
+            )
+        )
+        for kind in kinds.tolist():
             if kind == 0:
-                add_line(g._bt_p1[ref], g._bt_p2[ref])
+                add_line(*next(lines))
             elif kind == 1:
-                u = int(self.arc_u[ref])
-                c = int(self.node_c[u])
-                add_arc(
-                    (float(g.centers[c, 0]), float(g.centers[c, 1])),
-                    float(g.radii[c]),
-                    float(self.node_a[u]),
-                    float(self.arc_sw[ref]),
-                    float(self.node_s[u]),
-                )
+                cc, r, a0, sweep, sign = next(arcs)
+                add_arc((cc[0], cc[1]), r, a0, sweep, sign)
             elif kind == 2:
-                k = int(self.st_sc[ref])
-                cc = self.sc_center[k]
-                add_arc(
-                    (float(cc[0]), float(cc[1])),
-                    float(self.sc_r[k]),
-                    float(self.sc_a0[k]),
-                    float(self.st_sweep[ref]),
-                    float(self.sc_sign[k]),
-                )
-                add_line(self.st_p1[ref], self.st_p2[ref])
+                cc, r, a0, sweep, sign, p1, p2 = next(starts)
+                add_arc((cc[0], cc[1]), r, a0, sweep, sign)
+                add_line(p1, p2)
             elif kind == 4:
-                add_line(self.gl_p1[ref], self.gl_p2[ref])
+                add_line(*next(goal_lines))
         if not segs:
             segs.append(Line(self.start, self.goals[goal]))
         length = math.fsum(s.length_m for s in segs)
-        radar = float(math.fsum(e.radar[edge_ids]))
-        sam = float(math.fsum(e.sam[edge_ids]))
+        radar = math.fsum(e.radar[ids].tolist())
+        sam = math.fsum(e.sam[ids].tolist())
         kw = g.k
         return Path(
             segments=tuple(segs),
@@ -464,3 +382,179 @@ class Query:
             sam_threat=sam,
             cost=float(weighted_cost(kw, np.array(radar + sam), np.array(length))),
         )
+
+
+# --- start and goal legs (module level: a mission prepares several starts at once) -----------
+class _Terminals(NamedTuple):
+    """Where legs leave a start: the two Dubins start circles (left, right) or the point."""
+
+    center: np.ndarray  # (ns, 2)
+    sign: np.ndarray
+    r: np.ndarray
+    a0: np.ndarray  # polar angle of the start point seen from each circle's centre
+    dubins: bool
+
+
+def start_terminals(g: TangentGraph, start: Vec2, course_rad: float | None) -> _Terminals:
+    """The start's terminals: with a course (and a turn radius), its two start turn circles."""
+    s_pt = np.array(start)
+    if course_rad is None or g.min_turn_radius_m <= 0:
+        return _Terminals(s_pt[None, :], np.array([1.0]), np.array([0.0]), np.array([0.0]), False)
+    R = g.min_turn_radius_m
+    left_n = np.array([-math.cos(course_rad), math.sin(course_rad)])
+    return _Terminals(
+        center=np.array([s_pt + R * left_n, s_pt - R * left_n]),
+        sign=np.array([1.0, -1.0]),
+        r=np.array([R, R]),
+        a0=np.array([math.atan2(-left_n[1], -left_n[0]), math.atan2(left_n[1], left_n[0])]),
+        dubins=True,
+    )
+
+
+def start_legs(
+    g: TangentGraph,
+    starts: Sequence[_Terminals],
+    codes: np.ndarray,
+    c2: np.ndarray,
+    r2: np.ndarray,
+    s2: np.ndarray,
+) -> list[_Legs]:
+    """Clear legs from every terminal of each start (all Dubins, or all points) to the targets
+    (circles or goals), with the start turn before each: geometry, length, radar exposure.
+    One vectorised pass; rows start-major, so each start's legs are as if made alone."""
+    live = g._live
+    cl, rl = g.centers[live], g.radii[live]
+    dubins = starts[0].dubins
+    center = np.concatenate([t.center for t in starts])
+    sign = np.concatenate([t.sign for t in starts])
+    r = np.concatenate([t.r for t in starts])
+    a0 = np.concatenate([t.a0 for t in starts])
+    n_of = np.array([len(t.sign) for t in starts])
+    first_of = np.cumsum(n_of) - n_of
+    T, nt = len(sign), len(codes)
+    si = np.repeat(np.arange(T), nt)
+    tgt = np.tile(codes, T)
+    c2, r2, s2 = np.tile(c2, (T, 1)), np.tile(r2, T), np.tile(s2, T)
+    ts = directed_tangents(center[si], r[si], sign[si], c2, r2, s2)
+    ok = ts.valid.copy()
+    sweep = np.zeros(len(si))
+    if dubins:
+        sweep = np.mod(sign[si] * (ts.angle1_rad - a0[si]), TWO_PI)
+        sweep = np.where(sweep > TWO_PI - 1e-9, 0.0, sweep)
+        idx = np.nonzero(ok)[0]
+        j = si[idx]
+        ok[idx] = arcs_clear(center[j], r[j], a0[j], sweep[idx], sign[j], cl, rl)
+    idx = np.nonzero(ok)[0]
+    ok[idx] = g._clear_segments(ts.p1_m[idx], ts.p2_m[idx])
+    k = np.nonzero(ok)[0]
+    si, sweep = si[k], sweep[k]
+    model = g.settings.threat_model
+    radar = radar_exposure_lines(ts.p1_m[k], ts.p2_m[k], g.radar_pos, g.radar_range, model=model)
+    if dubins:
+        radar = radar + radar_exposure_arcs(
+            center[si],
+            r[si],
+            a0[si],
+            sweep,
+            sign[si],
+            g.radar_pos,
+            g.radar_range,
+            model=model,
+            turn_step_rad=g.turn_step_rad,
+        )
+    length = ts.length_m[k] + r[si] * sweep
+    owner = np.repeat(np.arange(len(starts)), n_of)[si]
+    cut = np.searchsorted(owner, np.arange(len(starts) + 1))
+    out = []
+    for b in range(len(starts)):
+        w = slice(cut[b], cut[b + 1])
+        out.append(
+            _Legs(
+                sc=si[w] - first_of[b],
+                tgt=tgt[k[w]],
+                s2=s2[k[w]],
+                a2=ts.angle2_rad[k[w]],
+                p1=ts.p1_m[k[w]],
+                p2=ts.p2_m[k[w]],
+                sweep=sweep[w],
+                length=length[w],
+                radar=radar[w],
+            )
+        )
+    return out
+
+
+def goal_legs(g: TangentGraph, goals: Sequence[Vec2]) -> list[_GoalLegs]:
+    """Clear legs from every live circle (both directions) into each goal (one vectorised
+    pass over all goals; rows goal-major, so each goal's legs are as if made alone)."""
+    live = g._live
+    nl, ng = len(live), len(goals)
+    gi = np.tile(np.repeat(np.arange(nl), 2), ng)
+    gs1 = np.tile([1.0, -1.0], nl * ng)
+    row_goal = np.repeat(np.arange(ng), 2 * nl)
+    gp = np.array(goals, float).reshape(ng, 2)[row_goal]
+    z = np.zeros(len(gi))
+    tg = directed_tangents(g.centers[live][gi], g.radii[live][gi], gs1, gp, z, z + 1.0)
+    ok = tg.valid.copy()
+    idx = np.nonzero(ok)[0]
+    ok[idx] = g._clear_segments(tg.p1_m[idx], tg.p2_m[idx])
+    k = np.nonzero(ok)[0]
+    radar = radar_exposure_lines(
+        tg.p1_m[k], tg.p2_m[k], g.radar_pos, g.radar_range, model=g.settings.threat_model
+    )
+    cut = np.searchsorted(row_goal[k], np.arange(ng + 1))
+    out = []
+    for n in range(ng):
+        w = slice(cut[n], cut[n + 1])
+        r = k[w]
+        out.append(
+            _GoalLegs(
+                goal=np.zeros(len(r), int),
+                c1=live[gi[r]],
+                s1=gs1[r],
+                a1=tg.angle1_rad[r],
+                p1=tg.p1_m[r],
+                p2=tg.p2_m[r],
+                length=tg.length_m[r],
+                radar=radar[w],
+            )
+        )
+    return out
+
+
+def prepare(g: TangentGraph, queries: Sequence[tuple[Vec2, float | None, Sequence[Vec2]]]) -> None:
+    """Make the start legs (to circles and to the goals) and goal legs of several coming
+    queries (start, course, goals) in one vectorised pass each and keep them in the graph's
+    cache, where each query finds them: the same legs as made one query at a time."""
+    nl = len(g._live)
+    cl, rl = g.centers[g._live], g.radii[g._live]
+    todo: dict[tuple[tuple[Vec2, float | None], tuple[Vec2, ...]], _Terminals] = {}
+    for start, course, goals in queries:
+        terms = start_terminals(g, start, course)
+        todo.setdefault(((start, course if terms.dubins else None), tuple(goals)), terms)
+    all_goals = list(dict.fromkeys(x for _, gs in todo for x in gs))
+    if 2 * len(todo) + len(all_goals) > _CACHE_SIZE // 2:  # would not stay in the cache
+        return
+    missing = [x for x in all_goals if ("goal", x) not in g._cache]
+    for x, legs in zip(missing, goal_legs(g, missing) if missing else [], strict=True):
+        g._remember(("goal", x), legs)
+    codes = np.arange(2 * nl)
+    c_c, c_r, c_s = cl[codes // 2], rl[codes // 2], np.where(codes % 2 == 0, 1.0, -1.0)
+    for dubins in (False, True):
+        keys = [kg for kg, t in todo.items() if t.dubins == dubins]
+        first = {key: todo[key, goals] for key, goals in keys}
+        new = [key for key in first if ("start", key) not in g._cache]
+        if new:
+            made = start_legs(g, [first[key] for key in new], codes, c_c, c_r, c_s)
+            for key, st in zip(new, made, strict=True):
+                g._remember(("start", key), st)
+        by_goals: dict[tuple[Vec2, ...], list[tuple[Vec2, float | None]]] = {}
+        for key, goals in keys:
+            by_goals.setdefault(goals, []).append(key)
+        for goals, group in by_goals.items():
+            G = len(goals)
+            gp = np.array(goals, float).reshape(G, 2)
+            terms_of = [todo[key, goals] for key in group]
+            made = start_legs(g, terms_of, 2 * nl + np.arange(G), gp, np.zeros(G), np.ones(G))
+            for key, st in zip(group, made, strict=True):
+                g._remember(("start-goals", key, goals), st)
