@@ -58,18 +58,19 @@ def cheapest_routes(
     )
     dist, pred = dijkstra(mat, indices=source, return_predecessors=True)
     out = []
+    pred_l = pred.tolist()
     for t in targets:
         if not np.isfinite(dist[t]):
             out.append(Route(None, "unreachable"))
             continue
         nodes = [int(t)]
         while nodes[-1] != source:
-            nodes.append(int(pred[nodes[-1]]))
+            nodes.append(pred_l[nodes[-1]])
         nodes.reverse()
         want = np.asarray(nodes[:-1], np.int64) * n_nodes + np.asarray(nodes[1:])
         ids = order[np.searchsorted(skeys, want)]
         if float(np.sum(length[ids])) <= max_length:
-            out.append(Route(tuple(int(i) for i in ids)))
+            out.append(Route(tuple(ids.tolist())))
         else:
             out.append(_range_constrained(u, v, cost, length, n_nodes, source, t, max_length))
     return out

@@ -6,9 +6,9 @@ goals. Adds the start and goal legs and the arcs they split to the field's graph
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -283,10 +283,12 @@ class Query:
             targets=range(1, 1 + len(self.goals)),
             max_length=max_length_m,
         )
+        found = [k for k, route in enumerate(routes) if route.edges is not None]
+        made = self._paths([use[list(routes[k].edges or ())] for k in found], found)
         out: list[Path | NoPathError] = []
         for k, route in enumerate(routes):
             if route.edges is not None:
-                out.append(self._path([int(use[i]) for i in route.edges], k))
+                out.append(made[k])
             elif route.reason == "unreachable":
                 out.append(NoPathError(self._reason(k)))
             elif route.reason == "beyond range":
@@ -302,8 +304,47 @@ class Query:
                 )
         return out
 
-    def _path(self, edge_ids: list[int], goal: int) -> Path:
+    def _paths(self, routes: list[np.ndarray], goals: list[int]) -> dict[int, Path]:
+        """The ``Path`` of each route (edge ids), to goal index ``goals[n]``; what the pieces
+        need is gathered for all routes at once, per kind, as Python floats."""
         g, e = self.g, self.edges
+        ids = np.concatenate(routes) if routes else np.zeros(0, int)
+        kinds, refs = e.kind[ids], e.ref[ids]
+        r0, r1, r2, r4 = (refs[kinds == k] for k in (0, 1, 2, 4))
+        lines = iter(zip(g._bt_p1[r0].tolist(), g._bt_p2[r0].tolist(), strict=True))
+        goal_lines = iter(zip(self.gl_p1[r4].tolist(), self.gl_p2[r4].tolist(), strict=True))
+        au = self.arc_u[r1]
+        ac = self.node_c[au]
+        arc_cols = (g.centers[ac], g.radii[ac], self.node_a[au], self.arc_sw[r1], self.node_s[au])
+        arcs = iter(zip(*(c.tolist() for c in arc_cols), strict=True))
+        sk = self.st_sc[r2]
+        start_cols = [self.sc_center[sk], self.sc_r[sk], self.sc_a0[sk], self.st_sweep[r2]]
+        start_cols += [self.sc_sign[sk], self.st_p1[r2], self.st_p2[r2]]
+        starts = iter(zip(*(c.tolist() for c in start_cols), strict=True))
+        kind_l, radar_l, sam_l = kinds.tolist(), e.radar[ids].tolist(), e.sam[ids].tolist()
+        out: dict[int, Path] = {}
+        at = 0
+        for route, goal in zip(routes, goals, strict=True):
+            w = slice(at, at + len(route))
+            at += len(route)
+            pieces = (lines, goal_lines, arcs, starts)
+            out[goal] = self._path(goal, kind_l[w], radar_l[w], sam_l[w], *pieces)
+        return out
+
+    def _path(
+        self,
+        goal: int,
+        kinds: list[int],
+        radar_l: list[float],
+        sam_l: list[float],
+        lines: Iterator[tuple[list[float], list[float]]],
+        goal_lines: Iterator[tuple[list[float], list[float]]],
+        arcs: Iterator[tuple[Any, ...]],
+        starts: Iterator[tuple[Any, ...]],
+    ) -> Path:
+        """One path from its edges' kinds (in order), taking each piece's data from the
+        iterators of its kind."""
+        g = self.g
         segs: list[Segment] = []
 
         def add_arc(center: Vec2, r: float, a0: float, sweep: float, sign: float) -> None:
@@ -325,38 +366,7 @@ class Query:
             if math.hypot(q[0] - p[0], q[1] - p[1]) >= _MIN_PIECE_M:
                 segs.append(Line((p[0], p[1]), (q[0], q[1])))
 
-        # everything the pieces need, gathered per kind in one go and as Python floats
-        ids = np.asarray(edge_ids, int)
-        kinds, refs = e.kind[ids], e.ref[ids]
-        r0, r1, r2, r4 = (refs[kinds == k] for k in (0, 1, 2, 4))
-        lines = iter(zip(g._bt_p1[r0].tolist(), g._bt_p2[r0].tolist(), strict=True))
-        goal_lines = iter(zip(self.gl_p1[r4].tolist(), self.gl_p2[r4].tolist(), strict=True))
-        au = self.arc_u[r1]
-        ac = self.node_c[au]
-        arcs = iter(
-            zip(
-                g.centers[ac].tolist(),
-                g.radii[ac].tolist(),
-                self.node_a[au].tolist(),
-                self.arc_sw[r1].tolist(),
-                self.node_s[au].tolist(),
-                strict=True,
-            )
-        )
-        sk = self.st_sc[r2]
-        starts = iter(
-            zip(
-                self.sc_center[sk].tolist(),
-                self.sc_r[sk].tolist(),
-                self.sc_a0[sk].tolist(),
-                self.st_sweep[r2].tolist(),
-                self.sc_sign[sk].tolist(),
-                self.st_p1[r2].tolist(),
-                self.st_p2[r2].tolist(),
-                strict=True,
-            )
-        )
-        for kind in kinds.tolist():
+        for kind in kinds:
             if kind == 0:
                 add_line(*next(lines))
             elif kind == 1:
@@ -371,8 +381,8 @@ class Query:
         if not segs:
             segs.append(Line(self.start, self.goals[goal]))
         length = math.fsum(s.length_m for s in segs)
-        radar = math.fsum(e.radar[ids].tolist())
-        sam = math.fsum(e.sam[ids].tolist())
+        radar = math.fsum(radar_l)
+        sam = math.fsum(sam_l)
         kw = g.k
         return Path(
             segments=tuple(segs),
