@@ -192,3 +192,20 @@ def test_toa_uses_the_forecast_wind_for_the_legs_ahead() -> None:
 def test_wrap_pi() -> None:
     assert wrap_pi(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
     assert wrap_pi(-3 * math.pi / 2) == pytest.approx(math.pi / 2)
+
+
+def test_turn_rate_bank_follows_the_measured_load_factor() -> None:
+    # n·g·sinφ/V = ω: in a level turn (n = 1/cosφ) this is the g·tanφ/V bound; pulling more g
+    # the same turn rate needs less bank; never more than 90°
+    from flightcheck import autopilot
+
+    af = get_airframe("c172x")
+    v = 50.0
+    level = autopilot.bank_limit_rad(af, v, limit_turn_rate=True)
+    at_level_n = autopilot.turn_rate_bank_rad(af, v, 1.0 / math.cos(level))
+    assert math.isclose(at_level_n, level, rel_tol=1e-12)
+    harder = autopilot.turn_rate_bank_rad(af, v, 1.25)
+    omega = math.radians(af.turn_rate_limit_dps(v))
+    assert harder < level
+    assert math.isclose(1.25 * G_MPS2 * math.sin(harder) / v, omega, rel_tol=1e-12)
+    assert autopilot.turn_rate_bank_rad(af, 1.0, 0.5) <= math.pi / 2

@@ -70,6 +70,22 @@ def bank_limit_rad(airframe: Airframe, airspeed_mps: float, *, limit_turn_rate: 
     return airframe.max_bank_rad(max(airspeed_mps, 1.0), limit_turn_rate=limit_turn_rate)
 
 
+LOAD_FACTOR_TAU_S = 0.2  # low-pass of the measured n_z the turn-rate limiter divides by
+
+
+def turn_rate_bank_rad(airframe: Airframe, airspeed_mps: float, load_factor: float) -> float:
+    """The bank at which lift ``n·g`` turns the flight path at the turn-rate limit.
+
+    The horizontal turn rate is ``n·g·sinφ/V``; g·tanφ/V is its level-turn case ``n = 1/cosφ``.
+    When the altitude loop pulls more than level flight needs (after the sag of a quick roll-in),
+    the same bank turns faster, so the limiter judges the bank by the measured ``n``. Below
+    ``1/cosφ`` the level-turn bound (``bank_limit_rad``) is the tighter one.
+    """
+    omega = math.radians(airframe.turn_rate_limit_dps(max(airspeed_mps, 1.0)))
+    s = omega * max(airspeed_mps, 1.0) / (max(load_factor, 1.0) * G_MPS2)
+    return math.asin(min(s, 1.0))
+
+
 def slew(current: float, target: float, max_step: float) -> float:
     """Move ``current`` towards ``target`` by at most ``max_step`` (the roll-rate limit)."""
     return current + clip(target - current, -max_step, max_step)
@@ -224,6 +240,7 @@ class Sensors:
     pitch_rate_rps: float = 0.0
     yaw_rate_rps: float = 0.0
     beta_rad: float = 0.0
+    load_factor: float = 1.0  # n_z in g
 
 
 @dataclass(frozen=True)
@@ -247,6 +264,7 @@ class LoopState:
     speed_int: float = 0.0
     airspeed_cmd_mps: float = 0.0
     tailwind_mps: float = 0.0  # measured along-track wind minus the forecast's, low-passed
+    load_factor: float = 1.0  # n_z, low-passed (LOAD_FACTOR_TAU_S)
     toa_started: bool = False
 
 
@@ -329,6 +347,9 @@ class Autopilot:
 
         # --- lateral guidance ---
         phi_max = bank_limit_rad(af, va, limit_turn_rate=self.limit_turn_rate)
+        st.load_factor += (s.load_factor - st.load_factor) * min(dt / LOAD_FACTOR_TAU_S, 1.0)
+        if self.limit_turn_rate:
+            phi_max = min(phi_max, turn_rate_bank_rad(af, va, st.load_factor))
         anticip = 0.0
         if self.tracker.fly_by:
             # the turn is flown inside the planning share of the bank, as an arc would be
@@ -425,8 +446,17 @@ class Autopilot:
         )
         e_theta = theta_cmd - s.pitch_rad
         st.pitch_int = clip(st.pitch_int + e_theta * dt, -0.3, 0.3)
+        # damp the pitch rate beyond that of a level coordinated turn, q = g·sinφ·tanφ/V: the
+        # turn's own q is not a pitch oscillation, and damping it sags the nose through every
+        # roll-in, which the loop then over-corrects with more g than the turn needs (and more
+        # g at the same bank turns faster: n·g·sinφ/V)
+        q_turn = G_MPS2 * math.sin(s.bank_rad) * math.tan(s.bank_rad) / va
         elevator = clip(
-            -(af.pitch_kp * e_theta + af.pitch_ki * st.pitch_int - af.pitch_kd * s.pitch_rate_rps),
+            -(
+                af.pitch_kp * e_theta
+                + af.pitch_ki * st.pitch_int
+                - af.pitch_kd * (s.pitch_rate_rps - q_turn)
+            ),
             -1.0,
             1.0,
         )

@@ -367,7 +367,7 @@ class _FlightLoop:
             sens.v_north_mps, sens.v_east_mps, sens.v_down_mps = vn, ve, vd
             sens.airspeed_mps, sens.bank_rad, sens.pitch_rad = va, phi, theta
             sens.roll_rate_rps, sens.pitch_rate_rps, sens.yaw_rate_rps = pr, qr, rr
-            sens.beta_rad = beta
+            sens.beta_rad, sens.load_factor = beta, -nz  # JSBSim's n_z is −1 g in level flight
             cmd = ap.step(sens)
             set_ail(cmd.aileron)
             set_elev(cmd.elevator)
