@@ -391,14 +391,20 @@ class TangentGraph:
         each entry is the path, or the ``NoPathError`` that ``shortest`` would raise."""
         start = (float(start_m[0]), float(start_m[1]))
         goals = [(float(x[0]), float(x[1])) for x in goals_m]
-        where = self._zone_containing(start)
+        if len(self.zones):  # one vectorised test first: which points lie in some circle
+            pts = np.array([start, *goals], float)
+            d = np.hypot(pts[:, None, 0] - self.centers[:, 0], pts[:, None, 1] - self.centers[:, 1])
+            inside = np.any(d < self.radii - 1e-7, axis=1).tolist()
+        else:
+            inside = [False] * (1 + len(goals))
+        where = self._zone_containing(start) if inside[0] else None
         if where:
             err = NoPathError(f"the start {start[0]:.1f}, {start[1]:.1f} lies {where}")
             return tuple(err for _ in goals)
         out: list[Path | NoPathError | None] = [None] * len(goals)
         ok = []
         for n, goal in enumerate(goals):
-            where = self._zone_containing(goal)
+            where = self._zone_containing(goal) if inside[1 + n] else None
             if where:
                 out[n] = NoPathError(f"the goal {goal[0]:.1f}, {goal[1]:.1f} lies {where}")
             elif math.dist(start, goal) < _MIN_PIECE_M:  # already there

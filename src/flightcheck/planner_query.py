@@ -107,7 +107,6 @@ class Query:
         live = g._live
         nl = len(live)
         G = len(self.goals)
-        cl, rl = g.centers[live], g.radii[live]
         g_pts = np.array(self.goals, float).reshape(G, 2)
 
         # start circles (Dubins) or the start point: terminals with radius, orientation
@@ -126,25 +125,13 @@ class Query:
         key = (self.start, self.course if self.dubins else None)
         to_circles = g._cache.get(("start", key))
         to_goals = g._cache.get(("start-goals", key, self.goals))
-        goal_codes = 2 * nl + np.arange(G)
-        if to_circles is None:  # circles and goals in one call, rows: circles first, as cached
-            codes = np.arange(2 * nl)
-            (both,) = start_legs(
-                g,
-                [terms],
-                np.concatenate([codes, goal_codes]),
-                np.concatenate([cl[codes // 2], g_pts]),
-                np.concatenate([rl[codes // 2], np.zeros(G)]),
-                np.concatenate([np.where(codes % 2 == 0, 1.0, -1.0), np.ones(G)]),
-            )
-            order = np.argsort(both.tgt >= 2 * nl, kind="stable")
-            st = _Legs(*(col[order] for col in both))
-            n_circ = int(np.count_nonzero(both.tgt < 2 * nl))
-            g._remember(("start", key), _Legs(*(col[:n_circ] for col in st)))
-        else:
-            if to_goals is None:
-                (to_goals,) = start_legs(g, [terms], goal_codes, g_pts, np.zeros(G), np.ones(G))
-            st = _Legs(*(np.concatenate([a, b]) for a, b in zip(to_circles, to_goals, strict=True)))
+        if to_circles is None or to_goals is None:
+            ((circ, to_goals),) = _legs_to(g, [terms], self.goals, to_circles is None)
+            if circ is not None:
+                to_circles = circ
+                g._remember(("start", key), circ)
+        assert to_circles is not None
+        st = _Legs(*(np.concatenate([a, b]) for a, b in zip(to_circles, to_goals, strict=True)))
         self.st_sc, self.st_tgt, self.st_s2, self.st_a2 = st.sc, st.tgt, st.s2, st.a2
         self.st_p1, self.st_p2, self.st_sweep = st.p1, st.p2, st.sweep
         st_len, st_radar = st.length, st.radar
@@ -536,8 +523,6 @@ def prepare(g: TangentGraph, queries: Sequence[tuple[Vec2, float | None, Sequenc
     """Make the start legs (to circles and to the goals) and goal legs of several coming
     queries (start, course, goals) in one vectorised pass each and keep them in the graph's
     cache, where each query finds them: the same legs as made one query at a time."""
-    nl = len(g._live)
-    cl, rl = g.centers[g._live], g.radii[g._live]
     todo: dict[tuple[tuple[Vec2, float | None], tuple[Vec2, ...]], _Terminals] = {}
     for start, course, goals in queries:
         terms = start_terminals(g, start, course)
@@ -548,23 +533,54 @@ def prepare(g: TangentGraph, queries: Sequence[tuple[Vec2, float | None, Sequenc
     missing = [x for x in all_goals if ("goal", x) not in g._cache]
     for x, legs in zip(missing, goal_legs(g, missing) if missing else [], strict=True):
         g._remember(("goal", x), legs)
-    codes = np.arange(2 * nl)
-    c_c, c_r, c_s = cl[codes // 2], rl[codes // 2], np.where(codes % 2 == 0, 1.0, -1.0)
     for dubins in (False, True):
-        keys = [kg for kg, t in todo.items() if t.dubins == dubins]
-        first = {key: todo[key, goals] for key, goals in keys}
-        new = [key for key in first if ("start", key) not in g._cache]
-        if new:
-            made = start_legs(g, [first[key] for key in new], codes, c_c, c_r, c_s)
-            for key, st in zip(new, made, strict=True):
-                g._remember(("start", key), st)
         by_goals: dict[tuple[Vec2, ...], list[tuple[Vec2, float | None]]] = {}
-        for key, goals in keys:
-            by_goals.setdefault(goals, []).append(key)
+        for (key, goals), t in todo.items():
+            if t.dubins == dubins:
+                by_goals.setdefault(goals, []).append(key)
         for goals, group in by_goals.items():
-            G = len(goals)
-            gp = np.array(goals, float).reshape(G, 2)
-            terms_of = [todo[key, goals] for key in group]
-            made = start_legs(g, terms_of, 2 * nl + np.arange(G), gp, np.zeros(G), np.ones(G))
-            for key, st in zip(group, made, strict=True):
-                g._remember(("start-goals", key, goals), st)
+            both = [key for key in group if ("start", key) not in g._cache]
+            only = [key for key in group if ("start", key) in g._cache]
+            for keys, with_circles in ((both, True), (only, False)):
+                if keys:
+                    made = _legs_to(g, [todo[key, goals] for key in keys], goals, with_circles)
+                    for key, (circ, to_goals) in zip(keys, made, strict=True):
+                        if with_circles:
+                            g._remember(("start", key), circ)
+                        g._remember(("start-goals", key, goals), to_goals)
+
+
+def _legs_to(
+    g: TangentGraph, starts: Sequence[_Terminals], goals: Sequence[Vec2], with_circles: bool
+) -> list[tuple[_Legs | None, _Legs]]:
+    """Start legs of each start to the goals and, ``with_circles``, to every live circle (both
+    directions, target code t: circle t // 2; goal n: 2·nl + n), made in one call; each
+    start's legs to circles then to goals, in the row order of separate calls."""
+    live = g._live
+    nl, G = len(live), len(goals)
+    gp = np.array(goals, float).reshape(G, 2)
+    goal_codes = 2 * nl + np.arange(G)
+    if not with_circles:
+        made = start_legs(g, starts, goal_codes, gp, np.zeros(G), np.ones(G))
+        return [(None, legs) for legs in made]
+    codes = np.arange(2 * nl)
+    made = start_legs(
+        g,
+        starts,
+        np.concatenate([codes, goal_codes]),
+        np.concatenate([g.centers[live][codes // 2], gp]),
+        np.concatenate([g.radii[live][codes // 2], np.zeros(G)]),
+        np.concatenate([np.where(codes % 2 == 0, 1.0, -1.0), np.ones(G)]),
+    )
+    out: list[tuple[_Legs | None, _Legs]] = []
+    for both in made:
+        to_goal = both.tgt >= 2 * nl
+        order = np.argsort(to_goal, kind="stable")
+        n_circ = len(to_goal) - int(np.count_nonzero(to_goal))
+        out.append(
+            (
+                _Legs(*(col[order[:n_circ]] for col in both)),
+                _Legs(*(col[order[n_circ:]] for col in both)),
+            )
+        )
+    return out
