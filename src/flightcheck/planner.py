@@ -369,7 +369,7 @@ class TangentGraph:
         """Get ready for several ``shortest_each`` calls, each (start, start course, goals):
         their start and goal legs are made in one vectorised pass and kept for those calls
         (which return exactly what they would without it; this only saves time)."""
-        from .planner_query import prepare  # imports this module: import it when first used
+        from .planner_legs import prepare  # imports this module: import it when first used
 
         prepare(
             self,

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,18 +18,14 @@ from .geometry import (
     Segment,
     Turn,
     Vec2,
-    arcs_clear,
     consecutive_arcs,
-    directed_tangents,
 )
 from .graph_search import cheapest_routes
-from .planner import _CACHE_SIZE, NoPathError, Path, turning_waypoints
-from .threat import radar_exposure_arcs, radar_exposure_lines
+from .planner import NoPathError, Path, turning_waypoints
+from .planner_legs import GoalLegs, Legs, goal_legs, legs_to, start_terminals
 
 if TYPE_CHECKING:
     from .planner import TangentGraph
-
-TWO_PI = 2 * math.pi
 
 
 def weighted_cost(k: float, threat: np.ndarray, length: np.ndarray) -> np.ndarray:
@@ -56,35 +52,6 @@ class _Edges:
     sam: np.ndarray
     kind: np.ndarray  # 0 line, 1 arc on circle, 2 start arc (+ line)
     ref: np.ndarray  # index into the kind's own table
-
-
-class _Legs(NamedTuple):
-    """Legs leaving the start (rows): terminal, target code, arrival direction and angle,
-    end points, start-turn sweep, length (turn + leg) and radar exposure."""
-
-    sc: np.ndarray
-    tgt: np.ndarray
-    s2: np.ndarray
-    a2: np.ndarray
-    p1: np.ndarray
-    p2: np.ndarray
-    sweep: np.ndarray
-    length: np.ndarray
-    radar: np.ndarray
-
-
-class _GoalLegs(NamedTuple):
-    """Legs into goals (rows): goal index, circle, direction and angle of departure, end
-    points, length and radar exposure."""
-
-    goal: np.ndarray
-    c1: np.ndarray
-    s1: np.ndarray
-    a1: np.ndarray
-    p1: np.ndarray
-    p2: np.ndarray
-    length: np.ndarray
-    radar: np.ndarray
 
 
 class Query:
@@ -126,12 +93,12 @@ class Query:
         to_circles = g._cache.get(("start", key))
         to_goals = g._cache.get(("start-goals", key, self.goals))
         if to_circles is None or to_goals is None:
-            ((circ, to_goals),) = _legs_to(g, [terms], self.goals, to_circles is None)
+            ((circ, to_goals),) = legs_to(g, [terms], self.goals, to_circles is None)
             if circ is not None:
                 to_circles = circ
                 g._remember(("start", key), circ)
         assert to_circles is not None
-        st = _Legs(*(np.concatenate([a, b]) for a, b in zip(to_circles, to_goals, strict=True)))
+        st = Legs(*(np.concatenate([a, b]) for a, b in zip(to_circles, to_goals, strict=True)))
         self.st_sc, self.st_tgt, self.st_s2, self.st_a2 = st.sc, st.tgt, st.s2, st.a2
         self.st_p1, self.st_p2, self.st_sweep = st.p1, st.p2, st.sweep
         st_len, st_radar = st.length, st.radar
@@ -147,7 +114,7 @@ class Query:
             else:
                 g._remember(("goal", goal), legs)
             parts.append(legs._replace(goal=np.full(len(legs.c1), gi)))
-        gl = _GoalLegs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
+        gl = GoalLegs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
         self.gl_goal, self.gl_c1, self.gl_s1, self.gl_a1 = gl.goal, gl.c1, gl.s1, gl.a1
         self.gl_p1, self.gl_p2 = gl.p1, gl.p2
         gl_len, gl_radar = gl.length, gl.radar
@@ -379,208 +346,3 @@ class Query:
             sam_threat=sam,
             cost=float(weighted_cost(kw, np.array(radar + sam), np.array(length))),
         )
-
-
-# --- start and goal legs (module level: a mission prepares several starts at once) -----------
-class _Terminals(NamedTuple):
-    """Where legs leave a start: the two Dubins start circles (left, right) or the point."""
-
-    center: np.ndarray  # (ns, 2)
-    sign: np.ndarray
-    r: np.ndarray
-    a0: np.ndarray  # polar angle of the start point seen from each circle's centre
-    dubins: bool
-
-
-def start_terminals(g: TangentGraph, start: Vec2, course_rad: float | None) -> _Terminals:
-    """The start's terminals: with a course (and a turn radius), its two start turn circles."""
-    s_pt = np.array(start)
-    if course_rad is None or g.min_turn_radius_m <= 0:
-        return _Terminals(s_pt[None, :], np.array([1.0]), np.array([0.0]), np.array([0.0]), False)
-    R = g.min_turn_radius_m
-    left_n = np.array([-math.cos(course_rad), math.sin(course_rad)])
-    return _Terminals(
-        center=np.array([s_pt + R * left_n, s_pt - R * left_n]),
-        sign=np.array([1.0, -1.0]),
-        r=np.array([R, R]),
-        a0=np.array([math.atan2(-left_n[1], -left_n[0]), math.atan2(left_n[1], left_n[0])]),
-        dubins=True,
-    )
-
-
-def start_legs(
-    g: TangentGraph,
-    starts: Sequence[_Terminals],
-    codes: np.ndarray,
-    c2: np.ndarray,
-    r2: np.ndarray,
-    s2: np.ndarray,
-) -> list[_Legs]:
-    """Clear legs from every terminal of each start (all Dubins, or all points) to the targets
-    (circles or goals), with the start turn before each: geometry, length, radar exposure.
-    One vectorised pass; rows start-major, so each start's legs are as if made alone."""
-    live = g._live
-    cl, rl = g.centers[live], g.radii[live]
-    dubins = starts[0].dubins
-    center = np.concatenate([t.center for t in starts])
-    sign = np.concatenate([t.sign for t in starts])
-    r = np.concatenate([t.r for t in starts])
-    a0 = np.concatenate([t.a0 for t in starts])
-    n_of = np.array([len(t.sign) for t in starts])
-    first_of = np.cumsum(n_of) - n_of
-    T, nt = len(sign), len(codes)
-    si = np.repeat(np.arange(T), nt)
-    tgt = np.tile(codes, T)
-    c2, r2, s2 = np.tile(c2, (T, 1)), np.tile(r2, T), np.tile(s2, T)
-    ts = directed_tangents(center[si], r[si], sign[si], c2, r2, s2)
-    ok = ts.valid.copy()
-    sweep = np.zeros(len(si))
-    if dubins:
-        sweep = np.mod(sign[si] * (ts.angle1_rad - a0[si]), TWO_PI)
-        sweep = np.where(sweep > TWO_PI - 1e-9, 0.0, sweep)
-        idx = np.nonzero(ok)[0]
-        j = si[idx]
-        ok[idx] = arcs_clear(center[j], r[j], a0[j], sweep[idx], sign[j], cl, rl)
-    idx = np.nonzero(ok)[0]
-    ok[idx] = g._clear_segments(ts.p1_m[idx], ts.p2_m[idx])
-    k = np.nonzero(ok)[0]
-    si, sweep = si[k], sweep[k]
-    model = g.settings.threat_model
-    radar = radar_exposure_lines(ts.p1_m[k], ts.p2_m[k], g.radar_pos, g.radar_range, model=model)
-    if dubins:
-        radar = radar + radar_exposure_arcs(
-            center[si],
-            r[si],
-            a0[si],
-            sweep,
-            sign[si],
-            g.radar_pos,
-            g.radar_range,
-            model=model,
-            turn_step_rad=g.turn_step_rad,
-        )
-    length = ts.length_m[k] + r[si] * sweep
-    owner = np.repeat(np.arange(len(starts)), n_of)[si]
-    cut = np.searchsorted(owner, np.arange(len(starts) + 1))
-    out = []
-    for b in range(len(starts)):
-        w = slice(cut[b], cut[b + 1])
-        out.append(
-            _Legs(
-                sc=si[w] - first_of[b],
-                tgt=tgt[k[w]],
-                s2=s2[k[w]],
-                a2=ts.angle2_rad[k[w]],
-                p1=ts.p1_m[k[w]],
-                p2=ts.p2_m[k[w]],
-                sweep=sweep[w],
-                length=length[w],
-                radar=radar[w],
-            )
-        )
-    return out
-
-
-def goal_legs(g: TangentGraph, goals: Sequence[Vec2]) -> list[_GoalLegs]:
-    """Clear legs from every live circle (both directions) into each goal (one vectorised
-    pass over all goals; rows goal-major, so each goal's legs are as if made alone)."""
-    live = g._live
-    nl, ng = len(live), len(goals)
-    gi = np.tile(np.repeat(np.arange(nl), 2), ng)
-    gs1 = np.tile([1.0, -1.0], nl * ng)
-    row_goal = np.repeat(np.arange(ng), 2 * nl)
-    gp = np.array(goals, float).reshape(ng, 2)[row_goal]
-    z = np.zeros(len(gi))
-    tg = directed_tangents(g.centers[live][gi], g.radii[live][gi], gs1, gp, z, z + 1.0)
-    ok = tg.valid.copy()
-    idx = np.nonzero(ok)[0]
-    ok[idx] = g._clear_segments(tg.p1_m[idx], tg.p2_m[idx])
-    k = np.nonzero(ok)[0]
-    radar = radar_exposure_lines(
-        tg.p1_m[k], tg.p2_m[k], g.radar_pos, g.radar_range, model=g.settings.threat_model
-    )
-    cut = np.searchsorted(row_goal[k], np.arange(ng + 1))
-    out = []
-    for n in range(ng):
-        w = slice(cut[n], cut[n + 1])
-        r = k[w]
-        out.append(
-            _GoalLegs(
-                goal=np.zeros(len(r), int),
-                c1=live[gi[r]],
-                s1=gs1[r],
-                a1=tg.angle1_rad[r],
-                p1=tg.p1_m[r],
-                p2=tg.p2_m[r],
-                length=tg.length_m[r],
-                radar=radar[w],
-            )
-        )
-    return out
-
-
-def prepare(g: TangentGraph, queries: Sequence[tuple[Vec2, float | None, Sequence[Vec2]]]) -> None:
-    """Make the start legs (to circles and to the goals) and goal legs of several coming
-    queries (start, course, goals) in one vectorised pass each and keep them in the graph's
-    cache, where each query finds them: the same legs as made one query at a time."""
-    todo: dict[tuple[tuple[Vec2, float | None], tuple[Vec2, ...]], _Terminals] = {}
-    for start, course, goals in queries:
-        terms = start_terminals(g, start, course)
-        todo.setdefault(((start, course if terms.dubins else None), tuple(goals)), terms)
-    all_goals = list(dict.fromkeys(x for _, gs in todo for x in gs))
-    if 2 * len(todo) + len(all_goals) > _CACHE_SIZE // 2:  # would not stay in the cache
-        return
-    missing = [x for x in all_goals if ("goal", x) not in g._cache]
-    for x, legs in zip(missing, goal_legs(g, missing) if missing else [], strict=True):
-        g._remember(("goal", x), legs)
-    for dubins in (False, True):
-        by_goals: dict[tuple[Vec2, ...], list[tuple[Vec2, float | None]]] = {}
-        for (key, goals), t in todo.items():
-            if t.dubins == dubins:
-                by_goals.setdefault(goals, []).append(key)
-        for goals, group in by_goals.items():
-            both = [key for key in group if ("start", key) not in g._cache]
-            only = [key for key in group if ("start", key) in g._cache]
-            for keys, with_circles in ((both, True), (only, False)):
-                if keys:
-                    made = _legs_to(g, [todo[key, goals] for key in keys], goals, with_circles)
-                    for key, (circ, to_goals) in zip(keys, made, strict=True):
-                        if with_circles:
-                            g._remember(("start", key), circ)
-                        g._remember(("start-goals", key, goals), to_goals)
-
-
-def _legs_to(
-    g: TangentGraph, starts: Sequence[_Terminals], goals: Sequence[Vec2], with_circles: bool
-) -> list[tuple[_Legs | None, _Legs]]:
-    """Start legs of each start to the goals and, ``with_circles``, to every live circle (both
-    directions, target code t: circle t // 2; goal n: 2·nl + n), made in one call; each
-    start's legs to circles then to goals, in the row order of separate calls."""
-    live = g._live
-    nl, G = len(live), len(goals)
-    gp = np.array(goals, float).reshape(G, 2)
-    goal_codes = 2 * nl + np.arange(G)
-    if not with_circles:
-        made = start_legs(g, starts, goal_codes, gp, np.zeros(G), np.ones(G))
-        return [(None, legs) for legs in made]
-    codes = np.arange(2 * nl)
-    made = start_legs(
-        g,
-        starts,
-        np.concatenate([codes, goal_codes]),
-        np.concatenate([g.centers[live][codes // 2], gp]),
-        np.concatenate([g.radii[live][codes // 2], np.zeros(G)]),
-        np.concatenate([np.where(codes % 2 == 0, 1.0, -1.0), np.ones(G)]),
-    )
-    out: list[tuple[_Legs | None, _Legs]] = []
-    for both in made:
-        to_goal = both.tgt >= 2 * nl
-        order = np.argsort(to_goal, kind="stable")
-        n_circ = len(to_goal) - int(np.count_nonzero(to_goal))
-        out.append(
-            (
-                _Legs(*(col[order[:n_circ]] for col in both)),
-                _Legs(*(col[order[n_circ:]] for col in both)),
-            )
-        )
-    return out
