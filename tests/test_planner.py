@@ -799,3 +799,35 @@ def test_turning_waypoints_keep_out_of_a_circle_the_arc_passes_closely():
     assert deepest(path.waypoints_m) <= 1e-3
     heading = np.arctan2(*np.diff(np.array(path.waypoints_m), axis=0).T[::-1])
     assert max(angdiff(a, b) for a, b in itertools.pairwise(heading)) <= step + 1e-9
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(
+    fields(max_n=6),
+    st.lists(st.floats(0, 2 * math.pi) | st.none(), min_size=1, max_size=4),
+    st.sampled_from([0.0, 0.5, 1.0]),
+)
+def test_prepare_changes_no_result(field, courses, k):
+    """``TangentGraph.prepare`` (several starts' legs in one pass) returns bit-for-bit what
+    the queries return one at a time, for point and Dubins starts alike."""
+    zones, radars, start, goal = field
+    settings_ = PlannerSettings(threat_weight=k, threat_model="exact")
+    starts = [(start[0], start[1] + 700.0 * i) for i in range(len(courses))]
+    goals = [goal, (goal[0] + 500.0, goal[1] - 3000.0), starts[0]]
+    queries = [(s, c, goals) for s, c in zip(starts, courses, strict=True)]
+
+    def run(prepared: bool) -> list:
+        g = TangentGraph(zones, radars, settings_, min_turn_radius_m=400.0)
+        if prepared:
+            g.prepare(queries)
+        return [
+            g.shortest_each(s, gs, start_course_rad=c, max_length_m=200000.0)
+            for s, c, gs in queries
+        ]
+
+    for one, batch in zip(run(False), run(True), strict=True):
+        for a, b in zip(one, batch, strict=True):
+            if isinstance(a, NoPathError):
+                assert isinstance(b, NoPathError) and str(a) == str(b)
+            else:
+                assert a == b and a.waypoints_m == b.waypoints_m
