@@ -1,10 +1,11 @@
 """Planner timing: the paper's three scenarios and random fields of 25–200 SAM sites.
 
 Prints, per case, the best of several in-process runs after a warm-up, and the peak memory.
-For a paper scenario, "planner" is one tangent graph per turn radius plus, per vehicle, one
-``shortest_each`` search to every target (what the assignment needs); "mission.plan_mission" is
-the whole mission plan (assignment, speeds, loiter) as the mission module does it. A random
-field is one graph plus one start→goal query across it, with a start heading (Dubins start).
+For a paper scenario, "planner" is one tangent graph per turn radius, ``prepare`` with every
+vehicle's start, plus, per vehicle, one ``shortest_each`` search to every target (what the
+assignment needs); "mission.plan_mission" is the whole mission plan (assignment, speeds,
+loiter) as the mission module does it. A random field is one graph plus one start→goal query
+across it, with a start heading (Dubins start).
 Targets: paper ≤ 20 ms, 100 sites ≤ 0.25 s, 200 sites ≤ 1.0 s, ≤ 500 MB.
 Run: ``.venv/bin/python benchmarks/bench_planner.py``.
 """
@@ -58,16 +59,25 @@ def scenario_planner(sc: Scenario) -> Callable[[], object]:
         radii = [C172_TURN_RADIUS_M for _ in sc.vehicles]
     zones = zones_for(sc.sams, sc.planner.safety_margin)
 
+    goals = [t.position_m for t in sc.targets]
+    courses = [None if v.heading_deg is None else math.radians(v.heading_deg) for v in sc.vehicles]
+
     def run() -> object:
         graphs: dict[float, TangentGraph] = {}
-        out = []
-        for v, r in zip(sc.vehicles, radii, strict=True):
-            g = graphs.get(r) or graphs.setdefault(
-                r, TangentGraph(zones, sc.radars, sc.planner, min_turn_radius_m=r)
+        for r in radii:
+            if r not in graphs:
+                graphs[r] = TangentGraph(zones, sc.radars, sc.planner, min_turn_radius_m=r)
+        for r, g in graphs.items():  # every vehicle's start legs in one pass, as mission does
+            g.prepare(
+                [
+                    (v.position_m, c, goals)
+                    for v, c, rv in zip(sc.vehicles, courses, radii, strict=True)
+                    if rv == r
+                ]
             )
-            course = None if v.heading_deg is None else math.radians(v.heading_deg)
-            goals = [t.position_m for t in sc.targets]
-            out.extend(g.shortest_each(v.position_m, goals, start_course_rad=course))
+        out = []
+        for v, c, r in zip(sc.vehicles, courses, radii, strict=True):
+            out.extend(graphs[r].shortest_each(v.position_m, goals, start_course_rad=c))
         return out
 
     return run
