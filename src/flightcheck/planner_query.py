@@ -103,18 +103,24 @@ class Query:
         self.st_p1, self.st_p2, self.st_sweep = st.p1, st.p2, st.sweep
         st_len, st_radar = st.length, st.radar
 
-        # legs into each goal from every live circle (both directions), cached per goal
-        missing = [x for x in dict.fromkeys(self.goals) if ("goal", x) not in g._cache]
-        made = dict(zip(missing, goal_legs(g, missing), strict=True)) if missing else {}
-        parts = []
-        for gi, goal in enumerate(self.goals):
-            legs = made.get(goal)
-            if legs is None:
-                legs = g._cache[("goal", goal)]
-            else:
-                g._remember(("goal", goal), legs)
-            parts.append(legs._replace(goal=np.full(len(legs.c1), gi)))
-        gl = GoalLegs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
+        # legs into each goal from every live circle (both directions), cached per goal and,
+        # joined in this query's order, per goal list (a mission asks for one list many times)
+        gl = g._cache.get(("goal-list", self.goals))
+        if gl is None:
+            legs_of: dict[Vec2, GoalLegs | None] = {
+                x: g._cache.get(("goal", x)) for x in dict.fromkeys(self.goals)
+            }
+            missing = [x for x, legs in legs_of.items() if legs is None]
+            for x, made in zip(missing, goal_legs(g, missing) if missing else [], strict=True):
+                legs_of[x] = made
+                g._remember(("goal", x), made)
+            parts = []
+            for gi, goal in enumerate(self.goals):
+                one = legs_of[goal]
+                assert one is not None
+                parts.append(one._replace(goal=np.full(len(one.c1), gi)))
+            gl = GoalLegs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
+            g._remember(("goal-list", self.goals), gl)
         self.gl_goal, self.gl_c1, self.gl_s1, self.gl_a1 = gl.goal, gl.c1, gl.s1, gl.a1
         self.gl_p1, self.gl_p2 = gl.p1, gl.p2
         gl_len, gl_radar = gl.length, gl.radar
