@@ -1,6 +1,7 @@
 """Planner timing: the paper's three scenarios and random fields of 25–200 SAM sites.
 
-Prints, per case, the best of several in-process runs after a warm-up, and the peak memory.
+Prints, per case, the best of several in-process runs after a warm-up (60 for a paper scenario:
+the machine is shared, and the best of many is what the code costs), and the peak memory.
 For a paper scenario, "planner" is one tangent graph per turn radius, ``prepare`` with every
 vehicle's start, plus, per vehicle, one ``shortest_each`` search to every target (what the
 assignment needs); "mission.plan_mission" is the whole mission plan (assignment, speeds,
@@ -121,7 +122,7 @@ def main() -> int:
             sc = load_scenario(path)
             fn = scenario_planner(sc)
             label = f"{len(sc.vehicles)} UAV × {len(sc.targets)} tgt, {len(sc.sams)} SAM"
-            rows.append((name, label + " (planner)", best_of(fn, 20), peak_mb(fn)))
+            rows.append((name, label + " (planner)", best_of(fn, 60), peak_mb(fn)))
             try:
                 from flightcheck import mission
             except ImportError:
@@ -134,7 +135,7 @@ def main() -> int:
                 return mission.plan_mission(sc)
 
             rows.append(
-                (name, "mission.plan_mission (uncached)", best_of(whole, 10), peak_mb(whole))
+                (name, "mission.plan_mission (uncached)", best_of(whole, 60), peak_mb(whole))
             )
     for n in (25, 50, 100, 200):
         fn = random_field(n)
