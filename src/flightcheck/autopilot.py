@@ -70,6 +70,9 @@ def bank_limit_rad(airframe: Airframe, airspeed_mps: float, *, limit_turn_rate: 
     return airframe.max_bank_rad(max(airspeed_mps, 1.0), limit_turn_rate=limit_turn_rate)
 
 
+_SQRT_HALF = math.sqrt(0.5)
+_HALF_PI = math.pi / 2
+
 LOAD_FACTOR_TAU_S = 0.2  # low-pass of the measured n_z the turn-rate limiter divides by
 
 
@@ -151,6 +154,20 @@ class PathTracker:
         self._s = 0.0
         self._angle = math.nan  # last polar angle on an arc
         self.finished = False
+        # per-segment constants of the projection (the same values the segments compute)
+        self._len = [g.length_m for g in segs]
+        self._curv = [curvature_1pm(g) for g in segs]
+        self._line: list[tuple[float, float, float, float] | None] = []
+        self._course: list[float | None] = []
+        for g in segs:
+            if isinstance(g, Line):
+                (x0, y0), (x1, y1) = g.start_m, g.end_m
+                length = g.length_m
+                self._line.append((x0, y0, (x1 - x0) / length, (y1 - y0) / length))
+                self._course.append(g.course_rad)
+            else:
+                self._line.append(None)
+                self._course.append(None)
 
     @staticmethod
     def for_waypoints(waypoints: Sequence[Vec2]) -> PathTracker:
@@ -169,7 +186,20 @@ class PathTracker:
             ux, uy = (x1 - x0) / length, (y1 - y0) / length
             dx, dy = e - x0, n - y0
             return dx * ux + dy * uy, dx * uy - dy * ux
-        arc: Arc = seg
+        return self._project_arc(seg, e, n, fresh)
+
+    def _project_i(self, i: int, e: float, n: float, fresh: bool) -> tuple[float, float]:
+        """``_project`` of segment ``i`` from the cached line constants."""
+        line = self._line[i]
+        if line is not None:
+            x0, y0, ux, uy = line
+            dx, dy = e - x0, n - y0
+            return dx * ux + dy * uy, dx * uy - dy * ux
+        seg = self.segments[i]
+        assert isinstance(seg, Arc)
+        return self._project_arc(seg, e, n, fresh)
+
+    def _project_arc(self, arc: Arc, e: float, n: float, fresh: bool) -> tuple[float, float]:
         cx, cy = arc.center_m
         ang = math.atan2(n - cy, e - cx)
         if fresh or math.isnan(self._angle):
@@ -182,31 +212,36 @@ class PathTracker:
         return s, (d - arc.radius_m) * arc.sign
 
     def update(self, east_m: float, north_m: float, *, anticipation_m: float = 0.0) -> TrackPoint:
-        seg = self.segments[self.index]
-        s, xt = self._project(seg, east_m, north_m, fresh=False)
-        while self.index + 1 < len(self.segments):
+        i = self.index
+        lengths = self._len
+        last = len(lengths) - 1
+        s, xt = self._project_i(i, east_m, north_m, False)
+        while i < last:
             lead = anticipation_m if self.fly_by else 0.0
-            if s < seg.length_m - lead:
+            if s < lengths[i] - lead:
                 break
-            self.index += 1
-            seg = self.segments[self.index]
-            s, xt = self._project(seg, east_m, north_m, fresh=True)
+            i += 1
+            self.index = i
+            s, xt = self._project_i(i, east_m, north_m, True)
         self._s = s
-        if self.index + 1 == len(self.segments) and s >= seg.length_m:
+        length = lengths[i]
+        if i == last and s >= length:
             self.finished = True
-        sc = clip(s, 0.0, seg.length_m)
-        course = seg.course_at(sc)
-        left = max(seg.length_m - s, 0.0)
-        nxt = self.segments[self.index + 1] if self.index + 1 < len(self.segments) else None
+        sc = 0.0 if s < 0.0 else length if s > length else s
+        course = self._course[i]
+        if course is None:
+            course = self.segments[i].course_at(sc)
+        left = max(length - s, 0.0)
+        has_next = i < last
         return TrackPoint(
-            segment=self.plan_index[self.index],
-            s_m=s,
-            xtrack_m=xt,
-            course_rad=course,
-            curvature_1pm=curvature_1pm(seg),
-            remaining_m=left + self._suffix[self.index + 1],
-            segment_left_m=left if nxt is not None else math.inf,
-            next_curvature_1pm=curvature_1pm(nxt) if nxt is not None else 0.0,
+            self.plan_index[i],
+            s,
+            xt,
+            course,
+            self._curv[i],
+            left + self._suffix[i + 1],
+            left if has_next else math.inf,
+            self._curv[i + 1] if has_next else 0.0,
         )
 
     def turn_angle_rad(self) -> float:
@@ -295,6 +330,9 @@ class Autopilot:
     limit_turn_rate: bool = True
     wind: SteadyWind = CALM  # the steady wind the plan was timed in (the forecast)
     state: LoopState = field(default_factory=LoopState)
+    _limits_cache: tuple[Airframe, tuple[float, float | None, float, float, float]] | None = field(
+        default=None, init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         self.state.airspeed_cmd_mps = self.plan_speed_mps
@@ -338,25 +376,52 @@ class Autopilot:
         tau = self._time_from[i + 1] + frac * self._seg_time[i]
         return remaining_m / tau - self.plan_speed_mps if tau > 0.0 else 0.0
 
+    def _limits(self, af: Airframe) -> tuple[float, float | None, float, float, float]:
+        """Per-airframe constants of ``step`` (computed as the airframe's methods do)."""
+        c = self._limits_cache
+        if c is None or c[0] is not af:
+            phi0 = math.radians(af.max_bank_deg)
+            given = af.turn_rate_limit_dps_given
+            omega_given = None if given is None else math.radians(given)
+            g_tan = G_MPS2 * math.tan(math.radians(af.max_bank_deg))
+            roll_rate = math.radians(af.roll_rate_limit_dps)
+            theta_max = math.radians(af.max_pitch_deg)
+            c = (af, (phi0, omega_given, g_tan, roll_rate, theta_max))
+            self._limits_cache = c
+        return c[1]
+
     def step(self, s: Sensors) -> Command:
         af, st, dt = self.airframe, self.state, self.dt_s
+        phi0, omega_given, g_tan, roll_rate, theta_max = self._limits(af)
         vn, ve = s.v_north_mps, s.v_east_mps
         vg = math.hypot(vn, ve)
         va = max(s.airspeed_mps, 1.0)
         course = math.atan2(ve, vn)
 
         # --- lateral guidance ---
-        phi_max = bank_limit_rad(af, va, limit_turn_rate=self.limit_turn_rate)
+        # bank_limit_rad and turn_rate_bank_rad, with the turn-rate limit computed once
+        limit_turn_rate = self.limit_turn_rate
+        phi_max = phi0
+        omega = 0.0
+        if limit_turn_rate:
+            omega = (
+                omega_given if omega_given is not None else math.radians(math.degrees(g_tan / va))
+            )
+            phi_max = min(phi_max, math.atan(omega * va / G_MPS2))
         st.load_factor += (s.load_factor - st.load_factor) * min(dt / LOAD_FACTOR_TAU_S, 1.0)
-        if self.limit_turn_rate:
-            phi_max = min(phi_max, turn_rate_bank_rad(af, va, st.load_factor))
+        if limit_turn_rate:
+            lf = st.load_factor
+            ts = omega * va / ((1.0 if lf < 1.0 else lf) * G_MPS2)
+            phi_max = min(phi_max, math.asin(min(ts, 1.0)))
+        tracker = self.tracker
         anticip = 0.0
-        if self.tracker.fly_by:
+        if tracker.fly_by:
             # the turn is flown inside the planning share of the bank, as an arc would be
             radius = va * va / (G_MPS2 * math.tan(phi_max) * (1.0 - af.turn_reserve))
-            anticip = radius * math.tan(0.5 * self.tracker.turn_angle_rad())
-        tp = self.tracker.update(s.east_m, s.north_m, anticipation_m=anticip)
-        l1 = l1_distance_m(vg, period_s=af.l1_period_s, damping=af.l1_damping)
+            anticip = radius * math.tan(0.5 * tracker.turn_angle_rad())
+        tp = tracker.update(s.east_m, s.north_m, anticipation_m=anticip)
+        damping = af.l1_damping
+        l1 = max(damping * af.l1_period_s * vg / math.pi, 1.0)
         # feed-forward: the arc's centripetal acceleration, switched to the next segment's half a
         # roll-in (plus the roll loop's lag) early, so the bank is halfway there at the tangent
         kappa = tp.curvature_1pm
@@ -365,44 +430,50 @@ class Autopilot:
                 math.atan(tp.next_curvature_1pm * vg * vg / G_MPS2)
                 - math.atan(kappa * vg * vg / G_MPS2)
             )
-            lead = vg * (0.5 * dphi / math.radians(af.roll_rate_limit_dps) + af.roll_lag_s)
+            lead = vg * (0.5 * dphi / roll_rate + af.roll_lag_s)
             if tp.segment_left_m < lead:
                 kappa = tp.next_curvature_1pm
-        accel = kappa * vg * vg + l1_lateral_accel(
-            xtrack_m=tp.xtrack_m,
-            course_error_rad=wrap_pi(course - tp.course_rad),
-            groundspeed_mps=vg,
-            l1_m=l1,
-            damping=af.l1_damping,
-        )
-        bank_target = clip(math.atan(accel / G_MPS2), -phi_max, phi_max)
-        st.bank_cmd_rad = slew(
-            st.bank_cmd_rad, bank_target, math.radians(af.roll_rate_limit_dps) * dt
-        )
-        st.bank_cmd_rad = clip(st.bank_cmd_rad, -phi_max, phi_max)
+        # l1_lateral_accel, inline
+        ratio = tp.xtrack_m / l1
+        lim = _SQRT_HALF
+        ratio = -lim if ratio < -lim else lim if ratio > lim else ratio
+        eta = -math.asin(ratio) - ((course - tp.course_rad + math.pi) % TWO_PI - math.pi)
+        eta = -_HALF_PI if eta < -_HALF_PI else _HALF_PI if eta > _HALF_PI else eta
+        accel = kappa * vg * vg + 4.0 * damping * damping * vg**2 / l1 * math.sin(eta)
+        neg_phi_max = -phi_max
+        x = math.atan(accel / G_MPS2)
+        bank_target = neg_phi_max if x < neg_phi_max else phi_max if x > phi_max else x
+        bank = st.bank_cmd_rad
+        max_step = roll_rate * dt
+        x = bank_target - bank
+        bank = bank + (-max_step if x < -max_step else max_step if x > max_step else x)
+        bank = neg_phi_max if bank < neg_phi_max else phi_max if bank > phi_max else bank
+        st.bank_cmd_rad = bank
 
         # roll loop → aileron (+ rolls right)
-        e_phi = st.bank_cmd_rad - s.bank_rad
+        e_phi = bank - s.bank_rad
         if abs(e_phi) < 0.05:  # integrate near the command only: no wind-up while rolling in
-            st.roll_int = clip(st.roll_int + e_phi * dt, -0.5, 0.5)
-        aileron = clip(
-            af.roll_kp * e_phi + af.roll_ki * st.roll_int - af.roll_kd * s.roll_rate_rps, -1.0, 1.0
-        )
+            x = st.roll_int + e_phi * dt
+            st.roll_int = -0.5 if x < -0.5 else 0.5 if x > 0.5 else x
+        x = af.roll_kp * e_phi + af.roll_ki * st.roll_int - af.roll_kd * s.roll_rate_rps
+        aileron = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
         # sideslip loop → rudder (+ rudder gives + β, so oppose β); yaw damper on the yaw rate
         # beyond that of a coordinated turn, r = g·sinφ/V; and a roll-rate feed-forward against
         # the adverse yaw of rolling (the yaw moment due to roll rate). Without it β builds to
         # ~1° through every roll-in and the β loop's late correction swings the nose faster than
         # the turn (a fly-by turn's heading rate 20 % above the bank's g·tanφ/V).
-        st.beta_int = clip(st.beta_int + s.beta_rad * dt, -0.2, 0.2)
-        r_turn = G_MPS2 * math.sin(s.bank_rad) / va
-        rudder = clip(
-            -af.yaw_kbeta * s.beta_rad
+        beta = s.beta_rad
+        x = st.beta_int + beta * dt
+        st.beta_int = -0.2 if x < -0.2 else 0.2 if x > 0.2 else x
+        sin_phi = math.sin(s.bank_rad)
+        r_turn = G_MPS2 * sin_phi / va
+        x = (
+            -af.yaw_kbeta * beta
             - af.yaw_kibeta * st.beta_int
             + af.yaw_kr * (s.yaw_rate_rps - r_turn)
-            - af.yaw_kroll * s.roll_rate_rps,
-            -1.0,
-            1.0,
+            - af.yaw_kroll * s.roll_rate_rps
         )
+        rudder = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
 
         # --- time of arrival → airspeed command ---
         time_to_go = self.eta_s - s.t_s
@@ -433,46 +504,42 @@ class Autopilot:
 
         # --- longitudinal: altitude → climb rate → pitch → elevator (+ nose down) ---
         climb = -s.v_down_mps
-        climb_cmd = clip(
-            af.alt_kp * (self.alt_cmd_m - s.alt_m), -af.max_climb_mps, af.max_climb_mps
-        )
+        max_climb = af.max_climb_mps
+        x = af.alt_kp * (self.alt_cmd_m - s.alt_m)
+        climb_cmd = -max_climb if x < -max_climb else max_climb if x > max_climb else x
         e_climb = climb_cmd - climb
-        st.climb_int = clip(st.climb_int + e_climb * dt, -10.0, 10.0)
-        theta_max = math.radians(af.max_pitch_deg)
-        theta_cmd = clip(
-            self.trim.pitch_rad + af.climb_kp * e_climb + af.climb_ki * st.climb_int,
-            -theta_max,
-            theta_max,
-        )
+        x = st.climb_int + e_climb * dt
+        st.climb_int = -10.0 if x < -10.0 else 10.0 if x > 10.0 else x
+        trim = self.trim
+        x = trim.pitch_rad + af.climb_kp * e_climb + af.climb_ki * st.climb_int
+        theta_cmd = -theta_max if x < -theta_max else theta_max if x > theta_max else x
         e_theta = theta_cmd - s.pitch_rad
-        st.pitch_int = clip(st.pitch_int + e_theta * dt, -0.3, 0.3)
+        x = st.pitch_int + e_theta * dt
+        st.pitch_int = -0.3 if x < -0.3 else 0.3 if x > 0.3 else x
         # damp the pitch rate beyond that of a level coordinated turn, q = g·sinφ·tanφ/V: the
         # turn's own q is not a pitch oscillation, and damping it sags the nose through every
         # roll-in, which the loop then over-corrects with more g than the turn needs (and more
         # g at the same bank turns faster: n·g·sinφ/V)
-        q_turn = G_MPS2 * math.sin(s.bank_rad) * math.tan(s.bank_rad) / va
-        elevator = clip(
-            -(
-                af.pitch_kp * e_theta
-                + af.pitch_ki * st.pitch_int
-                - af.pitch_kd * (s.pitch_rate_rps - q_turn)
-            ),
-            -1.0,
-            1.0,
+        q_turn = G_MPS2 * sin_phi * math.tan(s.bank_rad) / va
+        x = -(
+            af.pitch_kp * e_theta
+            + af.pitch_ki * st.pitch_int
+            - af.pitch_kd * (s.pitch_rate_rps - q_turn)
         )
+        elevator = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
         # airspeed → throttle (PI around the trimmed throttle, integrator clamped)
         e_v = st.airspeed_cmd_mps - va
-        st.speed_int = clip(st.speed_int + e_v * dt, -20.0, 20.0)
-        throttle = clip(
-            self.trim.throttle + af.speed_kp * e_v + af.speed_ki * st.speed_int, 0.0, 1.0
-        )
+        x = st.speed_int + e_v * dt
+        st.speed_int = -20.0 if x < -20.0 else 20.0 if x > 20.0 else x
+        x = trim.throttle + af.speed_kp * e_v + af.speed_ki * st.speed_int
+        throttle = 0.0 if x < 0.0 else 1.0 if x > 1.0 else x
         return Command(
-            aileron=aileron,
-            elevator=elevator,
-            rudder=rudder,
-            throttle=throttle,
-            bank_cmd_rad=st.bank_cmd_rad,
-            airspeed_cmd_mps=st.airspeed_cmd_mps,
-            alt_cmd_m=self.alt_cmd_m,
-            track=tp,
+            aileron,
+            elevator,
+            rudder,
+            throttle,
+            st.bank_cmd_rad,
+            st.airspeed_cmd_mps,
+            self.alt_cmd_m,
+            tp,
         )

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -68,6 +69,31 @@ class LocalFrame:
         north = -self._sp * self._cl * dx - self._sp * self._sl * dy + self._cp * dz
         up = self._cp * self._cl * dx + self._cp * self._sl * dy + self._sp * dz
         return east, north, up
+
+    def enu_function(self) -> Callable[[float, float, float], tuple[float, float, float]]:
+        """``to_enu`` as a closure over the frame's constants (the same arithmetic, fewer
+        lookups): for the flight loop."""
+        a_m, e2, one_e2 = self.A_M, self.E2, 1.0 - self.E2
+        x0, y0, z0 = self._x0, self._y0, self._z0
+        sl, cl, sp, cp = self._sl, self._cl, self._sp, self._cp
+        neg_sl, neg_sp_cl, sp_sl = -sl, -sp * cl, sp * sl
+        cp_cl, cp_sl = cp * cl, cp * sl
+        radians, sin, cos, sqrt = math.radians, math.sin, math.cos, math.sqrt
+
+        def to_enu(lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
+            phi, lam = radians(lat_deg), radians(lon_deg)
+            sphi, cphi = sin(phi), cos(phi)
+            n = a_m / sqrt(1.0 - e2 * sphi * sphi)
+            dx = (n + alt_m) * cphi * cos(lam) - x0
+            dy = (n + alt_m) * cphi * sin(lam) - y0
+            dz = (n * one_e2 + alt_m) * sphi - z0
+            return (
+                neg_sl * dx + cl * dy,
+                neg_sp_cl * dx - sp_sl * dy + cp * dz,
+                cp_cl * dx + cp_sl * dy + sp * dz,
+            )
+
+        return to_enu
 
     def to_geodetic(self, east_m: float, north_m: float, up_m: float) -> tuple[float, float, float]:
         import pymap3d

@@ -53,6 +53,11 @@ LAST_LOOP_WALL_S = math.nan  # wall time of the last flight loop in this process
 WIND_RAMP_S = 10.0  # the steady wind is ramped in over this time after a calm-air trim
 STALL_HOLD_S = 1.0  # alpha must stay past the stall this long to count as a stall
 STALL_SPEED_FRACTION = 0.6  # or the airspeed below this fraction of the card's minimum speed
+# what the flight loop reads each control step, in this order
+STATE_PROPS: tuple[jp.Prop, ...] = (jp.LAT_DEG, jp.LON_DEG, jp.ALT_M, jp.AGL_M, jp.HEADING_RAD)
+STATE_PROPS += (jp.BANK_RAD, jp.PITCH_RAD, jp.ROLL_RATE_RPS, jp.PITCH_RATE_RPS, jp.YAW_RATE_RPS)
+STATE_PROPS += (jp.HEADING_RATE_RPS, jp.TAS_MPS, jp.V_NORTH_MPS, jp.V_EAST_MPS, jp.V_DOWN_MPS)
+STATE_PROPS += (jp.ALPHA_RAD, jp.BETA_RAD, jp.NZ_PILOT, jp.WOW)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -103,12 +108,25 @@ def _timeout_s(eta_s: float) -> float:
     return 1.5 * eta_s + 60.0
 
 
-def _clearances(e: float, n: float, sams: Sequence[Sam], margin: float) -> tuple[float, float]:
+def _sam_circles(sams: Sequence[Sam], margin: float) -> list[tuple[float, float, float, float]]:
+    """(east, north, range, safe radius) of each site, for ``_clearances_of``."""
+    return [(*sam.position_m, sam.range_m, sam.safe_radius_m(margin)) for sam in sams]
+
+
+def _clearances_of(
+    e: float, n: float, circles: Sequence[tuple[float, float, float, float]]
+) -> tuple[float, float]:
+    """(safe, true) clearance of (e, n) to the nearest site's safe and true circles."""
     safe = true = math.inf
-    for sam in sams:
-        d = math.hypot(e - sam.position_m[0], n - sam.position_m[1])
-        true = min(true, d - sam.range_m)
-        safe = min(safe, d - sam.safe_radius_m(margin))
+    hypot = math.hypot
+    for x, y, r, r_safe in circles:
+        d = hypot(e - x, n - y)
+        v = d - r
+        if v < true:
+            true = v
+        v = d - r_safe
+        if v < safe:
+            safe = v
     return safe, true
 
 
@@ -207,6 +225,8 @@ class _FlightLoop:
         self.target = scenario.target(vp.target_id).position_m
         self.sams: list[Sam] = list(scenario.sams)
         self.extra_sams: list[Sam] = []
+        self._circles: list[tuple[float, float, float, float]] = []
+        self._circles_key: tuple[int, float] = (-1, math.nan)
         self.popups = sorted(scenario.popups, key=lambda p: p.t_s)
         self.timeout_s = _timeout_s(vp.eta_s)
         self.events: list[Event] = []
@@ -253,35 +273,24 @@ class _FlightLoop:
 
     def _loop(self) -> End:
         p = self.props
-        read = p.reader(
-            (
-                jp.LAT_DEG,
-                jp.LON_DEG,
-                jp.ALT_M,
-                jp.AGL_M,
-                jp.HEADING_RAD,
-                jp.BANK_RAD,
-                jp.PITCH_RAD,
-                jp.ROLL_RATE_RPS,
-                jp.PITCH_RATE_RPS,
-                jp.YAW_RATE_RPS,
-                jp.HEADING_RATE_RPS,
-                jp.TAS_MPS,
-                jp.V_NORTH_MPS,
-                jp.V_EAST_MPS,
-                jp.V_DOWN_MPS,
-                jp.ALPHA_RAD,
-                jp.BETA_RAD,
-                jp.NZ_PILOT,
-                jp.WOW,
-            )
+        getters = [p.raw_getter(prop) for prop in STATE_PROPS]
+        (g_lat, g_lon, g_h, g_agl, g_psi, g_phi, g_theta, g_pr, g_qr, g_rr, g_psidot) = (
+            g for g, _ in getters[:11]
         )
+        (g_va, g_vn, g_ve, g_vd, g_alpha, g_beta, g_nz, g_wow) = (g for g, _ in getters[11:])
+        ft = jp.FT_M  # the unit factors as the loop applies them: feet for six, 1 for the rest
+        assert [k for _, k in getters] == [1.0, 1.0, ft, ft] + [1.0] * 7 + [ft] * 4 + [1.0] * 4
         set_ail, set_elev = p.writer(jp.AILERON_CMD), p.writer(jp.ELEVATOR_CMD)
         set_rud, set_thr = p.writer(jp.RUDDER_CMD), p.writer(jp.THROTTLE_CMD)
         wind = self.scenario.wind
         set_wind(p, wind, fraction=0.0, turbulence=True)
         run = self.fdm.run
-        to_enu = self.frame.to_enu
+        sim_time = self.fdm.get_sim_time
+        to_enu = self.frame.enu_function()
+        steps = range(self.steps_per_ctrl)
+        ctrl_dt, trace_every = self.ctrl_dt, self.trace_every
+        isfinite, atan2, hypot = math.isfinite, math.atan2, math.hypot
+        events = self.events
         ap = self.autopilot
         sens = Sensors()
         af = self.airframe
@@ -301,31 +310,14 @@ class _FlightLoop:
         t = self._t()
         while True:
             if k > 0:
-                for _ in range(self.steps_per_ctrl):
+                for _ in steps:
                     run()
-            t = self._t()
-            (
-                lat,
-                lon,
-                h,
-                agl,
-                psi,
-                phi,
-                theta,
-                pr,
-                qr,
-                rr,
-                psidot,
-                va,
-                vn,
-                ve,
-                vd,
-                alpha,
-                beta,
-                nz,
-                wow,
-            ) = read()
-            if not math.isfinite(lat + lon + h + psi + phi + theta + va + vn + ve + vd + alpha):
+            t = float(sim_time())
+            lat, lon, h, agl = g_lat(), g_lon(), g_h() * ft, g_agl() * ft
+            psi, phi, theta, pr, qr, rr = g_psi(), g_phi(), g_theta(), g_pr(), g_qr(), g_rr()
+            psidot, va, vn, ve = g_psidot(), g_va() * ft, g_vn() * ft, g_ve() * ft
+            vd, alpha, beta, nz, wow = g_vd() * ft, g_alpha(), g_beta(), g_nz(), g_wow()
+            if not isfinite(lat + lon + h + psi + phi + theta + va + vn + ve + vd + alpha):
                 return End(EndReason.DIVERGED, t, "non-finite state")
             east, north, up = to_enu(lat, lon, h)
             if agl <= 0.0 or wow > 0.5:
@@ -350,10 +342,10 @@ class _FlightLoop:
                     margin,
                 )
                 return End(EndReason.CRASHED, t, f"ground contact at {east:.0f}, {north:.0f} m")
-            course = math.atan2(ve, vn)
-            turn_rate = 0.0 if k == 0 else wrap_pi(course - prev_course) / self.ctrl_dt
+            course = atan2(ve, vn)
+            turn_rate = 0.0 if k == 0 else wrap_pi(course - prev_course) / ctrl_dt
             prev_course = course
-            stall_time = stall_time + self.ctrl_dt if alpha > stall_alpha else 0.0
+            stall_time = stall_time + ctrl_dt if alpha > stall_alpha else 0.0
             if stall_time >= STALL_HOLD_S or va < stall_v:
                 return End(
                     EndReason.STALLED, t, f"alpha {math.degrees(alpha):.1f}°, airspeed {va:.1f} m/s"
@@ -377,8 +369,8 @@ class _FlightLoop:
             if tp.segment != segment:
                 segment = tp.segment
                 seg = ap.tracker.segments[ap.tracker.index]
-                self.events.append(Event(t, "segment", f"{segment} {seg.kind}"))
-            if k % self.trace_every == 0:
+                events.append(Event(t, "segment", f"{segment} {seg.kind}"))
+            if k % trace_every == 0:
                 self._record(
                     t,
                     east,
@@ -409,7 +401,7 @@ class _FlightLoop:
                     and (not self.chunk_wall_s or time.perf_counter() >= self.next_emit_wall)
                 ):
                     self._emit(None)
-            d = math.hypot(east - tx, north - ty)
+            d = hypot(east - tx, north - ty)
             # arrival is judged near the end of the path only: a loiter turn may pass the target
             if d <= capture and tp.remaining_m <= 2.0 * capture:
                 if d < best_d:
@@ -449,7 +441,10 @@ class _FlightLoop:
     ) -> None:
         if self.n >= self.buf.shape[0]:
             self.buf = np.concatenate([self.buf, np.full_like(self.buf, np.nan)])
-        safe, true = _clearances(east, north, self.sams, margin)
+        if self._circles_key != (len(self.sams), margin):
+            self._circles = _sam_circles(self.sams, margin)
+            self._circles_key = (len(self.sams), margin)
+        safe, true = _clearances_of(east, north, self._circles)
         self.buf[self.n] = (
             t,
             east,

@@ -200,6 +200,11 @@ class Properties:
 
         return read
 
+    def raw_getter(self, prop: Prop) -> tuple[Callable[[], float], float]:
+        """The property's raw reader and its ``to_si`` factor (SI = raw() · to_si), for a loop
+        that applies the factor itself."""
+        return self._node(prop).get_double_value, prop.to_si
+
     def writer(self, prop: Prop) -> Callable[[float], None]:
         """A fast writer of one property (SI), for the flight loop."""
         if not prop.writable:
