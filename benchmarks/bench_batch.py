@@ -19,9 +19,10 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from flightcheck.batch import Task, dask_client, fly_job, fly_tasks, run_tasks
-from flightcheck.scenario import load_scenario
-from flightcheck.sweep import with_seed
+from flightcheck.batch.engine import Task, dask_client, run_tasks
+from flightcheck.batch.flights import fly_job, fly_tasks
+from flightcheck.batch.sweep import with_seed
+from flightcheck.scenario.load import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -28,10 +28,12 @@ import time
 from pathlib import Path
 
 from flightcheck import run as run_module
-from flightcheck.checks import check_run
+from flightcheck.checks.suite import check_run
+from flightcheck.log.reader import read_run
+from flightcheck.log.writer import RunLogWriter
 from flightcheck.run import RunResult, run_scenario
-from flightcheck.runlog import RunLogWriter, read_run
-from flightcheck.scenario import Scenario, load_scenario
+from flightcheck.scenario.load import load_scenario
+from flightcheck.scenario.model import Scenario
 
 REPO = Path(__file__).resolve().parents[1]
 OVERHEAD_SCENARIOS = ("wall.toml", "paper-fig15.toml")

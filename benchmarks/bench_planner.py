@@ -24,8 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from flightcheck.planner import TangentGraph, zones_for
-from flightcheck.scenario import PlannerSettings, Radar, Sam, Scenario
+from flightcheck.planning.graph import TangentGraph
+from flightcheck.planning.paths import zones_for
+from flightcheck.scenario.model import PlannerSettings, Radar, Sam, Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 C172_TURN_RADIUS_M = 62.0**2 / (9.80665 * math.tan(math.radians(30.0)))  # at 62 m/s, 30° bank
@@ -53,7 +54,8 @@ def peak_mb(fn: Callable[[], object]) -> float:
 
 def scenario_planner(sc: Scenario) -> Callable[[], object]:
     try:
-        from flightcheck.mission import planning_turn_radius_m, vehicle_airframe
+        from flightcheck.airframe import vehicle_airframe
+        from flightcheck.planning.vehicles import planning_turn_radius_m
 
         radii = [planning_turn_radius_m(vehicle_airframe(sc, v)) for v in sc.vehicles]
     except ImportError:
@@ -111,7 +113,7 @@ def random_field(n: int, seed: int = 0) -> Callable[[], object]:
 def main() -> int:
     rows: list[tuple[str, str, tuple[float, float], float]] = []
     try:
-        from flightcheck.scenario import load_scenario
+        from flightcheck.scenario.load import load_scenario
     except ImportError:
         load_scenario = None  # type: ignore[assignment]  # the loader is another helper's
     if load_scenario is not None:
@@ -123,15 +125,10 @@ def main() -> int:
             fn = scenario_planner(sc)
             label = f"{len(sc.vehicles)} UAV × {len(sc.targets)} tgt, {len(sc.sams)} SAM"
             rows.append((name, label + " (planner)", best_of(fn, 60), peak_mb(fn)))
-            try:
-                from flightcheck import mission
-            except ImportError:
-                continue
+            from flightcheck.planning import mission
 
             def whole(sc: Scenario = sc) -> object:
-                memo = getattr(mission, "_assign", None)  # the module memoises per scenario
-                if hasattr(memo, "cache_clear"):
-                    memo.cache_clear()
+                mission.assignment.cache_clear()  # the module memoises per scenario
                 return mission.plan_mission(sc)
 
             rows.append(

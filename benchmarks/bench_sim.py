@@ -1,6 +1,7 @@
 """Speed of the flight loop: one c172x flying ~10 simulated minutes under the autopilot.
 
-Prints the real-time factor of ``flight.fly_vehicle`` (build, trim and loop; and the loop alone)
+Prints the real-time factor of ``flight.vehicle.fly_vehicle`` (build, trim and loop; and the loop
+alone: the whole minus the median time of building and trimming the same initial condition)
 next to a bare ``fdm.run()`` loop of the same model and dt in the same process. Targets (issue 3
 §6): ≥ 150× real time, and ≥ 0.5 of the bare loop's rate.
 
@@ -12,11 +13,13 @@ from __future__ import annotations
 import math
 import time
 
-from flightcheck import flight
 from flightcheck.airframe import get_airframe
+from flightcheck.flight.fdm import InitialCondition, trim
+from flightcheck.flight.vehicle import fly_vehicle, initial_condition
+from flightcheck.frame import LocalFrame
 from flightcheck.geometry import Arc, Line
 from flightcheck.plan import MissionPlan, VehiclePlan
-from flightcheck.scenario import Scenario, Target, Vehicle
+from flightcheck.scenario.model import Scenario, Target, Vehicle
 
 SPEED_MPS = 55.0
 LEG_M = 16_000.0
@@ -41,13 +44,28 @@ def racetrack() -> tuple[Scenario, MissionPlan]:
     return sc, MissionPlan("bench", (vp,), None)
 
 
+def _initial(sc: Scenario, plan: MissionPlan) -> InitialCondition:
+    af = get_airframe("c172x")
+    return initial_condition(sc, sc.vehicles[0], plan.vehicles[0], LocalFrame(0.0, 0.0, 0.0), af)
+
+
+def trim_wall_s(dt_s: float, repeats: int = 5) -> float:
+    """Median wall time of building and trimming the benchmark's initial condition."""
+    sc, plan = racetrack()
+    af, ic = get_airframe("c172x"), _initial(sc, plan)
+    walls = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        trim(af, ic, dt_s, 0)
+        walls.append(time.perf_counter() - t0)
+    return sorted(walls)[len(walls) // 2]
+
+
 def bare_rate(dt_s: float, n_steps: int) -> float:
     """Steps per second of a bare trimmed ``fdm.run()`` loop."""
     sc, plan = racetrack()
     af = get_airframe("c172x")
-    frame = flight.LocalFrame(0.0, 0.0, 0.0)
-    ic = flight._initial_condition(sc, sc.vehicles[0], plan.vehicles[0], frame, af)
-    fdm, _ = flight.trim(af, ic, dt_s, 0)
+    fdm, _ = trim(af, _initial(sc, plan), dt_s, 0)
     run = fdm.run
     t0 = time.perf_counter()
     for _ in range(n_steps):
@@ -58,13 +76,12 @@ def bare_rate(dt_s: float, n_steps: int) -> float:
 def main() -> None:
     sc, plan = racetrack()
     dt = sc.sim.dt_s
-    fly_vehicle = flight.fly_vehicle
     fly_vehicle(sc, plan, "u1")  # warm up imports and caches
     t0 = time.perf_counter()
     trace = fly_vehicle(sc, plan, "u1")
     wall = time.perf_counter() - t0
     sim_s = trace.duration_s
-    loop_wall = flight.LAST_LOOP_WALL_S
+    loop_wall = wall - trim_wall_s(dt)
     bare = bare_rate(dt, round(sim_s / dt))
     flown_rate = sim_s / dt / loop_wall
     print(

@@ -28,11 +28,13 @@ import pyarrow as pa
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from _synthetic_run import fly_exactly, synthetic_run  # the test helper
-from flightcheck import rerun_view
-from flightcheck.checks import check_run
-from flightcheck.runlog import RunLogWriter, read_run
-from flightcheck.scenario import Scenario, parse_scenario
+from flightcheck.checks.suite import check_run
+from flightcheck.log.reader import read_run
+from flightcheck.log.writer import RunLogWriter
+from flightcheck.scenario.load import parse_scenario
+from flightcheck.scenario.model import Scenario
 from flightcheck.trace import Trace
+from flightcheck.view import recording as rerun_view
 
 
 def scenario_toml(sc: Scenario) -> str:
@@ -104,7 +106,7 @@ def fly_big(tmp: Path, mcap: Path) -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_log import big_scenario_toml
     from flightcheck.run import run_scenario
-    from flightcheck.scenario import load_scenario
+    from flightcheck.scenario.load import load_scenario
 
     toml = tmp / "bench-6x30min.toml"
     toml.write_text(big_scenario_toml())

@@ -14,9 +14,9 @@ from __future__ import annotations
 import argparse
 import math
 
-from flightcheck import jsbsim_props as jp
 from flightcheck.airframe import G_MPS2, get_airframe
-from flightcheck.flight import build_fdm
+from flightcheck.flight import jsbsim_props as jp
+from flightcheck.flight.fdm import build_fdm
 
 
 def trim_at(name: str, speed_mps: float, alt_m: float, bank_deg: float) -> dict[str, float] | None:

@@ -55,10 +55,11 @@ JOBS = int(os.environ.get("FLIGHTCHECK_NB_JOBS", "2"))"""
     new_markdown_cell("## Fly the grid on Dask (a local cluster of `JOBS` processes)"),
     new_code_cell(
         """\
-from flightcheck.batch import fly_tasks, run_tasks
+from flightcheck.batch.engine import run_tasks
+from flightcheck.batch.flights import fly_tasks
+from flightcheck.batch.sweep import bite_lines, build_grid, parse_vary, sweep_rows
 from flightcheck.cli._common import format_table
-from flightcheck.scenario import load_scenario
-from flightcheck.sweep import bite_lines, build_grid, parse_vary, sweep_rows
+from flightcheck.scenario.load import load_scenario
 
 base = load_scenario(SCENARIO)
 vary = parse_vary(VARY, base)
@@ -149,7 +150,7 @@ RRD = os.environ.get("FLIGHTCHECK_NB_RRD", str(WORK / "run.rrd"))"""
     new_code_cell(
         """\
 from flightcheck.run import run_scenario
-from flightcheck.scenario import load_scenario
+from flightcheck.scenario.load import load_scenario
 
 if not LOG:  # no log given: fly a small scenario and log it
     LOG = str(WORK / "run.mcap")
@@ -159,9 +160,9 @@ print(LOG, os.path.getsize(LOG), "bytes")"""
     new_markdown_cell("## Read the log and recompute the checks"),
     new_code_cell(
         """\
-from flightcheck.checks import check_run
+from flightcheck.checks.suite import check_run
 from flightcheck.cli._common import format_table
-from flightcheck.runlog import read_run
+from flightcheck.log.reader import read_run
 
 log = read_run(LOG)
 verdict = check_run(log.scenario, log.plan, log.traces, truncated=log.truncated)
@@ -226,15 +227,10 @@ fig.tight_layout()"""
     new_markdown_cell("## Hand it to Rerun"),
     new_code_cell(
         """\
-import importlib.util
+from flightcheck.view.recording import recording_from_log, save_rrd
 
-if importlib.util.find_spec("flightcheck.rerun_view") is not None:
-    from flightcheck.rerun_view import recording_from_log, save_rrd
-
-    save_rrd(recording_from_log(log), RRD)
-    print(f"saved {RRD} ({os.path.getsize(RRD)} bytes): open it with `rerun {RRD}`")
-else:
-    print("flightcheck.rerun_view is not available: no .rrd written")"""
+save_rrd(recording_from_log(log), RRD)
+print(f"saved {RRD} ({os.path.getsize(RRD)} bytes): open it with `rerun {RRD}`")"""
     ),
 ]
 

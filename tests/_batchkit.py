@@ -5,9 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from flightcheck.batch import fly_tasks, run_tasks
-from flightcheck.scenario import load_scenario
-from flightcheck.sweep import Case, Vary, build_grid, parse_vary, sweep_rows
+from flightcheck.batch.engine import run_tasks
+from flightcheck.batch.flights import fly_tasks
+from flightcheck.batch.sweep import Case, Vary, build_grid, parse_vary, sweep_rows
+from flightcheck.scenario.load import load_scenario
 
 TESTS_DIR = Path(__file__).resolve().parent
 REPO_DIR = TESTS_DIR.parent

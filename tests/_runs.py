@@ -14,7 +14,7 @@ import tempfile
 from pathlib import Path
 
 from flightcheck.run import RunResult, run_scenario
-from flightcheck.scenario import load_scenario
+from flightcheck.scenario.load import load_scenario
 
 _DIR = Path(tempfile.mkdtemp(prefix="flightcheck-runs-"))
 atexit.register(shutil.rmtree, _DIR, ignore_errors=True)

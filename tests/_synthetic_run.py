@@ -21,15 +21,7 @@ import pymap3d
 
 from flightcheck.geometry import Arc, Line, Segment
 from flightcheck.plan import MissionPlan, VehiclePlan
-from flightcheck.scenario import (
-    Origin,
-    Popup,
-    Radar,
-    Sam,
-    Scenario,
-    Target,
-    Vehicle,
-)
+from flightcheck.scenario.model import Origin, Popup, Radar, Sam, Scenario, Target, Vehicle
 from flightcheck.trace import End, EndReason, Event, Trace
 
 G = 9.80665
@@ -205,7 +197,7 @@ REPO = Path(__file__).resolve().parents[1]
 def fig14_log() -> tuple[Path, Any]:
     """``scenarios/paper-fig14.toml`` flown and logged once per session: (log path, RunResult)."""
     from flightcheck.run import run_scenario
-    from flightcheck.scenario import load_scenario
+    from flightcheck.scenario.load import load_scenario
 
     tmp = Path(tempfile.mkdtemp(prefix="flightcheck-fig14-"))
     atexit.register(shutil.rmtree, tmp, ignore_errors=True)

@@ -13,9 +13,10 @@ from typing import Any
 
 import pytest
 
-from flightcheck.mission import plan_mission
 from flightcheck.plan import MissionPlan
-from flightcheck.scenario import Scenario, load_scenario
+from flightcheck.planning.mission import plan_mission
+from flightcheck.scenario.load import load_scenario
+from flightcheck.scenario.model import Scenario
 
 REPO_DIR = Path(__file__).resolve().parents[1]
 SCENARIOS_DIR = REPO_DIR / "scenarios"

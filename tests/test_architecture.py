@@ -1,4 +1,11 @@
-"""The house rules that code review alone would miss: a pure core, small modules, docstrings."""
+"""The house rules that code review alone would miss: small modules with docstrings, and commands
+that import only what they need.
+
+Which stage may import which (and the pure core's ban on edge libraries, and the ban on import
+cycles) is the import-linter contract in pyproject.toml, run by ``make test`` (``lint-imports``).
+"""
+
+from __future__ import annotations
 
 import ast
 import subprocess
@@ -7,39 +14,21 @@ from pathlib import Path
 
 import pytest
 
+from conftest import REPO_DIR
+
 SRC = Path(__file__).resolve().parents[1] / "src" / "flightcheck"
-CORE = (
-    "scenario",
-    "scenario_toml",
-    "geometry",
-    "threat",
-    "planner",
-    "planner_query",
-    "graph_search",
-    "mission",
-    "timing",
-    "plan",
-    "trace",
-    "checks",
-    "airframe",
-    "autopilot",
-)
-EDGE_LIBRARIES = ("jsbsim", "mcap", "foxglove", "rerun", "dask", "distributed", "matplotlib")
-
-
-def test_the_core_imports_no_edge_library() -> None:
-    """Importing the core pulls in none of JSBSim, MCAP, Foxglove, Rerun, Dask or matplotlib."""
-    code = (
-        "import sys\n"
-        + "".join(f"import flightcheck.{m}\n" for m in CORE)
-        + f"bad = sorted({{n.split('.')[0] for n in sys.modules}} & set({EDGE_LIBRARIES!r}))\n"
-        + "print(','.join(bad))\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == ""
-
-
 MODULES = sorted(SRC.rglob("*.py"))
+HEAVY = (
+    "numpy",
+    "scipy",
+    "jsbsim",
+    "foxglove",
+    "mcap",
+    "rerun",
+    "dask",
+    "distributed",
+    "matplotlib",
+)
 
 
 @pytest.mark.parametrize("path", MODULES, ids=[str(p.relative_to(SRC)) for p in MODULES])
@@ -47,3 +36,35 @@ def test_every_module_is_short_and_says_what_it_owns(path: Path) -> None:
     text = path.read_text()
     assert ast.get_docstring(ast.parse(text)), f"{path.name} has no module docstring"
     assert len(text.splitlines()) <= 650, f"{path.name} is too long to read in one sitting"
+
+
+def _loaded_by(*argv: str) -> set[str]:
+    """Top-level packages imported by ``flightcheck ARGV`` (in a fresh interpreter)."""
+    code = (
+        "import sys\n"
+        "from flightcheck.cli import main\n"
+        "try:\n"
+        f"    main({list(argv)!r})\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print(' '.join(sorted({m.split('.')[0] for m in sys.modules})), file=sys.stderr)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO_DIR, check=True
+    )
+    return set(out.stderr.strip().splitlines()[-1].split())
+
+
+def test_help_imports_nothing_heavy() -> None:
+    assert _loaded_by("--help") & set(HEAVY) == set()
+    assert _loaded_by("fly", "--help") & set(HEAVY) == set()
+
+
+def test_plan_loads_no_edge_library(tmp_path: Path) -> None:
+    loaded = _loaded_by("plan", "scenarios/paper-fig13.toml")
+    assert {"numpy", "scipy"} <= loaded  # it did plan
+    assert loaded & {"jsbsim", "foxglove", "mcap", "rerun", "dask", "distributed"} == set()
+    assert "matplotlib" not in loaded
+    with_png = _loaded_by("plan", "scenarios/paper-fig13.toml", "--png", str(tmp_path / "p.png"))
+    assert "matplotlib" in with_png
+    assert with_png & {"jsbsim", "foxglove", "mcap", "rerun", "dask", "distributed"} == set()

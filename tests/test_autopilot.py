@@ -8,7 +8,7 @@ import math
 import pytest
 
 from flightcheck.airframe import G_MPS2, get_airframe
-from flightcheck.autopilot import (
+from flightcheck.flight.autopilot import (
     Autopilot,
     PathTracker,
     Sensors,
@@ -21,7 +21,7 @@ from flightcheck.autopilot import (
     wrap_pi,
 )
 from flightcheck.geometry import Arc, Line
-from flightcheck.timing import CALM, SteadyWind, path_time_s
+from flightcheck.planning.timing import CALM, SteadyWind, path_time_s
 
 
 def test_l1_zero_on_track_and_aligned() -> None:
@@ -197,7 +197,7 @@ def test_wrap_pi() -> None:
 def test_turn_rate_bank_follows_the_measured_load_factor() -> None:
     # n·g·sinφ/V = ω: in a level turn (n = 1/cosφ) this is the g·tanφ/V bound; pulling more g
     # the same turn rate needs less bank; never more than 90°
-    from flightcheck import autopilot
+    from flightcheck.flight import autopilot
 
     af = get_airframe("c172x")
     v = 50.0

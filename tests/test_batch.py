@@ -10,11 +10,13 @@ from pathlib import Path
 
 import pytest
 
+import _batch_faults
 from _batchkit import REPO_DIR, TESTS_DIR, TURN_STEP
-from flightcheck.batch import RunSummary, Task, dask_client, fly_tasks, run_tasks, summarize
+from flightcheck.batch.engine import Task, dask_client, run_tasks, task_ref
+from flightcheck.batch.flights import RunSummary, fly_tasks, summarize
+from flightcheck.batch.regress import CaseResult, Entry, collect, junit_xml, write_junit
 from flightcheck.cli import main
-from flightcheck.regress import CaseResult, Entry, collect, junit_xml, write_junit
-from flightcheck.scenario import load_scenario
+from flightcheck.scenario.load import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +29,7 @@ def client() -> Iterator[object]:
 
 
 def test_results_come_back_in_task_order_whatever_finishes_first(client: object) -> None:
-    tasks = [Task(i, "_batch_faults:square", float(i), cost=float(i)) for i in range(12)]
+    tasks = [Task(i, task_ref(_batch_faults.square), float(i), cost=float(i)) for i in range(12)]
     out = run_tasks(tasks, client=client)  # type: ignore[arg-type]
     assert [o.index for o in out] == list(range(12))
     assert [o.value for o in out] == [float(i * i) for i in range(12)]
@@ -37,12 +39,12 @@ def test_results_come_back_in_task_order_whatever_finishes_first(client: object)
 @pytest.mark.slow
 def test_a_run_that_hangs_crashes_raises_or_kills_its_worker_fails_alone(client: object) -> None:
     tasks = [
-        Task(0, "_batch_faults:square", 3.0),
-        Task(1, "_batch_faults:hang", 60.0),
-        Task(2, "_batch_faults:segfault", None),
-        Task(3, "_batch_faults:fail", "boom"),
-        Task(4, "_batch_faults:kill_worker", None),
-        Task(5, "_batch_faults:square", 4.0),
+        Task(0, task_ref(_batch_faults.square), 3.0),
+        Task(1, task_ref(_batch_faults.hang), 60.0),
+        Task(2, task_ref(_batch_faults.segfault), None),
+        Task(3, task_ref(_batch_faults.fail), "boom"),
+        Task(4, task_ref(_batch_faults.kill_worker), None),
+        Task(5, task_ref(_batch_faults.square), 4.0),
     ]
     out = run_tasks(tasks, client=client, timeout_s=3.0)  # type: ignore[arg-type]
     assert out[0].value == 9.0 and out[5].value == 16.0
@@ -52,7 +54,7 @@ def test_a_run_that_hangs_crashes_raises_or_kills_its_worker_fails_alone(client:
     assert "_batch_faults.py" in out[3].detail and "raise ValueError" in out[3].detail
     assert out[4].error.startswith("worker lost")
     # the workers that hung or crashed are still there and run the next task
-    again = run_tasks([Task(0, "_batch_faults:square", 5.0)], client=client)  # type: ignore[arg-type]
+    again = run_tasks([Task(0, task_ref(_batch_faults.square), 5.0)], client=client)  # type: ignore[arg-type]
     assert again[0].value == 25.0
 
 

@@ -9,19 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from flightcheck.checks import (
-    END_UNKNOWN,
-    TOLERANCE,
-    CheckResult,
-    Verdict,
-    check_run,
-    vehicle_airframe,
-    verdict_from_dict,
-    verdict_to_dict,
-)
+from flightcheck.airframe import vehicle_airframe
+from flightcheck.checks.common import TOLERANCE
+from flightcheck.checks.suite import check_run
 from flightcheck.geometry import Line
 from flightcheck.plan import MissionPlan, VehiclePlan
-from flightcheck.scenario import (
+from flightcheck.scenario.model import (
     Mission,
     PlannerSettings,
     Popup,
@@ -30,7 +23,8 @@ from flightcheck.scenario import (
     Target,
     Vehicle,
 )
-from flightcheck.trace import End, EndReason, Event, Trace
+from flightcheck.trace import END_UNKNOWN, End, EndReason, Event, Trace
+from flightcheck.verdict import CheckResult, Verdict, verdict_from_dict, verdict_to_dict
 
 G = 9.80665
 HZ = 20.0

@@ -12,10 +12,10 @@ import pytest
 
 from conftest import SCENARIOS_DIR, scenario_files
 from flightcheck.cli import main
-from flightcheck.mission import steady_wind
 from flightcheck.plan import plan_from_dict
-from flightcheck.scenario import load_scenario
-from flightcheck.timing import path_time_s
+from flightcheck.planning.timing import path_time_s
+from flightcheck.planning.vehicles import steady_wind
+from flightcheck.scenario.load import load_scenario
 
 VEHICLE_KEYS = {
     "id",

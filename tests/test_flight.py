@@ -8,14 +8,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flightcheck import autopilot
-from flightcheck.airframe import G_MPS2
+from flightcheck.airframe import G_MPS2, vehicle_airframe
 from flightcheck.cli import main
-from flightcheck.flight import fly_mission, fly_vehicle, vehicle_airframe
+from flightcheck.flight import autopilot
+from flightcheck.flight.fleet import fly_mission
+from flightcheck.flight.vehicle import fly_vehicle
 from flightcheck.geometry import Arc, Line, Segment
-from flightcheck.mission import plan_mission
 from flightcheck.plan import MissionPlan, VehiclePlan
-from flightcheck.scenario import Scenario, Target, Vehicle, Wind, load_scenario, parse_scenario
+from flightcheck.planning.mission import plan_mission
+from flightcheck.scenario.load import load_scenario, parse_scenario
+from flightcheck.scenario.model import Scenario, Target, Vehicle, Wind
 from flightcheck.trace import EndReason, Trace
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -357,7 +359,8 @@ def test_waypoint_mode_with_the_limiter_holds_a_low_turn_rate_limit() -> None:
     # 30° bank allows): the heading rate and the ground-track rate stay within the limit + 5 %,
     # judged as checks.py judges them (1 s centred average). Before the roll-rate rudder
     # feed-forward the sideslip built up in each roll-in swung the nose to ~4.9 °/s.
-    from flightcheck.checks import SMOOTH_WINDOW_S, _smooth, check_run
+    from flightcheck.checks.common import SMOOTH_WINDOW_S, smooth
+    from flightcheck.checks.suite import check_run
 
     text = (Path(__file__).parent / "data" / "study-turn-step.toml").read_text()
     text = text.replace("limit_turn_rate = false", "limit_turn_rate = true")
@@ -367,8 +370,8 @@ def test_waypoint_mode_with_the_limiter_holds_a_low_turn_rate_limit() -> None:
     tr = fly_vehicle(sc, plan, "uav1")
     assert tr.end.reason is EndReason.ARRIVED
     limit = math.radians(4.0)
-    heading = np.abs(_smooth(tr.heading_rate_rps, tr.t_s, SMOOTH_WINDOW_S))
-    ground = np.abs(_smooth(tr.turn_rate_rps, tr.t_s, SMOOTH_WINDOW_S))
+    heading = np.abs(smooth(tr.heading_rate_rps, tr.t_s, SMOOTH_WINDOW_S))
+    ground = np.abs(smooth(tr.turn_rate_rps, tr.t_s, SMOOTH_WINDOW_S))
     assert np.max(heading) <= 1.05 * limit
     assert np.max(ground) <= 1.05 * limit
     assert np.max(ground) >= 0.8 * limit  # the turns do use the limit: the test can bite
@@ -441,7 +444,7 @@ def test_a_dead_worker_is_an_error_run_not_a_crash() -> None:
     from concurrent.futures import Future
     from concurrent.futures.process import BrokenProcessPool
 
-    from flightcheck.flight import _result
+    from flightcheck.flight.fleet import _result
 
     fut: Future[Trace] = Future()
     fut.set_exception(BrokenProcessPool("terminated abruptly"))

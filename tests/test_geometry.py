@@ -165,9 +165,15 @@ def test_circumscribed_vertices(sweep_deg, step_deg):
 
 
 def test_segment_points_and_polyline():
+    """n equal chords of an arc of radius r and sweep θ are 2·n·r·sin(θ/2n) long, each within
+    the sagitta r·(1 − cos(θ/2n)) of the arc."""
     arc = Arc((0.0, 0.0), 1000.0, 0.0, math.pi, "left")
-    pts = segment_points(arc, 1001)
+    pts = segment_points(arc, max_sagitta_m=0.01)
+    n = len(pts) - 1
     assert pts[0] == pytest.approx(arc.start_m) and pts[-1] == pytest.approx(arc.end_m)
-    assert polyline_length_m(pts) == pytest.approx(arc.length_m, rel=1e-6)
+    half = arc.sweep_rad / (2 * n)
+    assert polyline_length_m(pts) == pytest.approx(2 * n * arc.radius_m * math.sin(half), rel=1e-12)
+    assert arc.radius_m * (1 - math.cos(half)) <= 0.01
+    assert polyline_length_m(pts) == pytest.approx(arc.length_m, rel=1e-5)
     line = Line((0.0, 0.0), (300.0, 400.0))
-    assert polyline_length_m(segment_points(line, 7)) == pytest.approx(500.0)
+    assert polyline_length_m(segment_points(line)) == pytest.approx(500.0)

@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from flightcheck import jsbsim_props as jp
 from flightcheck.airframe import get_airframe
-from flightcheck.flight import build_fdm
+from flightcheck.flight import jsbsim_props as jp
+from flightcheck.flight.fdm import build_fdm
 
 
 @pytest.fixture(scope="module")

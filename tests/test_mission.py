@@ -15,20 +15,14 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from conftest import SCENARIOS_DIR, planned
-from flightcheck import planner
+from flightcheck.airframe import vehicle_airframe
 from flightcheck.errors import InfeasibleError
 from flightcheck.geometry import Arc, Line, Segment, Vec2
-from flightcheck.mission import (
-    assign_targets,
-    plan_mission,
-    planning_turn_radius_m,
-    replan_vehicle,
-    steady_wind,
-    vehicle_airframe,
-)
 from flightcheck.plan import VehiclePlan
-from flightcheck.scenario import Sam, Scenario, ScenarioError, parse_scenario
-from flightcheck.timing import (
+from flightcheck.planning.graph import TangentGraph
+from flightcheck.planning.mission import assign_targets, plan_mission, replan_vehicle
+from flightcheck.planning.paths import zones_for
+from flightcheck.planning.timing import (
     PathTimer,
     SteadyWind,
     UnflyableError,
@@ -37,6 +31,9 @@ from flightcheck.timing import (
     groundspeed_mps,
     path_time_s,
 )
+from flightcheck.planning.vehicles import planning_turn_radius_m, steady_wind
+from flightcheck.scenario.load import ScenarioError, parse_scenario
+from flightcheck.scenario.model import Sam, Scenario
 
 TWO_PI = 2 * math.pi
 
@@ -321,10 +318,10 @@ def test_preassigned_targets_are_kept() -> None:
 def _pair_costs(s: Scenario) -> np.ndarray:
     """Every vehicle → target path cost, planned directly with the planner."""
     out = np.zeros((len(s.vehicles), len(s.targets)))
-    zones = planner.zones_for(s.sams, s.planner.safety_margin)
+    zones = zones_for(s.sams, s.planner.safety_margin)
     for i, v in enumerate(s.vehicles):
         r = planning_turn_radius_m(vehicle_airframe(s, v))
-        graph = planner.TangentGraph(zones, s.radars, s.planner, min_turn_radius_m=r)
+        graph = TangentGraph(zones, s.radars, s.planner, min_turn_radius_m=r)
         for j, t in enumerate(s.targets):
             out[i, j] = graph.shortest(v.position_m, t.position_m).cost
     return out

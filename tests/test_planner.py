@@ -14,18 +14,11 @@ from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
 from flightcheck.geometry import Arc, Line, circumscribed_vertices
-from flightcheck.graph_search import _range_constrained
-from flightcheck.planner import (
-    NoPathError,
-    Path,
-    TangentGraph,
-    Zone,
-    plan_path,
-    turning_waypoints,
-    zones_for,
-)
-from flightcheck.planner_query import Query
-from flightcheck.scenario import PlannerSettings, Radar, Sam
+from flightcheck.planning.graph import TangentGraph, plan_path
+from flightcheck.planning.paths import NoPathError, Path, Zone, turning_waypoints, zones_for
+from flightcheck.planning.query import Query
+from flightcheck.planning.search import _range_constrained
+from flightcheck.scenario.model import PlannerSettings, Radar, Sam
 
 TOL = 1e-6
 

@@ -21,11 +21,11 @@ import pytest
 from rerun import __version__ as rerun_version
 from rerun.chunk import RrdReader
 
-from flightcheck import rerun_view
-from flightcheck.checks import check_run
+from flightcheck.checks.suite import check_run
 from flightcheck.cli import main
-from flightcheck.geometry import Arc, Line
-from flightcheck.rerun_layout import MAX_SAGITTA_M, PLOTS, circle_points, segment_points
+from flightcheck.geometry import MAX_SAGITTA_M, Arc, Line, circle_points, segment_points
+from flightcheck.view import recording as rerun_view
+from flightcheck.view.layout import PLOTS
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _synthetic_run import fig14_log, synthetic_run  # the helper sits beside us
@@ -304,7 +304,7 @@ def test_view_serve_prints_its_address(
 
 @pytest.mark.slow
 def test_view_of_a_log_cut_in_half(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from flightcheck.runlog import read_run
+    from flightcheck.log.reader import read_run
 
     log, _ = fig14_log()
     cut = tmp_path / "cut.mcap"

@@ -9,8 +9,8 @@ import pytest
 
 from _runs import flown
 from conftest import SCENARIOS_DIR, scenario_files
-from flightcheck.checks import verdict_to_dict
 from flightcheck.cli import main
+from flightcheck.verdict import verdict_to_dict
 
 pytestmark = pytest.mark.slow  # flies JSBSim (each scenario once per session)
 

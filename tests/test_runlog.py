@@ -21,19 +21,21 @@ from mcap.stream_reader import StreamReader
 
 from _runs import flown
 from conftest import SCENARIOS_DIR
-from flightcheck.checks import vehicle_airframe, verdict_to_dict
+from flightcheck.airframe import vehicle_airframe
 from flightcheck.cli import main
-from flightcheck.plan import plan_to_dict
-from flightcheck.runlog import EPOCH_NS, LogError, read_run
-from flightcheck.runlog_scan import scan
-from flightcheck.runlog_schema import (
+from flightcheck.log.reader import LogError, read_run
+from flightcheck.log.scan import scan
+from flightcheck.log.schema import (
+    EPOCH_NS,
     as_logged,
     decode_states,
     encode_states,
     message_class,
     state_size,
 )
+from flightcheck.plan import plan_to_dict
 from flightcheck.trace import Trace
+from flightcheck.verdict import verdict_to_dict
 
 pytestmark = pytest.mark.slow  # flies JSBSim (each scenario once per session, see _runs.py)
 

@@ -14,7 +14,8 @@ import pytest
 
 from conftest import SCENARIOS_DIR, scenario_files
 from flightcheck.cli import main
-from flightcheck.scenario import CHECK_NAMES, ScenarioError, load_scenario, parse_scenario
+from flightcheck.scenario.load import ScenarioError, load_scenario, parse_scenario
+from flightcheck.verdict import CHECK_NAMES
 
 BASE = """\
 name = "base"

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from flightcheck import rerun_view
-from flightcheck.rerun_layout import RADAR_RGB, SAM_RANGE_RGB, SAM_SAFE_RGB, vehicle_rgb
-from flightcheck.rerun_shot import screenshot, vulkan_available
-from flightcheck.runlog import read_run
+from flightcheck.log.reader import read_run
+from flightcheck.palette import RADAR_RGB, SAM_RANGE_RGB, SAM_SAFE_RGB, vehicle_rgb
+from flightcheck.view import recording as rerun_view
+from flightcheck.view.screenshot import screenshot, vulkan_available
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _synthetic_run import fig14_log  # the helper sits beside us

@@ -16,13 +16,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from _batchkit import BANK, BANK_VARY, REPO_DIR, TURN_STEP, TURN_STEP_VARY, study
-from flightcheck.batch import dask_client, fly_tasks, run_tasks
-from flightcheck.cli import main
-from flightcheck.errors import UsageError
-from flightcheck.runlog import read_run
-from flightcheck.scenario import load_scenario, parse_scenario
-from flightcheck.scenario_toml import scenario_to_toml
-from flightcheck.sweep import (
+from flightcheck.batch.engine import dask_client, run_tasks
+from flightcheck.batch.flights import fly_tasks
+from flightcheck.batch.sweep import (
     apply_value,
     bite_lines,
     build_grid,
@@ -30,6 +26,11 @@ from flightcheck.sweep import (
     sweep_rows,
     write_table,
 )
+from flightcheck.cli import main
+from flightcheck.errors import UsageError
+from flightcheck.log.reader import read_run
+from flightcheck.scenario.dump import scenario_to_toml
+from flightcheck.scenario.load import load_scenario, parse_scenario
 
 # --------------------------------------------------------------------------------------------
 # keys, values, grid (no flying)

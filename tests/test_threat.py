@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-from flightcheck.threat import radar_exposure_arcs, radar_exposure_lines, sam_threat_arcs
+from flightcheck.planning.threat import radar_exposure_arcs, radar_exposure_lines, sam_threat_arcs
 
 
 def quad_line(p, q, radar, R):

@@ -7,7 +7,9 @@ the card gives none), range, the trim altitude band, autopilot gains and trackin
 Parsing is strict: an unknown key or a bad value is an ``AirframeError`` naming the card and key.
 
 Cards are looked up in the directories of ``$FLIGHTCHECK_AIRCRAFT_PATH`` (``os.pathsep``
-separated), then in the repository's ``aircraft/``. ``get_airframe`` caches what it read.
+separated), then in the repository's ``aircraft/``. ``get_airframe`` caches what it read;
+``vehicle_airframe`` is the one rule that gives a scenario's vehicle its card. ``G_MPS2`` is the
+package's one value of gravity.
 """
 
 from __future__ import annotations
@@ -20,9 +22,12 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .errors import InputError
+
+if TYPE_CHECKING:
+    from .scenario.model import Scenario, Vehicle
 
 G_MPS2 = 9.80665
 _REPO_AIRCRAFT = Path(__file__).resolve().parents[2] / "aircraft"
@@ -282,3 +287,12 @@ def resolve_airframe(name: str, overrides: Mapping[str, float] | None = None) ->
     out = dataclasses.replace(card, **values)
     _validate(out, "airframe")
     return out
+
+
+def vehicle_airframe(scenario: Scenario, vehicle: Vehicle) -> Airframe:
+    """The one vehicle → airframe rule: the vehicle's card, the scenario's ``[airframe]``
+    overrides, and the vehicle's own ``turn_rate_limit_dps`` over the card's."""
+    card = resolve_airframe(vehicle.airframe, dict(scenario.airframe_overrides))
+    if vehicle.turn_rate_limit_dps is not None:
+        card = dataclasses.replace(card, turn_rate_limit_dps_given=vehicle.turn_rate_limit_dps)
+    return card

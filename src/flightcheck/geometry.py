@@ -1,4 +1,5 @@
-"""Plane geometry of the planner: circles, straight legs and circular arcs in the local frame.
+"""Plane geometry: circles, straight legs and circular arcs in the local frame, and their
+polylines for every drawing (log maps, Rerun, figures).
 
 Positions are ``(east, north)`` metres. Inside this module angles are polar angles in radians,
 counter-clockwise from east (``atan2(north, east)``); courses (headings of travel) are radians
@@ -8,6 +9,7 @@ clockwise from north, the navigation convention used at the edges of the package
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -19,12 +21,7 @@ Turn = Literal["left", "right"]  # left: counter-clockwise seen from above
 
 def polar_to_course(polar_rad: float) -> float:
     """Direction of travel as a polar angle (CCW from east) → course (CW from north), in [0, 2π)."""
-    return (math.pi / 2 - polar_rad) % (2 * math.pi)
-
-
-def course_to_polar(course_rad: float) -> float:
-    """Course (CW from north) → polar angle (CCW from east), in [0, 2π)."""
-    return (math.pi / 2 - course_rad) % (2 * math.pi)
+    return (math.pi / 2 - polar_rad) % math.tau
 
 
 @dataclass(frozen=True)
@@ -50,7 +47,7 @@ class Line:
     def course_rad(self) -> float:
         """Course of travel along the leg (CW from north)."""
         de, dn = self.end_m[0] - self.start_m[0], self.end_m[1] - self.start_m[1]
-        return math.atan2(de, dn) % (2 * math.pi)
+        return math.atan2(de, dn) % math.tau
 
     def point_at(self, s_m: float) -> Vec2:
         """The point ``s_m`` metres along the leg (clamped to the leg)."""
@@ -249,8 +246,8 @@ def arc_point_distance(
     wy = x[None, :, 1] - center[:, 1, None]
     dc = np.hypot(wx, wy)
     phi = np.arctan2(wy, wx)
-    t = np.mod(sg[:, None] * (phi - a0[:, None]), 2 * math.pi)
-    on_arc = (t <= sw[:, None]) | (sw[:, None] >= 2 * math.pi)
+    t = np.mod(sg[:, None] * (phi - a0[:, None]), math.tau)
+    on_arc = (t <= sw[:, None]) | (sw[:, None] >= math.tau)
     r = radius[:, None]
     a1 = a0 + sg * sw
     d_start = np.hypot(wx - r * np.cos(a0)[:, None], wy - r * np.sin(a0)[:, None])
@@ -290,16 +287,45 @@ def points_clear(
     return ~np.any(d < (radii - tol_m)[None, :], axis=1)
 
 
-def segment_points(seg: Segment, n: int) -> np.ndarray:
-    """``n`` ≥ 2 points evenly spaced along a segment, end points included: (n, 2)."""
-    s = np.linspace(0.0, seg.length_m, n)
+MAX_SAGITTA_M = 0.5  # default gap between a drawn circle or arc (polyline) and the true one
+
+
+def _arc_steps(radius_m: float, sweep_rad: float, max_sagitta_m: float) -> int:
+    """Chords needed so that none strays more than ``max_sagitta_m`` from the arc (≥ 8)."""
+    if radius_m <= max_sagitta_m:
+        return max(8, math.ceil(sweep_rad / (math.pi / 4)))
+    max_step = 2.0 * math.acos(1.0 - max_sagitta_m / radius_m)
+    return max(8, math.ceil(sweep_rad / max_step))
+
+
+def circle_points(
+    center_m: Vec2, radius_m: float, *, max_sagitta_m: float = MAX_SAGITTA_M
+) -> np.ndarray:
+    """A closed polyline (first point repeated last) of the circle, as ``(n, 2)`` east/north,
+    no chord further than ``max_sagitta_m`` from the circle."""
+    n = _arc_steps(radius_m, math.tau, max_sagitta_m)
+    a = np.linspace(0.0, math.tau, n + 1)
+    return np.column_stack((center_m[0] + radius_m * np.cos(a), center_m[1] + radius_m * np.sin(a)))
+
+
+def segment_points(seg: Segment, *, max_sagitta_m: float = MAX_SAGITTA_M) -> np.ndarray:
+    """The segment as an ``(n, 2)`` polyline from its start to its end (an arc: equal chords,
+    none further than ``max_sagitta_m`` from it)."""
     if isinstance(seg, Line):
-        f = s / seg.length_m if seg.length_m > 0 else np.zeros(n)
-        a, b = np.asarray(seg.start_m), np.asarray(seg.end_m)
-        return a[None, :] + f[:, None] * (b - a)[None, :]
-    ang = seg.start_angle_rad + seg.sign * s / seg.radius_m
-    c = np.asarray(seg.center_m)
-    return c[None, :] + seg.radius_m * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        return np.array([seg.start_m, seg.end_m], dtype=np.float64)
+    n = _arc_steps(seg.radius_m, seg.sweep_rad, max_sagitta_m)
+    a = seg.start_angle_rad + seg.sign * np.linspace(0.0, seg.sweep_rad, n + 1)
+    return np.column_stack(
+        (seg.center_m[0] + seg.radius_m * np.cos(a), seg.center_m[1] + seg.radius_m * np.sin(a))
+    )
+
+
+def path_points(segments: Sequence[Segment], *, max_sagitta_m: float = MAX_SAGITTA_M) -> np.ndarray:
+    """All segments as one ``(n, 2)`` polyline (shared joints appear once)."""
+    parts = [segment_points(s, max_sagitta_m=max_sagitta_m) for s in segments]
+    if not parts:
+        return np.zeros((0, 2))
+    return np.vstack([parts[0], *[p[1:] for p in parts[1:]]])
 
 
 def polyline_length_m(points: np.ndarray) -> float:
@@ -341,7 +367,7 @@ def consecutive_arcs(
     (circle, direction) group; an arc with an overlap marker between its ends is left out."""
     grp_n = node_c * 2 + (node_s > 0)
     grp = np.concatenate([grp_n, mk_c * 2, mk_c * 2 + 1])
-    ang = np.mod(np.concatenate([node_a, mk_a, mk_a]), 2 * math.pi)
+    ang = np.mod(np.concatenate([node_a, mk_a, mk_a]), math.tau)
     item = np.concatenate([np.arange(len(node_c)), np.full(2 * len(mk_c), -1)])
     order = np.lexsort((ang, grp))
     grp, ang, item = grp[order], ang[order], item[order]
@@ -360,6 +386,6 @@ def consecutive_arcs(
     # CCW: item → next (up in angle); CW: next → item (down in angle)
     u = np.where(ccw, item, item[nxt])
     v = np.where(ccw, item[nxt], item)
-    sweep = np.mod(ang[nxt] - ang, 2 * math.pi)
+    sweep = np.mod(ang[nxt] - ang, math.tau)
     keep = (u >= 0) & (v >= 0) & (size > 1)
     return u[keep], v[keep], sweep[keep]

@@ -3,7 +3,7 @@
 The plan is made before the log is opened, so bad input or an infeasible mission writes nothing.
 The log is written straight to its final path (not renamed at the end): a run that is killed
 leaves a log that ``review`` reads as truncated, short only of its last second. The verdict is
-computed on the traces exactly as the log stores them (``runlog_schema.as_logged``), so the
+computed on the traces exactly as the log stores them (``log.schema.as_logged``), so the
 verdict ``review`` recomputes from the file equals this one, whether or not a log is written.
 """
 
@@ -13,15 +13,17 @@ import dataclasses
 import os
 from dataclasses import dataclass
 
-from .checks import Verdict, check_run
+from .checks.suite import check_run
 from .errors import UsageError
-from .flight import fly_mission
-from .mission import plan_mission
+from .flight.fleet import fly_mission
+from .log.schema import as_logged
+from .log.writer import RunLogWriter
 from .plan import MissionPlan
-from .runlog import RunLogWriter
-from .runlog_schema import as_logged
-from .scenario import Scenario, parse_scenario
+from .planning.mission import plan_mission
+from .scenario.load import parse_scenario
+from .scenario.model import Scenario
 from .trace import Trace
+from .verdict import Verdict
 
 
 @dataclass(frozen=True, eq=False)

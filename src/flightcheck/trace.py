@@ -3,7 +3,7 @@
 A ``Trace`` is pure data (no JSBSim): the flight module fills it, the checks read it, the MCAP
 log stores it column for column and ``review`` rebuilds it. ``End`` says why the run ended, as
 Gymnasium separates terminated from truncated: ``arrived`` is success, ``timeout`` a truncation,
-the rest failures.
+the rest failures; a log cut before a vehicle's end gives it the end ``END_UNKNOWN``.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
+END_UNKNOWN = "unknown: log truncated before the end"  # End.detail of a vehicle cut off
 
 
 class EndReason(StrEnum):

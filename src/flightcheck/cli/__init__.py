@@ -15,8 +15,8 @@ from collections.abc import Sequence
 from ..errors import InputError
 from ._common import EXIT_BAD_INPUT, report_error
 
-# Subcommand modules, in the order ``--help`` lists them. A module that is missing (not yet
-# written) is simply not offered.
+# Subcommand modules, in the order ``--help`` lists them. Each imports only argparse and the
+# standard library at module level: what a command needs it imports when it runs.
 _COMMANDS = ("plan", "fly", "review", "view", "regress", "sweep")
 
 
@@ -30,13 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"flightcheck {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in _COMMANDS:
-        try:
-            module = importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"{__name__}.{name}":
-                continue
-            raise
-        module.add_parser(sub)
+        importlib.import_module(f"{__name__}.{name}").add_parser(sub)
     return parser
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..batch import DEFAULT_TIMEOUT_S
+from ..batch.engine import DEFAULT_TIMEOUT_S
 from ..errors import UsageError
 
 

@@ -1,9 +1,19 @@
-"""What every subcommand shares: exit codes, the one-line error, plain tables."""
+"""What every subcommand shares: exit codes, the one-line error, plain tables, JSON files.
+
+Imports nothing heavy: every subcommand module imports this one when the parser is built.
+"""
 
 from __future__ import annotations
 
+import json
+import math
+import os
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..verdict import Verdict
 
 EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
@@ -44,3 +54,44 @@ def _fmt(v: object) -> str:
     if isinstance(v, float):
         return f"{v:.1f}"
     return str(v)
+
+
+def write_json(path: str, doc: Any) -> None:
+    """Write ``doc`` as strict JSON to ``path``, through a temporary file renamed at the end."""
+    tmp = f"{path}.tmp"
+    with open(tmp, "w", encoding="utf-8") as fh:
+        json.dump(doc, fh, indent=1, allow_nan=False)
+        fh.write("\n")
+    os.replace(tmp, path)
+
+
+def _num(v: float, unit: str) -> object:
+    if not math.isfinite(v):
+        return "-"
+    return round(v, 3 if unit == "deg/s" else 2)
+
+
+def verdict_table(verdict: Verdict) -> str:
+    """The checks of one verdict as a table, and a closing line with the result."""
+    rows = [
+        (
+            c.vehicle or "mission",
+            c.check,
+            "pass" if c.passed else "FAIL",
+            _num(c.value, c.unit),
+            _num(c.limit, c.unit),
+            c.unit,
+            "-" if c.t_s is None else round(c.t_s, 1),
+            c.detail,
+        )
+        for c in verdict.checks
+    ]
+    headers = ("vehicle", "check", "result", "value", "limit", "unit", "t s", "detail")
+    n_fail = sum(not c.passed for c in verdict.checks)
+    if verdict.passed:
+        last = f"{verdict.scenario}: passed ({len(verdict.checks)} checks)"
+    else:
+        last = f"{verdict.scenario}: FAILED {n_fail} of {len(verdict.checks)} checks"
+        if verdict.failing:
+            last += f" ({', '.join(verdict.failing)})"
+    return format_table(headers, rows) + "\n" + last

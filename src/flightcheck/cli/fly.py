@@ -2,7 +2,7 @@
 
 Plans, flies every vehicle in JSBSim and checks the run (``run.run_scenario``); exit 1 when a
 check fails. ``-o run.mcap`` writes the MCAP run log, ``--json`` the verdict, ``--rrd x.rrd`` a
-Rerun recording of the run (``rerun_view``) at the end.
+Rerun recording of the run (``view.recording``) at the end.
 
 Prints one row per vehicle (how it ended, arrival time against its ETA, the largest turn rate
 against the airframe's limit, the smallest clearance to a true SAM range). ``-o x.npz`` saves
@@ -19,18 +19,15 @@ import os
 import sys
 import tempfile
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from ..checks import verdict_to_dict
 from ..errors import UsageError
-from ..flight import vehicle_airframe
-from ..plan import MissionPlan
-from ..run import run_scenario
-from ..scenario import Scenario, load_scenario
-from ..trace import EndReason, Trace
-from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table
-from .review import _write_json, verdict_table
+from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table, verdict_table, write_json
+
+if TYPE_CHECKING:
+    from ..plan import MissionPlan
+    from ..scenario.model import Scenario
+    from ..trace import Trace
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -56,13 +53,17 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
 def arrival_time_s(trace: Trace) -> float | None:
     """When the vehicle arrived (its ``arrived`` end), else None."""
-    return trace.end.t_s if trace.end.reason is EndReason.ARRIVED else None
+    return trace.end.t_s if trace.end.ok else None
 
 
 def flight_rows(
     scenario: Scenario, plan: MissionPlan, traces: Sequence[Trace]
 ) -> list[tuple[object, ...]]:
     """Per vehicle: end, arrival vs ETA, max turn rate vs limit, min true-SAM clearance."""
+    import numpy as np
+
+    from ..airframe import vehicle_airframe
+
     rows: list[tuple[object, ...]] = []
     for tr in traces:
         vp = plan.vehicle(tr.vehicle_id)
@@ -111,6 +112,8 @@ def flight_table(scenario: Scenario, plan: MissionPlan, traces: Sequence[Trace])
 
 def save_npz(path: str, traces: Sequence[Trace]) -> None:
     """Write the traces to ``path`` atomically (temporary file in the same folder, renamed)."""
+    import numpy as np
+
     arrays: dict[str, np.ndarray] = {}
     meta = []
     for tr in traces:
@@ -156,6 +159,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.rrd}: --rrd: the file must end in .rrd")
     if args.rrd and not os.path.isdir(os.path.dirname(os.path.abspath(args.rrd))):
         raise UsageError(f"{args.rrd}: --rrd: no such directory")
+    from ..run import run_scenario
+    from ..scenario.load import load_scenario
+    from ..verdict import verdict_to_dict
+
     scenario = load_scenario(args.scenario)
     # plan → fly → check (→ MCAP log): the pipeline regress and sweep share (run.run_scenario)
     mcap = args.output if args.output and args.output.endswith(".mcap") else None
@@ -172,11 +179,11 @@ def run(args: argparse.Namespace) -> int:
     if mcap:
         print(f"log: {mcap}")
     if args.json:
-        _write_json(args.json, verdict_to_dict(result.verdict))
+        write_json(args.json, verdict_to_dict(result.verdict))
         print(f"verdict: {args.json}")
     if args.rrd:
-        from .. import rerun_view  # Rerun is imported only when a recording is asked for
+        from ..view import recording  # Rerun is imported only when a recording is asked for
 
-        rerun_view.save_rrd(rerun_view.recording_from_result(result), args.rrd)
+        recording.save_rrd(recording.recording_from_result(result), args.rrd)
         print(f"rerun: {args.rrd}")
     return EXIT_OK if result.verdict.passed else EXIT_CHECK_FAILED

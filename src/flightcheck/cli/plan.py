@@ -11,12 +11,14 @@ import json
 import os
 import tempfile
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from ..errors import UsageError
-from ..mission import plan_mission
-from ..plan import MissionPlan, plan_to_dict
-from ..scenario import Scenario, load_scenario
 from ._common import EXIT_OK, format_table
+
+if TYPE_CHECKING:
+    from ..plan import MissionPlan
+    from ..scenario.model import Scenario
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -80,6 +82,10 @@ def run(args: argparse.Namespace) -> int:
     for path in outputs:
         if os.path.abspath(path) == os.path.abspath(args.scenario):
             raise UsageError(f"{path}: would overwrite the scenario file")
+    from ..plan import plan_to_dict
+    from ..planning.mission import plan_mission
+    from ..scenario.load import load_scenario
+
     scenario = load_scenario(args.scenario)
     plan = plan_mission(scenario)
     writers: list[tuple[str, Callable[[str], None]]] = []
@@ -92,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
 
         writers.append((args.output, write_json))
     if args.png:
-        from ..plot import plot_plan  # matplotlib only when a figure is asked for
+        from ..view.plan_figure import plot_plan  # matplotlib only when a figure is asked for
 
         writers.append((args.png, lambda tmp: plot_plan(scenario, plan, tmp)))
     _write_all(writers)

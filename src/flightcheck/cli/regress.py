@@ -14,9 +14,7 @@ import os
 import sys
 import time
 
-from ..batch import fly_tasks, run_tasks
 from ..errors import UsageError
-from ..regress import SUMMARY_HEADERS, CaseResult, collect, log_names, summary_rows, write_junit
 from ._batchargs import add_batch_options, check_batch_options
 from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table
 
@@ -37,6 +35,17 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..batch.engine import run_tasks
+    from ..batch.flights import fly_tasks
+    from ..batch.regress import (
+        SUMMARY_HEADERS,
+        CaseResult,
+        collect,
+        log_names,
+        summary_rows,
+        write_junit,
+    )
+
     check_batch_options(args)
     entries = collect(args.paths)
     if args.out:

@@ -9,17 +9,24 @@ exit 1. A file that is not an MCAP, or not flightcheck's, is one ``error:`` line
 from __future__ import annotations
 
 import argparse
-import json
-import math
-import os
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
-from ..checks import Verdict, check_run, verdict_to_dict
 from ..errors import InputError
-from ..runlog import RunLog, read_run
-from ._common import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, format_table, report_error
+from ._common import (
+    EXIT_BAD_INPUT,
+    EXIT_CHECK_FAILED,
+    EXIT_OK,
+    format_table,
+    report_error,
+    verdict_table,
+    write_json,
+)
+
+if TYPE_CHECKING:
+    from ..log.reader import RunLog
+    from ..verdict import Verdict
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -35,38 +42,6 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.set_defaults(func=run)
 
 
-def _num(v: float, unit: str) -> object:
-    if not math.isfinite(v):
-        return "-"
-    return round(v, 3 if unit == "deg/s" else 2)
-
-
-def verdict_table(verdict: Verdict) -> str:
-    """The checks of one verdict as a table, and a closing line with the result."""
-    rows = [
-        (
-            c.vehicle or "mission",
-            c.check,
-            "pass" if c.passed else "FAIL",
-            _num(c.value, c.unit),
-            _num(c.limit, c.unit),
-            c.unit,
-            "-" if c.t_s is None else round(c.t_s, 1),
-            c.detail,
-        )
-        for c in verdict.checks
-    ]
-    headers = ("vehicle", "check", "result", "value", "limit", "unit", "t s", "detail")
-    n_fail = sum(not c.passed for c in verdict.checks)
-    if verdict.passed:
-        last = f"{verdict.scenario}: passed ({len(verdict.checks)} checks)"
-    else:
-        last = f"{verdict.scenario}: FAILED {n_fail} of {len(verdict.checks)} checks"
-        if verdict.failing:
-            last += f" ({', '.join(verdict.failing)})"
-    return format_table(headers, rows) + "\n" + last
-
-
 def truncated_line(log: RunLog) -> str:
     span = max((tr.duration_s for tr in log.traces), default=0.0)
     return (
@@ -76,20 +51,17 @@ def truncated_line(log: RunLog) -> str:
 
 
 def review_log(log: RunLog) -> Verdict:
+    from ..checks.suite import check_run
+
     return check_run(
         log.scenario, log.plan, log.traces, truncated=log.truncated, airframes=log.airframes
     )
 
 
-def _write_json(path: str, doc: Any) -> None:
-    tmp = f"{path}.tmp"
-    with open(tmp, "w", encoding="utf-8") as fh:
-        json.dump(doc, fh, indent=1, allow_nan=False)
-        fh.write("\n")
-    os.replace(tmp, path)
-
-
 def run(args: argparse.Namespace) -> int:
+    from ..log.reader import read_run
+    from ..verdict import verdict_to_dict
+
     paths: Sequence[str] = args.logs
     results: list[tuple[str, RunLog, Verdict]] = []
     code = EXIT_OK
@@ -131,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         code = EXIT_CHECK_FAILED
     if args.json and results:
         if len(paths) == 1:
-            _write_json(args.json, verdict_to_dict(results[0][2]))
+            write_json(args.json, verdict_to_dict(results[0][2]))
         else:
-            _write_json(args.json, [dict(verdict_to_dict(v), log=p) for p, _, v in results])
+            write_json(args.json, [dict(verdict_to_dict(v), log=p) for p, _, v in results])
     return code

@@ -15,18 +15,7 @@ import argparse
 import os
 import time
 
-from ..batch import fly_tasks, run_tasks
 from ..errors import UsageError
-from ..scenario import load_scenario
-from ..sweep import (
-    bite_lines,
-    build_grid,
-    parse_vary,
-    sweep_rows,
-    write_case_files,
-    write_table,
-)
-from ..sweep_plot import plot_sweep
 from ._batchargs import add_batch_options, check_batch_options
 from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table
 
@@ -61,6 +50,19 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..batch.engine import run_tasks
+    from ..batch.flights import fly_tasks
+    from ..batch.sweep import (
+        bite_lines,
+        build_grid,
+        parse_vary,
+        sweep_rows,
+        write_case_files,
+        write_table,
+    )
+    from ..batch.sweep_plot import plot_sweep
+    from ..scenario.load import load_scenario
+
     check_batch_options(args)
     base = load_scenario(args.scenario)
     varies = [parse_vary(text, base) for text in args.vary]

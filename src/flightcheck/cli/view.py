@@ -74,8 +74,8 @@ def run(args: argparse.Namespace) -> int:
         )
         return EXIT_BAD_INPUT
 
-    from .. import rerun_view
-    from ..runlog import read_run
+    from ..log.reader import read_run
+    from ..view import recording as rerun_view
 
     # Read every log first: a bad one is reported before anything is written or opened.
     runs = [read_run(p) for p in args.logs]
@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
             )
 
     if args.screenshot:
-        from ..rerun_shot import ScreenshotError, screenshot, vulkan_available
+        from ..view.screenshot import ScreenshotError, screenshot, vulkan_available
 
         if not vulkan_available():
             raise UsageError(

@@ -1,0 +1,1 @@
+"""Many runs: the Dask engine, flight summaries, regression suites and parameter sweeps."""

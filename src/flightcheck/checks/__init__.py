@@ -1,0 +1,1 @@
+"""The checks of a run: one module per family of checks, and ``check_run`` (``suite``)."""

@@ -1,0 +1,1 @@
+"""Export: plans as files other tools fly."""

@@ -1,0 +1,1 @@
+"""Flight: one JSBSim fixed-wing per vehicle under the autopilot, and the fleet of them."""

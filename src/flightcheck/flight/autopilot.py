@@ -1,0 +1,543 @@
+"""The autopilot: path tracking, L1 guidance, inner loops and time-of-arrival control (no JSBSim).
+
+Structure (docs/flight.md): a ``PathTracker`` projects the position on the active plan segment
+(a ``Line`` or an ``Arc``, or the legs between turning-step waypoints with fly-by switching);
+nonlinear L1 guidance (Park, Deyst & How 2004) turns cross-track error and course error into a
+lateral acceleration, to which an arc adds its centripetal feed-forward V²/R; the bank command
+atan(a/g) is clipped to the airframe's bank and turn-rate limits and slewed at the roll-rate
+limit; a PID roll loop drives the ailerons, a sideslip-zeroing loop the rudder. Altitude is held
+through pitch (altitude → climb rate → pitch → elevator), airspeed through throttle, and the
+airspeed command comes from the time-of-arrival law (with the plan's forecast wind, when given,
+for the legs still ahead). Everything is SI and scalar ``math``: it runs once per control step
+inside the flight loop.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+from ..airframe import G_MPS2, Airframe
+from ..geometry import Arc, Line, Segment, Vec2
+from ..planning.timing import CALM, PathTimer, SteadyWind, groundspeed_mps
+
+
+def wrap_pi(a: float) -> float:
+    """Angle wrapped into [−π, π)."""
+    return (a + math.pi) % math.tau - math.pi
+
+
+def clip(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+# ---------------------------------------------------------------------------------------------
+# Guidance laws (pure functions)
+
+
+def l1_distance_m(groundspeed_mps: float, *, period_s: float, damping: float) -> float:
+    """L1 look-ahead distance ζ·T·V/π: the loop's period ``T`` and damping ``ζ`` set it."""
+    return max(damping * period_s * groundspeed_mps / math.pi, 1.0)
+
+
+def l1_lateral_accel(
+    *,
+    xtrack_m: float,
+    course_error_rad: float,
+    groundspeed_mps: float,
+    l1_m: float,
+    damping: float,
+) -> float:
+    """Park–Deyst–How lateral acceleration (m/s², + = turn right) towards a straight track.
+
+    ``xtrack_m`` is + right of track, ``course_error_rad`` + when the ground track points right
+    of the path. The reference point lies ``l1_m`` ahead on the track (intercept at most 45°,
+    as in ArduPilot's implementation); η is the angle from the velocity to it and
+    a = K·V²/L1·sin η with K = 4ζ² (K = 2 is Park's ζ = 1/√2).
+    """
+    ratio = clip(xtrack_m / l1_m, -math.sqrt(0.5), math.sqrt(0.5))
+    eta = clip(-math.asin(ratio) - course_error_rad, -math.pi / 2, math.pi / 2)
+    return 4.0 * damping * damping * groundspeed_mps**2 / l1_m * math.sin(eta)
+
+
+def bank_limit_rad(airframe: Airframe, airspeed_mps: float, *, limit_turn_rate: bool) -> float:
+    """min(max bank, bank that gives the turn-rate limit at this airspeed)."""
+    return airframe.max_bank_rad(max(airspeed_mps, 1.0), limit_turn_rate=limit_turn_rate)
+
+
+_SQRT_HALF = math.sqrt(0.5)
+_HALF_PI = math.pi / 2
+
+LOAD_FACTOR_TAU_S = 0.2  # low-pass of the measured n_z the turn-rate limiter divides by
+
+
+def turn_rate_bank_rad(airframe: Airframe, airspeed_mps: float, load_factor: float) -> float:
+    """The bank at which lift ``n·g`` turns the flight path at the turn-rate limit.
+
+    The horizontal turn rate is ``n·g·sinφ/V``; g·tanφ/V is its level-turn case ``n = 1/cosφ``.
+    When the altitude loop pulls more than level flight needs (after the sag of a quick roll-in),
+    the same bank turns faster, so the limiter judges the bank by the measured ``n``. Below
+    ``1/cosφ`` the level-turn bound (``bank_limit_rad``) is the tighter one.
+    """
+    omega = math.radians(airframe.turn_rate_limit_dps(max(airspeed_mps, 1.0)))
+    s = omega * max(airspeed_mps, 1.0) / (max(load_factor, 1.0) * G_MPS2)
+    return math.asin(min(s, 1.0))
+
+
+def slew(current: float, target: float, max_step: float) -> float:
+    """Move ``current`` towards ``target`` by at most ``max_step`` (the roll-rate limit)."""
+    return current + clip(target - current, -max_step, max_step)
+
+
+def toa_airspeed_mps(
+    *,
+    remaining_m: float,
+    time_to_go_s: float,
+    tailwind_mps: float,
+    min_mps: float,
+    max_mps: float,
+) -> float:
+    """Airspeed that covers ``remaining_m`` in ``time_to_go_s`` with this along-track wind."""
+    if time_to_go_s <= 0.0:
+        return max_mps
+    return clip(remaining_m / time_to_go_s - tailwind_mps, min_mps, max_mps)
+
+
+# ---------------------------------------------------------------------------------------------
+# Path tracking
+
+
+def curvature_1pm(seg: Segment) -> float:
+    """Signed curvature of a segment: + for a right (clockwise) turn, 0 for a line."""
+    return -seg.sign / seg.radius_m if isinstance(seg, Arc) else 0.0
+
+
+class TrackPoint(NamedTuple):
+    """Where the vehicle is relative to the plan (a named tuple: built 40 times a second)."""
+
+    segment: int  # index in the plan's segments (or waypoint legs)
+    s_m: float  # along the active segment
+    xtrack_m: float  # + right of track
+    course_rad: float  # track course at the projection (CW from north)
+    curvature_1pm: float  # + right turn, 0 on lines
+    remaining_m: float  # path length left to the end of the plan
+    segment_left_m: float = math.inf  # path length left on the active segment
+    next_curvature_1pm: float = 0.0  # curvature of the next segment (0 after the last)
+
+
+class PathTracker:
+    """Projects positions on the active segment and advances through the plan.
+
+    Arcs are followed incrementally (the swept angle is accumulated), so loiter arcs of more
+    than one turn are tracked exactly. With ``fly_by`` the segments are the legs between
+    waypoints and a leg is left ``anticipation`` metres before its end (fly-by turns).
+    """
+
+    def __init__(self, segments: Sequence[Segment], *, fly_by: bool = False) -> None:
+        keep = [i for i, s in enumerate(segments) if s.length_m > 1e-6]
+        segs = [segments[i] for i in keep]
+        self.plan_index: tuple[int, ...] = tuple(keep)  # tracker index → index in the plan
+        if not segs:
+            raise ValueError("a plan needs at least one segment of non-zero length")
+        self.segments: tuple[Segment, ...] = tuple(segs)
+        self.fly_by = fly_by
+        n = len(segs)
+        self._suffix = [0.0] * (n + 1)
+        for i in range(n - 1, -1, -1):
+            self._suffix[i] = self._suffix[i + 1] + segs[i].length_m
+        self.index = 0
+        self._s = 0.0
+        self._angle = math.nan  # last polar angle on an arc
+        self.finished = False
+        # per-segment constants of the projection (the same values the segments compute)
+        self._len = [g.length_m for g in segs]
+        self._curv = [curvature_1pm(g) for g in segs]
+        self._line: list[tuple[float, float, float, float] | None] = []
+        self._course: list[float | None] = []
+        for g in segs:
+            if isinstance(g, Line):
+                (x0, y0), (x1, y1) = g.start_m, g.end_m
+                length = g.length_m
+                self._line.append((x0, y0, (x1 - x0) / length, (y1 - y0) / length))
+                self._course.append(g.course_rad)
+            else:
+                self._line.append(None)
+                self._course.append(None)
+
+    @staticmethod
+    def for_waypoints(waypoints: Sequence[Vec2]) -> PathTracker:
+        legs = [Line(a, b) for a, b in itertools.pairwise(waypoints)]
+        return PathTracker(legs, fly_by=True)
+
+    @property
+    def total_m(self) -> float:
+        return self._suffix[0]
+
+    def _project(self, seg: Segment, e: float, n: float, fresh: bool) -> tuple[float, float]:
+        """(s along, xtrack + right) of the point on ``seg``."""
+        if isinstance(seg, Line):
+            (x0, y0), (x1, y1) = seg.start_m, seg.end_m
+            length = seg.length_m
+            ux, uy = (x1 - x0) / length, (y1 - y0) / length
+            dx, dy = e - x0, n - y0
+            return dx * ux + dy * uy, dx * uy - dy * ux
+        return self._project_arc(seg, e, n, fresh)
+
+    def _project_i(self, i: int, e: float, n: float, fresh: bool) -> tuple[float, float]:
+        """``_project`` of segment ``i`` from the cached line constants."""
+        line = self._line[i]
+        if line is not None:
+            x0, y0, ux, uy = line
+            dx, dy = e - x0, n - y0
+            return dx * ux + dy * uy, dx * uy - dy * ux
+        seg = self.segments[i]
+        assert isinstance(seg, Arc)
+        return self._project_arc(seg, e, n, fresh)
+
+    def _project_arc(self, arc: Arc, e: float, n: float, fresh: bool) -> tuple[float, float]:
+        cx, cy = arc.center_m
+        ang = math.atan2(n - cy, e - cx)
+        if fresh or math.isnan(self._angle):
+            s = arc.sign * wrap_pi(ang - arc.start_angle_rad) * arc.radius_m
+        else:
+            s = self._s + arc.sign * wrap_pi(ang - self._angle) * arc.radius_m
+        self._angle = ang
+        d = math.hypot(e - cx, n - cy)
+        # the centre is on the left of a left turn: outside the circle is right of track
+        return s, (d - arc.radius_m) * arc.sign
+
+    def update(self, east_m: float, north_m: float, *, anticipation_m: float = 0.0) -> TrackPoint:
+        i = self.index
+        lengths = self._len
+        last = len(lengths) - 1
+        s, xt = self._project_i(i, east_m, north_m, False)
+        while i < last:
+            lead = anticipation_m if self.fly_by else 0.0
+            if s < lengths[i] - lead:
+                break
+            i += 1
+            self.index = i
+            s, xt = self._project_i(i, east_m, north_m, True)
+        self._s = s
+        length = lengths[i]
+        if i == last and s >= length:
+            self.finished = True
+        sc = 0.0 if s < 0.0 else length if s > length else s
+        course = self._course[i]
+        if course is None:
+            course = self.segments[i].course_at(sc)
+        left = max(length - s, 0.0)
+        has_next = i < last
+        return TrackPoint(
+            self.plan_index[i],
+            s,
+            xt,
+            course,
+            self._curv[i],
+            left + self._suffix[i + 1],
+            left if has_next else math.inf,
+            self._curv[i + 1] if has_next else 0.0,
+        )
+
+    def turn_angle_rad(self) -> float:
+        """Course change at the end of the active leg (fly-by anticipation)."""
+        if self.index + 1 >= len(self.segments):
+            return 0.0
+        a = self.segments[self.index].course_at(self.segments[self.index].length_m)
+        b = self.segments[self.index + 1].course_at(0.0)
+        return abs(wrap_pi(b - a))
+
+
+# ---------------------------------------------------------------------------------------------
+# The autopilot
+
+
+@dataclass(slots=True)
+class Sensors:
+    """What the autopilot reads each control step (SI, filled in place by the flight loop)."""
+
+    t_s: float = 0.0
+    east_m: float = 0.0
+    north_m: float = 0.0
+    alt_m: float = 0.0
+    v_north_mps: float = 0.0
+    v_east_mps: float = 0.0
+    v_down_mps: float = 0.0
+    airspeed_mps: float = 0.0
+    bank_rad: float = 0.0
+    pitch_rad: float = 0.0
+    roll_rate_rps: float = 0.0
+    pitch_rate_rps: float = 0.0
+    yaw_rate_rps: float = 0.0
+    beta_rad: float = 0.0
+    load_factor: float = 1.0  # n_z in g
+
+
+@dataclass(frozen=True)
+class Trim:
+    """The trimmed state the loops work around."""
+
+    pitch_rad: float
+    throttle: float
+    bank_rad: float = 0.0
+
+
+@dataclass(slots=True)
+class LoopState:
+    """Integrators and slewed commands (mutable controller memory)."""
+
+    bank_cmd_rad: float = 0.0
+    roll_int: float = 0.0
+    beta_int: float = 0.0
+    pitch_int: float = 0.0
+    climb_int: float = 0.0
+    speed_int: float = 0.0
+    airspeed_cmd_mps: float = 0.0
+    tailwind_mps: float = 0.0  # measured along-track wind minus the forecast's, low-passed
+    load_factor: float = 1.0  # n_z, low-passed (LOAD_FACTOR_TAU_S)
+    toa_started: bool = False
+
+
+class Command(NamedTuple):
+    """One control step's surface commands and the guidance values behind them."""
+
+    aileron: float
+    elevator: float
+    rudder: float
+    throttle: float
+    bank_cmd_rad: float
+    airspeed_cmd_mps: float
+    alt_cmd_m: float
+    track: TrackPoint
+
+
+@dataclass
+class Autopilot:
+    """One vehicle's autopilot; call ``step`` once per control period ``dt_s``."""
+
+    airframe: Airframe
+    tracker: PathTracker
+    trim: Trim
+    alt_cmd_m: float
+    plan_speed_mps: float
+    dt_s: float
+    eta_s: float = math.inf  # planned arrival (absolute mission time); inf: no ToA control
+    limit_turn_rate: bool = True
+    wind: SteadyWind = CALM  # the steady wind the plan was timed in (the forecast)
+    state: LoopState = field(default_factory=LoopState)
+    _limits_cache: tuple[Airframe, tuple[float, float | None, float, float, float]] | None = field(
+        default=None, init=False, repr=False, compare=False
+    )
+
+    def __post_init__(self) -> None:
+        self.state.airspeed_cmd_mps = self.plan_speed_mps
+        self.state.bank_cmd_rad = self.trim.bank_rad
+        self._forecast()
+
+    def replace_path(self, tracker: PathTracker, *, eta_s: float, speed_mps: float) -> None:
+        """Fly a new plan (a re-plan) from the current state."""
+        self.tracker, self.eta_s, self.plan_speed_mps = tracker, eta_s, speed_mps
+        self._forecast()
+
+    def _forecast(self) -> None:
+        """Forecast time of each tracker segment at the plan speed in ``wind``, and the suffixes.
+
+        Without a wind above the plan speed's reach (or in calm air) it is length / speed, which
+        makes the forecast tailwind zero and the law the measured-wind one.
+        """
+        v, segs = max(self.plan_speed_mps, 1.0), self.tracker.segments
+        wind = self.wind if v > self.wind.speed_mps else CALM
+        self._seg_len = [g.length_m for g in segs]
+        self._seg_time = [PathTimer.of((g,), wind).time_s(v) for g in segs]
+        # forecast time and length from the start of segment i to the end
+        self._time_from = [0.0] * (len(segs) + 1)
+        self._len_from = [0.0] * (len(segs) + 1)
+        for i in range(len(segs) - 1, -1, -1):
+            self._time_from[i] = self._time_from[i + 1] + self._seg_time[i]
+            self._len_from[i] = self._len_from[i + 1] + self._seg_len[i]
+        self._fc_wind = wind
+
+    def forecast_tailwind_mps(self, remaining_m: float) -> float:
+        """Average effective tailwind (ground speed − plan airspeed) over the rest of the path.
+
+        The forecast time to go at the plan speed is the active segment's share plus the time
+        of the segments after it; remaining / that − plan speed is the tailwind that makes the
+        ToA law's ``remaining / time_to_go − tailwind`` exact when on schedule.
+        """
+        if self._fc_wind.calm:
+            return 0.0
+        i = self.tracker.index
+        frac = clip((remaining_m - self._len_from[i + 1]) / self._seg_len[i], 0.0, 1.0)
+        tau = self._time_from[i + 1] + frac * self._seg_time[i]
+        return remaining_m / tau - self.plan_speed_mps if tau > 0.0 else 0.0
+
+    def _limits(self, af: Airframe) -> tuple[float, float | None, float, float, float]:
+        """Per-airframe constants of ``step`` (computed as the airframe's methods do)."""
+        c = self._limits_cache
+        if c is None or c[0] is not af:
+            phi0 = math.radians(af.max_bank_deg)
+            given = af.turn_rate_limit_dps_given
+            omega_given = None if given is None else math.radians(given)
+            g_tan = G_MPS2 * math.tan(math.radians(af.max_bank_deg))
+            roll_rate = math.radians(af.roll_rate_limit_dps)
+            theta_max = math.radians(af.max_pitch_deg)
+            c = (af, (phi0, omega_given, g_tan, roll_rate, theta_max))
+            self._limits_cache = c
+        return c[1]
+
+    def step(self, s: Sensors) -> Command:
+        af, st, dt = self.airframe, self.state, self.dt_s
+        phi0, omega_given, g_tan, roll_rate, theta_max = self._limits(af)
+        vn, ve = s.v_north_mps, s.v_east_mps
+        vg = math.hypot(vn, ve)
+        va = max(s.airspeed_mps, 1.0)
+        course = math.atan2(ve, vn)
+
+        # --- lateral guidance ---
+        # bank_limit_rad and turn_rate_bank_rad, with the turn-rate limit computed once
+        limit_turn_rate = self.limit_turn_rate
+        phi_max = phi0
+        omega = 0.0
+        if limit_turn_rate:
+            omega = (
+                omega_given if omega_given is not None else math.radians(math.degrees(g_tan / va))
+            )
+            phi_max = min(phi_max, math.atan(omega * va / G_MPS2))
+        st.load_factor += (s.load_factor - st.load_factor) * min(dt / LOAD_FACTOR_TAU_S, 1.0)
+        if limit_turn_rate:
+            lf = st.load_factor
+            ts = omega * va / ((1.0 if lf < 1.0 else lf) * G_MPS2)
+            phi_max = min(phi_max, math.asin(min(ts, 1.0)))
+        tracker = self.tracker
+        anticip = 0.0
+        if tracker.fly_by:
+            # the turn is flown inside the planning share of the bank, as an arc would be
+            radius = va * va / (G_MPS2 * math.tan(phi_max) * (1.0 - af.turn_reserve))
+            anticip = radius * math.tan(0.5 * tracker.turn_angle_rad())
+        tp = tracker.update(s.east_m, s.north_m, anticipation_m=anticip)
+        damping = af.l1_damping
+        l1 = max(damping * af.l1_period_s * vg / math.pi, 1.0)
+        # feed-forward: the arc's centripetal acceleration, switched to the next segment's half a
+        # roll-in (plus the roll loop's lag) early, so the bank is halfway there at the tangent
+        kappa = tp.curvature_1pm
+        if tp.segment_left_m < math.inf and tp.next_curvature_1pm != kappa:
+            dphi = abs(
+                math.atan(tp.next_curvature_1pm * vg * vg / G_MPS2)
+                - math.atan(kappa * vg * vg / G_MPS2)
+            )
+            lead = vg * (0.5 * dphi / roll_rate + af.roll_lag_s)
+            if tp.segment_left_m < lead:
+                kappa = tp.next_curvature_1pm
+        # l1_lateral_accel, inline
+        ratio = tp.xtrack_m / l1
+        lim = _SQRT_HALF
+        ratio = -lim if ratio < -lim else lim if ratio > lim else ratio
+        eta = -math.asin(ratio) - ((course - tp.course_rad + math.pi) % math.tau - math.pi)
+        eta = -_HALF_PI if eta < -_HALF_PI else _HALF_PI if eta > _HALF_PI else eta
+        accel = kappa * vg * vg + 4.0 * damping * damping * vg**2 / l1 * math.sin(eta)
+        neg_phi_max = -phi_max
+        x = math.atan(accel / G_MPS2)
+        bank_target = neg_phi_max if x < neg_phi_max else phi_max if x > phi_max else x
+        bank = st.bank_cmd_rad
+        max_step = roll_rate * dt
+        x = bank_target - bank
+        bank = bank + (-max_step if x < -max_step else max_step if x > max_step else x)
+        bank = neg_phi_max if bank < neg_phi_max else phi_max if bank > phi_max else bank
+        st.bank_cmd_rad = bank
+
+        # roll loop → aileron (+ rolls right)
+        e_phi = bank - s.bank_rad
+        if abs(e_phi) < 0.05:  # integrate near the command only: no wind-up while rolling in
+            x = st.roll_int + e_phi * dt
+            st.roll_int = -0.5 if x < -0.5 else 0.5 if x > 0.5 else x
+        x = af.roll_kp * e_phi + af.roll_ki * st.roll_int - af.roll_kd * s.roll_rate_rps
+        aileron = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+        # sideslip loop → rudder (+ rudder gives + β, so oppose β); yaw damper on the yaw rate
+        # beyond that of a coordinated turn, r = g·sinφ/V; and a roll-rate feed-forward against
+        # the adverse yaw of rolling (the yaw moment due to roll rate). Without it β builds to
+        # ~1° through every roll-in and the β loop's late correction swings the nose faster than
+        # the turn (a fly-by turn's heading rate 20 % above the bank's g·tanφ/V).
+        beta = s.beta_rad
+        x = st.beta_int + beta * dt
+        st.beta_int = -0.2 if x < -0.2 else 0.2 if x > 0.2 else x
+        sin_phi = math.sin(s.bank_rad)
+        r_turn = G_MPS2 * sin_phi / va
+        x = (
+            -af.yaw_kbeta * beta
+            - af.yaw_kibeta * st.beta_int
+            + af.yaw_kr * (s.yaw_rate_rps - r_turn)
+            - af.yaw_kroll * s.roll_rate_rps
+        )
+        rudder = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+
+        # --- time of arrival → airspeed command ---
+        time_to_go = self.eta_s - s.t_s
+        if math.isfinite(time_to_go) and time_to_go > af.toa_min_time_s:
+            along = vn * math.cos(tp.course_rad) + ve * math.sin(tp.course_rad)
+            measured = along - va * math.cos(s.beta_rad)
+            # the forecast's tailwind here; the measured excess over it is low-passed (20 s)
+            # and added to the forecast for the rest of the path, whose legs may meet the wind
+            # at other angles than this one. Without a forecast the filter starts from the
+            # first measurement; with one, from the forecast (excess 0).
+            here, fc = 0.0, self._fc_wind
+            if not fc.calm and va > fc.speed_mps:
+                here = groundspeed_mps(airspeed_mps=va, course_rad=tp.course_rad, wind=fc) - va
+            k = dt / 20.0 if st.toa_started or not fc.calm else 1.0
+            st.toa_started = True
+            st.tailwind_mps += k * ((measured - here) - st.tailwind_mps)
+            ahead = self.forecast_tailwind_mps(tp.remaining_m)
+            target = toa_airspeed_mps(
+                remaining_m=tp.remaining_m,
+                time_to_go_s=time_to_go,
+                tailwind_mps=ahead + st.tailwind_mps,
+                min_mps=af.min_speed_mps,
+                max_mps=af.max_speed_mps,
+            )
+            st.airspeed_cmd_mps = slew(st.airspeed_cmd_mps, target, 0.5 * dt)
+        elif not math.isfinite(time_to_go):
+            st.airspeed_cmd_mps = self.plan_speed_mps
+
+        # --- longitudinal: altitude → climb rate → pitch → elevator (+ nose down) ---
+        climb = -s.v_down_mps
+        max_climb = af.max_climb_mps
+        x = af.alt_kp * (self.alt_cmd_m - s.alt_m)
+        climb_cmd = -max_climb if x < -max_climb else max_climb if x > max_climb else x
+        e_climb = climb_cmd - climb
+        x = st.climb_int + e_climb * dt
+        st.climb_int = -10.0 if x < -10.0 else 10.0 if x > 10.0 else x
+        trim = self.trim
+        x = trim.pitch_rad + af.climb_kp * e_climb + af.climb_ki * st.climb_int
+        theta_cmd = -theta_max if x < -theta_max else theta_max if x > theta_max else x
+        e_theta = theta_cmd - s.pitch_rad
+        x = st.pitch_int + e_theta * dt
+        st.pitch_int = -0.3 if x < -0.3 else 0.3 if x > 0.3 else x
+        # damp the pitch rate beyond that of a level coordinated turn, q = g·sinφ·tanφ/V: the
+        # turn's own q is not a pitch oscillation, and damping it sags the nose through every
+        # roll-in, which the loop then over-corrects with more g than the turn needs (and more
+        # g at the same bank turns faster: n·g·sinφ/V)
+        q_turn = G_MPS2 * sin_phi * math.tan(s.bank_rad) / va
+        x = -(
+            af.pitch_kp * e_theta
+            + af.pitch_ki * st.pitch_int
+            - af.pitch_kd * (s.pitch_rate_rps - q_turn)
+        )
+        elevator = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+        # airspeed → throttle (PI around the trimmed throttle, integrator clamped)
+        e_v = st.airspeed_cmd_mps - va
+        x = st.speed_int + e_v * dt
+        st.speed_int = -20.0 if x < -20.0 else 20.0 if x > 20.0 else x
+        x = trim.throttle + af.speed_kp * e_v + af.speed_ki * st.speed_int
+        throttle = 0.0 if x < 0.0 else 1.0 if x > 1.0 else x
+        return Command(
+            aileron,
+            elevator,
+            rudder,
+            throttle,
+            st.bank_cmd_rad,
+            st.airspeed_cmd_mps,
+            self.alt_cmd_m,
+            tp,
+        )

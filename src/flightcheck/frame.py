@@ -1,0 +1,109 @@
+"""The one local frame: WGS-84 geodetic ↔ the scenario's east/north/up metres around ``[origin]``.
+
+``LocalFrame`` is used by the flight (initial conditions, and the position every control step),
+the run log's maps and the Rerun recording's geographic view: each conversion is written once,
+here. Forward (geodetic → local) is the closed form geodetic → ECEF → ENU rotation in ``math``
+(it runs 40 times per simulated second); back (local → geodetic) is pymap3d's, on scalars or on
+numpy arrays alike.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from .scenario.model import Origin
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class LocalFrame:
+    """WGS-84 geodetic ↔ local ENU around the scenario origin.
+
+    Initial conditions use pymap3d; the per-step conversion is the same closed form (geodetic →
+    ECEF → ENU rotation) written with ``math`` because it runs 40 times per simulated second.
+    """
+
+    A_M = 6378137.0
+    E2 = 6.69437999014e-3
+
+    def __init__(self, lat_deg: float, lon_deg: float, alt_m: float) -> None:
+        self.lat0, self.lon0, self.h0 = lat_deg, lon_deg, alt_m
+        phi, lam = math.radians(lat_deg), math.radians(lon_deg)
+        self._sp, self._cp = math.sin(phi), math.cos(phi)
+        self._sl, self._cl = math.sin(lam), math.cos(lam)
+        self._x0, self._y0, self._z0 = self._ecef(lat_deg, lon_deg, alt_m)
+
+    def _ecef(self, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
+        phi, lam = math.radians(lat_deg), math.radians(lon_deg)
+        sp, cp = math.sin(phi), math.cos(phi)
+        n = self.A_M / math.sqrt(1.0 - self.E2 * sp * sp)
+        return (
+            (n + alt_m) * cp * math.cos(lam),
+            (n + alt_m) * cp * math.sin(lam),
+            (n * (1.0 - self.E2) + alt_m) * sp,
+        )
+
+    def to_enu(self, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
+        x, y, z = self._ecef(lat_deg, lon_deg, alt_m)
+        dx, dy, dz = x - self._x0, y - self._y0, z - self._z0
+        east = -self._sl * dx + self._cl * dy
+        north = -self._sp * self._cl * dx - self._sp * self._sl * dy + self._cp * dz
+        up = self._cp * self._cl * dx + self._cp * self._sl * dy + self._sp * dz
+        return east, north, up
+
+    def enu_function(self) -> Callable[[float, float, float], tuple[float, float, float]]:
+        """``to_enu`` as a closure over the frame's constants (the same arithmetic, fewer
+        lookups): for the flight loop."""
+        a_m, e2, one_e2 = self.A_M, self.E2, 1.0 - self.E2
+        x0, y0, z0 = self._x0, self._y0, self._z0
+        sl, cl, sp, cp = self._sl, self._cl, self._sp, self._cp
+        neg_sl, neg_sp_cl, sp_sl = -sl, -sp * cl, sp * sl
+        cp_cl, cp_sl = cp * cl, cp * sl
+        radians, sin, cos, sqrt = math.radians, math.sin, math.cos, math.sqrt
+
+        def to_enu(lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
+            phi, lam = radians(lat_deg), radians(lon_deg)
+            sphi, cphi = sin(phi), cos(phi)
+            n = a_m / sqrt(1.0 - e2 * sphi * sphi)
+            dx = (n + alt_m) * cphi * cos(lam) - x0
+            dy = (n + alt_m) * cphi * sin(lam) - y0
+            dz = (n * one_e2 + alt_m) * sphi - z0
+            return (
+                neg_sl * dx + cl * dy,
+                neg_sp_cl * dx - sp_sl * dy + cp * dz,
+                cp_cl * dx + cp_sl * dy + sp * dz,
+            )
+
+        return to_enu
+
+    @classmethod
+    def at(cls, origin: Origin) -> LocalFrame:
+        """The frame around a scenario's ``[origin]``."""
+        return cls(origin.lat_deg, origin.lon_deg, origin.alt_m)
+
+    def to_geodetic(self, east_m: float, north_m: float, up_m: float) -> tuple[float, float, float]:
+        """(latitude, longitude, altitude) of one local point."""
+        import pymap3d
+
+        lat, lon, alt = pymap3d.enu2geodetic(east_m, north_m, up_m, self.lat0, self.lon0, self.h0)
+        return float(lat), float(lon), float(alt)
+
+    def lat_lon(self, en_m: Any) -> FloatArray:
+        """Points ``(n, 2)`` east/north at the origin's height → ``(n, 2)`` latitude, longitude."""
+        import pymap3d
+
+        en = np.asarray(en_m, dtype=np.float64).reshape(-1, 2)
+        lat, lon, _ = pymap3d.enu2geodetic(
+            en[:, 0], en[:, 1], np.zeros(len(en)), self.lat0, self.lon0, self.h0
+        )
+        return np.column_stack((np.atleast_1d(lat), np.atleast_1d(lon))).astype(np.float64)
+
+    def lon_lat_list(self, en_m: Any) -> list[list[float]]:
+        """The same points as ``[[lon, lat], …]`` (GeoJSON's order), plain floats."""
+        return [[lon, lat] for lat, lon in self.lat_lon(en_m).tolist()]

@@ -1,0 +1,1 @@
+"""The run log: its format (``schema``), the MCAP writer and reader, and the linear scan."""

@@ -1,0 +1,1 @@
+"""Planning: the tangent-graph planner of one field, assignment and rendezvous timing."""

@@ -1,0 +1,1 @@
+"""Scenarios: the records (``model``), the strict TOML reader (``load``), the writer (``dump``)."""

@@ -1,0 +1,1 @@
+"""Review: the run as a Rerun recording (layout, annotations, screenshots) and the plan figure."""

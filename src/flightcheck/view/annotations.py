@@ -1,0 +1,258 @@
+"""What a reviewer is told about a run in Rerun: limits, violation marks, text log, properties.
+
+Violations come straight from the samples where the rule is the sample's own (inside a true SAM
+range) and otherwise from the verdict's failed checks (marked at the time and place of their
+worst point): the turn-rate and bank checks smooth and add a tolerance, so raw samples above a
+line are not the check's violations.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import rerun as rr
+
+from .. import __version__
+from ..airframe import vehicle_airframe
+from ..errors import InputError
+from ..geometry import Vec2
+from ..palette import VIOLATION_RGB
+from ..plan import MissionPlan
+from ..scenario.model import Scenario
+from ..trace import Event, Trace
+from ..verdict import Verdict
+from .layout import ORDER_MARK, TIMELINE
+
+# Text-log levels (Rerun's standard level names).
+_ERROR, _WARN, _INFO, _DEBUG = "ERROR", "WARN", "INFO", "DEBUG"
+
+
+@dataclass(frozen=True)
+class Limits:
+    """A vehicle's turn-rate and bank limits (None: unknown, no line drawn)."""
+
+    turn_rate_dps: float | None
+    bank_deg: float | None
+
+
+def limits_for(scenario: Scenario, plan: MissionPlan, verdict: Verdict | None) -> dict[str, Limits]:
+    """Per-vehicle turn-rate and bank limits: the verdict's (what the check used), else the card."""
+    out: dict[str, Limits] = {}
+    from_verdict: dict[tuple[str, str], float] = {}
+    if verdict is not None:
+        for c in verdict.checks:
+            if (
+                c.vehicle is not None
+                and c.check in ("turn_rate", "bank")
+                and math.isfinite(c.limit)
+            ):
+                from_verdict.setdefault((c.vehicle, c.check), float(c.limit))
+    for v in scenario.vehicles:
+        turn = from_verdict.get((v.id, "turn_rate"))
+        bank = from_verdict.get((v.id, "bank"))
+        if turn is None or bank is None:
+            card_turn, card_bank = _card_limits(scenario, plan, v.id)
+            turn = turn if turn is not None else card_turn
+            bank = bank if bank is not None else card_bank
+        out[v.id] = Limits(turn_rate_dps=turn, bank_deg=bank)
+    return out
+
+
+def _card_limits(
+    scenario: Scenario, plan: MissionPlan, vehicle_id: str
+) -> tuple[float | None, float | None]:
+    """The limits from the airframe card (with the scenario's overrides), at the planned speed."""
+    v = scenario.vehicle(vehicle_id)
+    try:
+        af = vehicle_airframe(scenario, v)
+    except InputError:  # an unknown card only loses the limit lines, not the view
+        return (v.turn_rate_limit_dps, None)
+    if v.turn_rate_limit_dps is not None:
+        return (v.turn_rate_limit_dps, af.max_bank_deg)
+    try:
+        speed = plan.vehicle(vehicle_id).speed_mps
+    except StopIteration:
+        speed = af.cruise_mps
+    return (af.turn_rate_limit_dps(speed), af.max_bank_deg)
+
+
+def _runs(mask: npt.NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """``[start, stop)`` index ranges where ``mask`` is true."""
+    d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(), strict=True))
+
+
+def _sparse(idx: npt.NDArray[np.intp], at_most: int = 2000) -> npt.NDArray[np.intp]:
+    return idx if len(idx) <= at_most else idx[:: math.ceil(len(idx) / at_most)]
+
+
+def position_at(tr: Trace, t_s: float) -> Vec2:
+    if tr.n_samples == 0:
+        return (math.nan, math.nan)
+    return (float(np.interp(t_s, tr.t_s, tr.east_m)), float(np.interp(t_s, tr.t_s, tr.north_m)))
+
+
+def log_violations(
+    rec: rr.RecordingStream,
+    traces: Sequence[Trace],
+    verdict: Verdict | None,
+) -> None:
+    """Where the flown track broke a rule, straight from the samples and from the verdict."""
+    for tr in traces:
+        vid = tr.vehicle_id
+        en = np.column_stack((tr.east_m, tr.north_m))
+        inside = np.flatnonzero(tr.sam_clearance_m < 0.0)
+        if len(inside):
+            rec.log(
+                f"map/enu/violations/{vid}/nfz",
+                rr.Points2D(
+                    en[_sparse(inside)],
+                    colors=[VIOLATION_RGB],
+                    radii=rr.Radius.ui_points(2.5),
+                    draw_order=[ORDER_MARK],
+                ),
+                static=True,
+            )
+    if verdict is None:
+        return
+    by_id = {tr.vehicle_id: tr for tr in traces}
+    marks: dict[str, list[tuple[Vec2, str]]] = {}
+    for c in verdict.checks:
+        if c.passed or c.vehicle not in by_id or c.t_s is None:
+            continue
+        pos = position_at(by_id[c.vehicle], c.t_s)
+        label = f"{c.check}: {c.value:.4g} vs {c.limit:.4g} {c.unit} at t={c.t_s:.1f} s"
+        marks.setdefault(c.vehicle, []).append((pos, label))
+    for vid, items in marks.items():
+        rec.log(
+            f"map/enu/violations/{vid}/checks",
+            rr.Points2D(
+                np.array([p for p, _ in items], dtype=np.float64),
+                colors=[VIOLATION_RGB],
+                labels=[lab for _, lab in items],
+                radii=rr.Radius.ui_points(6.0),
+                draw_order=[ORDER_MARK + 1],
+            ),
+            static=True,
+        )
+
+
+def _event_level(ev: Event) -> str:
+    if ev.kind == "end" and not ev.detail.startswith("arrived"):
+        return _ERROR
+    if ev.kind == "replan_failed":  # the vehicle keeps a plan that crosses the new site
+        return _ERROR
+    if ev.kind in ("popup", "replan"):
+        return _WARN
+    if ev.kind == "segment":
+        return _DEBUG
+    return _INFO
+
+
+def log_text(
+    rec: rr.RecordingStream,
+    traces: Sequence[Trace],
+    verdict: Verdict | None,
+    events: Iterable[Event],
+) -> None:
+    rows: dict[str, list[tuple[float, str, str]]] = {}
+    t_end = max((float(tr.t_s[-1]) for tr in traces if tr.n_samples), default=0.0)
+    for tr in traces:
+        vid = tr.vehicle_id
+        out = rows.setdefault(vid, [])
+        out += [(e.t_s, _event_level(e), f"{e.kind}: {e.detail}".rstrip(": ")) for e in tr.events]
+        if not any(e.kind == "end" for e in tr.events):  # the flight may log its end itself
+            level = _INFO if tr.end.ok else _ERROR
+            detail = f" ({tr.end.detail})" if tr.end.detail else ""
+            out.append((tr.end.t_s, level, f"end: {tr.end.reason.value}{detail}"))
+        if tr.n_samples == 0:
+            continue
+        # Violations as they happen, straight from the samples.
+        for a, b in _runs(tr.sam_clearance_m < 0.0):
+            depth = -float(np.min(tr.sam_clearance_m[a:b]))
+            dur = float(tr.t_s[b - 1] - tr.t_s[a])
+            msg = f"inside a SAM range for {dur:.1f} s, {depth:.0f} m deep at worst"
+            out.append((float(tr.t_s[a]), _ERROR, msg))
+    mission = rows.setdefault("mission", [])
+    mission += [(e.t_s, _event_level(e), f"{e.kind}: {e.detail}".rstrip(": ")) for e in events]
+    if verdict is not None:
+        for c in verdict.checks:
+            level = _INFO if c.passed else _ERROR
+            word = "pass" if c.passed else "FAIL"
+            text = f"check {c.check} {word}: {c.value:.4g} (limit {c.limit:.4g}) {c.unit}"
+            if c.detail:
+                text += f" — {c.detail}"
+            key = c.vehicle if c.vehicle in rows else "mission"
+            rows[key].append((c.t_s if c.t_s is not None else t_end, level, text))
+        verdict_level = _INFO if verdict.passed else _ERROR
+        word = "passed" if verdict.passed else "FAILED"
+        trunc = " (log truncated)" if verdict.truncated else ""
+        mission.append((t_end, verdict_level, f"verdict: {word}{trunc}"))
+    for key, items in rows.items():
+        if not items:
+            continue
+        items.sort(key=lambda r: r[0])
+        rec.send_columns(
+            f"log/{key}",
+            indexes=[rr.TimeColumn(TIMELINE, duration=np.array([r[0] for r in items]))],
+            columns=rr.TextLog.columns(text=[r[2] for r in items], level=[r[1] for r in items]),
+        )
+
+
+# --- recording properties ----------------------------------------------------------------------
+
+
+def plain(v: Any) -> str:
+    """Property values as text: ``AnyValues`` fixes a field's type per process, so one type."""
+    return v if isinstance(v, str) else str(v)
+
+
+def _versions() -> dict[str, str]:
+    out = {"flightcheck": __version__, "rerun_sdk": rr.__version__}
+    try:
+        from importlib.metadata import version
+
+        out["jsbsim"] = version("jsbsim")
+    except Exception:  # the version is informative only; absent is fine
+        pass
+    return out
+
+
+def log_properties(
+    rec: rr.RecordingStream,
+    scenario: Scenario,
+    verdict: Verdict | None,
+    extra: Mapping[str, Mapping[str, Any]] | None,
+) -> None:
+    groups: dict[str, dict[str, Any]] = {
+        "scenario": {
+            "name": scenario.name,
+            "description": scenario.description,
+            "source": scenario.source_path,
+            "vehicles": ", ".join(v.id for v in scenario.vehicles),
+            "sams": ", ".join(s.id for s in scenario.sams),
+            "radars": ", ".join(r.id for r in scenario.radars),
+            "popups": ", ".join(p.id for p in scenario.popups),
+        },
+        "versions": dict(_versions()),
+        "run": {"seed": str(scenario.sim.seed), "wind_seed": str(scenario.wind.seed)},
+    }
+    if verdict is not None:
+        failing = sorted({c.check for c in verdict.checks if not c.passed})
+        groups["verdict"] = {
+            "passed": bool(verdict.passed),
+            "failing": ", ".join(failing) if failing else "-",
+            "truncated": bool(verdict.truncated),
+            "checks": len(verdict.checks),
+        }
+    else:
+        groups["verdict"] = {"failing": "no verdict in the run"}
+    for name, fields in (extra or {}).items():
+        groups[name] = {**groups.get(name, {}), **{k: plain(v) for k, v in fields.items()}}
+    for name, fields in groups.items():
+        rec.send_property(name, rr.AnyValues(**fields))

@@ -1,0 +1,572 @@
+"""A run as a Rerun recording with its review layout (blueprint) embedded.
+
+``build_recording`` turns the records of a run (scenario, plan, traces, verdict, events) into a
+``rr.RecordingStream`` whose data is buffered until a sink is attached: ``save_rrd`` writes it to
+an ``.rrd`` file, the ``view`` command spawns or serves a viewer on it. ``recording_from_log``
+does the same for a run read back from its MCAP log.
+
+Entity layout (every time-varying entity is on the one ``sim_time`` timeline, seconds of flight):
+
+- ``map/enu/…`` local 2-D map in ``(east, north)`` metres. Rerun's 2-D view is y-down, so the
+  view's origin is ``map`` and ``map/enu`` carries a static y-mirror transform: the data keep
+  their true coordinates (hover shows east/north) and north is drawn up.
+  ``sams/<id>/{range,safe,site}``, ``radars/<id>/{ring,site}``, ``targets``,
+  ``popups/<id>/{range,safe,site}`` (from their time on), ``vehicles/<id>/{plan,waypoints,track,
+  heading,replans,replan}`` (``heading``: an arrow at the position, one per sample; ``replan``:
+  the re-planned path from its time on), ``violations/<id>/{nfz,checks}``.
+- ``geo/…`` the same zones, plans and tracks as ``GeoLineStrings``/``GeoPoints`` for the map view
+  (``geo/vehicles/<id>/position`` at ``GEO_MARKER_HZ``).
+- ``series/<id>/samples``: every plotted quantity of a vehicle as the columns of one scalar entity
+  (``rerun_layout.PLOTS`` order; each plot shows its own columns), one row per sample;
+  ``series/<id>/limits/{turn_rate,bank,clearance}`` the limit lines.
+- ``log/<id>`` and ``log/mission``: text log of events and check results.
+- Recording properties ``scenario``, ``versions``, ``run``, ``verdict``.
+
+Plots, drawing order and the blueprint live in ``layout``; limit lines, violation marks and the
+text log in ``annotations``; colours in ``palette``, polylines in ``geometry``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import uuid
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import rerun as rr
+
+from ..errors import InfeasibleError
+from ..frame import LocalFrame
+from ..geometry import Vec2, circle_points, path_points
+from ..palette import (
+    RADAR_RGB,
+    REPLAN_RGB,
+    SAM_RANGE_RGB,
+    SAM_SAFE_RGB,
+    TARGET_RGB,
+    Rgb,
+    tint,
+    vehicle_rgb,
+)
+from ..plan import MissionPlan, VehiclePlan
+from ..planning.mission import replan_vehicle
+from ..scenario.model import Scenario
+from ..trace import Event, Trace
+from ..verdict import Verdict
+from .annotations import (
+    Limits,
+    limits_for,
+    log_properties,
+    log_text,
+    log_violations,
+    plain,
+    position_at,
+)
+from .layout import (
+    ORDER_MARK,
+    ORDER_PLAN,
+    ORDER_TRACK,
+    ORDER_ZONE,
+    PLOTS,
+    TIMELINE,
+    Extent,
+    extent_of,
+    make_blueprint,
+)
+
+if TYPE_CHECKING:  # the readers' records, for types only (no MCAP import at run time here)
+    from ..log.reader import RunLog
+    from ..run import RunResult
+
+APP_ID = "flightcheck"
+
+
+def application_id(scenario: Scenario) -> str:
+    """One application per scenario: the viewer keeps one blueprint per application, so runs of
+    one scenario share their layout and runs of different scenarios keep their own."""
+    return f"{APP_ID}-{scenario.name}"
+
+
+GEO_MARKER_HZ = 5.0  # rate of the vehicle marker on the geographic map
+
+
+def _sample_dt(tr: Trace) -> float:
+    return float(np.median(np.diff(tr.t_s))) if tr.n_samples > 1 else 1.0
+
+
+@dataclass(frozen=True)
+class Replan:
+    """A new plan a vehicle took up at ``t_s`` (drawn from that time on)."""
+
+    vehicle_id: str
+    t_s: float
+    plan: VehiclePlan
+
+
+def default_recording_id(scenario: Scenario, traces: Sequence[Trace]) -> str:
+    """A recording id fixed by the run's content: the same run gives the same id, two runs two."""
+    h = hashlib.sha256(scenario.name.encode())
+    for tr in traces:
+        h.update(tr.vehicle_id.encode())
+        for col in (tr.t_s, tr.east_m, tr.north_m):
+            h.update(np.ascontiguousarray(col, dtype=np.float64).tobytes())
+    return str(uuid.UUID(bytes=h.digest()[:16]))
+
+
+def build_recording(
+    scenario: Scenario,
+    plan: MissionPlan,
+    traces: Sequence[Trace],
+    *,
+    verdict: Verdict | None = None,
+    events: Iterable[Event] = (),
+    replans: Iterable[Replan] = (),
+    properties: Mapping[str, Mapping[str, Any]] | None = None,
+    recording_id: str | None = None,
+    recording_name: str | None = None,
+) -> rr.RecordingStream:
+    """The run as a recording (data buffered until a sink is set), with its blueprint.
+
+    ``events`` are mission-level events (those of each trace are logged with its vehicle);
+    ``properties`` adds or overrides recording-property groups (name → {field: value}).
+    """
+    rec = rr.RecordingStream(
+        application_id(scenario),
+        recording_id=recording_id or default_recording_id(scenario, traces),
+        send_properties=True,
+    )
+    # Only ``sim_time``: no wall-clock log_time/log_tick, so the same run gives the same file.
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    colours = {v.vehicle_id: vehicle_rgb(i) for i, v in enumerate(plan.vehicles)}
+    for tr in traces:
+        colours.setdefault(tr.vehicle_id, vehicle_rgb(len(colours)))
+    geo = LocalFrame.at(scenario.origin)
+    limits = limits_for(scenario, plan, verdict)
+    extent = extent_of(scenario, plan, traces)
+
+    rec.send_recording_name(recording_name or scenario.name)
+    log_properties(rec, scenario, verdict, properties)
+    rec.log("map/enu", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+    _log_zones(rec, scenario, geo)
+    _log_plans(rec, plan, colours, geo)
+    for tr in traces:
+        _log_trace(rec, tr, colours[tr.vehicle_id], geo, limits.get(tr.vehicle_id), extent)
+    _log_replans(rec, traces, replans, colours, geo)
+    log_violations(rec, traces, verdict)
+    log_text(rec, traces, verdict, events)
+    vids = [tr.vehicle_id for tr in traces]
+    t_end = max((float(tr.t_s[-1]) for tr in traces if tr.n_samples), default=0.0)
+    bp = make_blueprint(vids, extent, lat_deg=scenario.origin.lat_deg, t_end_s=t_end)
+    rec.send_blueprint(bp)
+    return rec
+
+
+def replans_from_events(
+    scenario: Scenario, plan: MissionPlan, traces: Sequence[Trace]
+) -> tuple[Replan, ...]:
+    """The re-planned paths, recomputed at each ``replan`` event from the logged state.
+
+    The log keeps the event, not the new path; the planner is deterministic, so the path is
+    planned again from the trace's position and course at that time, around the sites that had
+    popped up by then (as the flight did). A re-plan that fails now is left out.
+    """
+    out: list[Replan] = []
+    for tr in traces:
+        if tr.n_samples == 0 or not any(e.kind == "replan" for e in tr.events):
+            continue
+        try:
+            vp = plan.vehicle(tr.vehicle_id)
+        except StopIteration:
+            continue
+        for ev in sorted((e for e in tr.events if e.kind == "replan"), key=lambda e: e.t_s):
+            i = min(int(np.searchsorted(tr.t_s, ev.t_s)), tr.n_samples - 1)
+            try:
+                new = replan_vehicle(
+                    scenario,
+                    tr.vehicle_id,
+                    position_m=position_at(tr, ev.t_s),
+                    course_rad=float(tr.course_rad[i]) % math.tau,
+                    t_s=ev.t_s,
+                    extra_sams=tuple(p.sam for p in scenario.popups if p.t_s <= ev.t_s),
+                    arrival_time_s=vp.eta_s if scenario.mission.rendezvous else None,
+                    target_id=vp.target_id,
+                )
+            except InfeasibleError:
+                continue
+            out.append(Replan(tr.vehicle_id, ev.t_s, new))
+            vp = new
+    return tuple(out)
+
+
+def recording_from_log(run_log: RunLog, *, recording_id: str | None = None) -> rr.RecordingStream:
+    """``build_recording`` over a ``runlog.RunLog`` (its metadata become recording properties).
+
+    A log that ends before its verdict (a killed or unfinished run) is checked here, as
+    ``review`` does, so its violations still show; the ``verdict`` property says so.
+    """
+    props: dict[str, dict[str, Any]] = {"run": {}, "verdict": {}}
+    props["run"] = {str(k): plain(v) for k, v in dict(run_log.metadata or {}).items()}
+    truncated = bool(run_log.truncated)
+    props["run"]["log_truncated"] = "yes" if truncated else "no"
+    verdict = run_log.verdict
+    if verdict is None:
+        from ..checks.suite import check_run
+
+        verdict = check_run(run_log.scenario, run_log.plan, run_log.traces, truncated=truncated)
+        props["verdict"]["source"] = "recomputed from the log (it has no verdict)"
+    else:
+        props["verdict"]["source"] = "written by the run"
+    return build_recording(
+        run_log.scenario,
+        run_log.plan,
+        tuple(run_log.traces),
+        verdict=verdict,
+        events=(),  # the log's events are its traces' (logged per vehicle)
+        replans=replans_from_events(run_log.scenario, run_log.plan, run_log.traces),
+        properties=props,
+        recording_id=recording_id,
+    )
+
+
+def recording_from_result(result: RunResult) -> rr.RecordingStream:
+    """``build_recording`` over a ``run.RunResult`` (what ``fly --rrd`` writes at the end)."""
+    props: dict[str, dict[str, Any]] = {"verdict": {"source": "written by the run"}}
+    if result.log_path:
+        props["run"] = {"log": str(result.log_path)}
+    return build_recording(
+        result.scenario,
+        result.plan,
+        tuple(result.traces),
+        verdict=result.verdict,
+        replans=replans_from_events(result.scenario, result.plan, result.traces),
+        properties=props,
+    )
+
+
+def log_recording_id(path: str | Path) -> str:
+    """The recording id of a run log: fixed by the file (path, size, mtime), distinct per file."""
+    p = Path(path).resolve()
+    st = p.stat()
+    return str(uuid.uuid5(uuid.NAMESPACE_URL, f"{p.as_uri()}#{st.st_size}:{st.st_mtime_ns}"))
+
+
+def spawn_viewer(rec: rr.RecordingStream) -> None:
+    """Send the recording to the native viewer (started if none is listening) and flush."""
+    from .screenshot import rerun_executable
+
+    rr.spawn(recording=rec, executable_path=rerun_executable(), hide_welcome_screen=True)
+    rec.flush()
+
+
+def save_rrd(rec: rr.RecordingStream, path: str | Path) -> None:
+    """Write the recording (with its blueprint) to ``path`` and wait until it is on disk."""
+    rec.save(str(path))
+    rec.flush()
+    rec.disconnect()
+
+
+def _ring(
+    rec: rr.RecordingStream,
+    geo: LocalFrame,
+    path: str,
+    center_m: Vec2,
+    radius_m: float,
+    rgb: Rgb,
+    *,
+    width_pt: float,
+    static: bool = True,
+) -> None:
+    pts = circle_points(center_m, radius_m)
+    rec.log(
+        f"map/enu/{path}",
+        rr.LineStrips2D(
+            [pts], colors=[rgb], radii=rr.Radius.ui_points(width_pt), draw_order=ORDER_ZONE
+        ),
+        static=static,
+    )
+    rec.log(
+        f"geo/{path}",
+        rr.GeoLineStrings(
+            lat_lon=[geo.lat_lon(pts)], colors=[rgb], radii=rr.Radius.ui_points(width_pt)
+        ),
+        static=static,
+    )
+
+
+def _site(
+    rec: rr.RecordingStream,
+    geo: LocalFrame,
+    path: str,
+    pos_m: Vec2,
+    label: str,
+    rgb: Rgb,
+    *,
+    static: bool = True,
+) -> None:
+    en = np.array([pos_m], dtype=np.float64)
+    rec.log(
+        f"map/enu/{path}",
+        rr.Points2D(
+            en,
+            colors=[rgb],
+            labels=[label],
+            radii=rr.Radius.ui_points(4.0),
+            draw_order=[ORDER_MARK],
+        ),
+        static=static,
+    )
+    rec.log(
+        f"geo/{path}",
+        rr.GeoPoints(lat_lon=geo.lat_lon(en), colors=[rgb], radii=rr.Radius.ui_points(4.0)),
+        static=static,
+    )
+
+
+def _log_zones(rec: rr.RecordingStream, scenario: Scenario, geo: LocalFrame) -> None:
+    margin = scenario.planner.safety_margin
+    for sam in scenario.sams:
+        _ring(
+            rec, geo, f"sams/{sam.id}/range", sam.position_m, sam.range_m, SAM_RANGE_RGB, width_pt=2
+        )
+        safe = sam.safe_radius_m(margin)
+        _ring(rec, geo, f"sams/{sam.id}/safe", sam.position_m, safe, SAM_SAFE_RGB, width_pt=1)
+        _site(rec, geo, f"sams/{sam.id}/site", sam.position_m, sam.id, SAM_RANGE_RGB)
+    for radar in scenario.radars:
+        _ring(
+            rec,
+            geo,
+            f"radars/{radar.id}/ring",
+            radar.position_m,
+            radar.range_m,
+            RADAR_RGB,
+            width_pt=1,
+        )
+        _site(rec, geo, f"radars/{radar.id}/site", radar.position_m, radar.id, RADAR_RGB)
+    if scenario.targets:
+        en = np.array([t.position_m for t in scenario.targets], dtype=np.float64)
+        rec.log(
+            "map/enu/targets",
+            rr.Points2D(
+                en,
+                colors=[TARGET_RGB],
+                labels=[t.id for t in scenario.targets],
+                radii=rr.Radius.ui_points(5.0),
+                draw_order=[ORDER_MARK],
+            ),
+            static=True,
+        )
+        rec.log(
+            "geo/targets",
+            rr.GeoPoints(
+                lat_lon=geo.lat_lon(en), colors=[TARGET_RGB], radii=rr.Radius.ui_points(5)
+            ),
+            static=True,
+        )
+    # Pop-up sites appear at their time: temporal entities with nothing before ``t_s``.
+    for pop in scenario.popups:
+        rec.set_time(TIMELINE, duration=pop.t_s)
+        p = f"popups/{pop.id}"
+        _ring(
+            rec,
+            geo,
+            f"{p}/range",
+            pop.position_m,
+            pop.range_m,
+            SAM_RANGE_RGB,
+            width_pt=2,
+            static=False,
+        )
+        safe = pop.sam.safe_radius_m(margin)
+        _ring(rec, geo, f"{p}/safe", pop.position_m, safe, SAM_SAFE_RGB, width_pt=1, static=False)
+        label = f"{pop.id} (pop-up, t={pop.t_s:.0f} s)"
+        _site(rec, geo, f"{p}/site", pop.position_m, label, SAM_RANGE_RGB, static=False)
+    rec.reset_time()
+
+
+def _log_path(
+    rec: rr.RecordingStream,
+    geo: LocalFrame,
+    vid: str,
+    name: str,
+    vp: VehiclePlan,
+    rgb: Rgb,
+    *,
+    static: bool,
+) -> None:
+    pts = path_points(vp.segments)
+    label = f"{vid} {name}: {vp.length_m / 1000:.1f} km, ETA {vp.eta_s:.0f} s"
+    rec.log(
+        f"map/enu/vehicles/{vid}/{name}",
+        rr.LineStrips2D(
+            [pts],
+            colors=[rgb],
+            radii=rr.Radius.ui_points(0.6),
+            labels=[label],
+            show_labels=False,
+            draw_order=ORDER_PLAN,
+        ),
+        static=static,
+    )
+    rec.log(
+        f"geo/vehicles/{vid}/{name}",
+        rr.GeoLineStrings(lat_lon=[geo.lat_lon(pts)], colors=[rgb], radii=rr.Radius.ui_points(1)),
+        static=static,
+    )
+
+
+def _log_plans(
+    rec: rr.RecordingStream, plan: MissionPlan, colours: Mapping[str, Rgb], geo: LocalFrame
+) -> None:
+    for vp in plan.vehicles:
+        rgb = tint(colours[vp.vehicle_id])
+        _log_path(rec, geo, vp.vehicle_id, "plan", vp, rgb, static=True)
+        if vp.waypoints_m:
+            rec.log(
+                f"map/enu/vehicles/{vp.vehicle_id}/waypoints",
+                rr.Points2D(
+                    np.array(vp.waypoints_m, dtype=np.float64),
+                    colors=[rgb],
+                    radii=rr.Radius.ui_points(1.5),
+                    draw_order=[ORDER_PLAN],
+                ),
+                static=True,
+            )
+
+
+def _log_trace(
+    rec: rr.RecordingStream,
+    tr: Trace,
+    rgb: Rgb,
+    geo: LocalFrame,
+    limit: Limits | None,
+    extent: Extent,
+) -> None:
+    vid = tr.vehicle_id
+    if tr.n_samples == 0:
+        return
+    en = np.column_stack((tr.east_m, tr.north_m))
+    latlon = np.column_stack((tr.lat_deg, tr.lon_deg))
+    times = [rr.TimeColumn(TIMELINE, duration=tr.t_s)]
+
+    # Whole flown track, static: the reviewer sees all of it at any time cursor.
+    rec.log(
+        f"map/enu/vehicles/{vid}/track",
+        rr.LineStrips2D([en], colors=[rgb], radii=rr.Radius.ui_points(2.0), draw_order=ORDER_TRACK),
+        static=True,
+    )
+    rec.log(
+        f"geo/vehicles/{vid}/track",
+        rr.GeoLineStrings(lat_lon=[latlon], colors=[rgb], radii=rr.Radius.ui_points(1.5)),
+        static=True,
+    )
+    # Position and heading at the time cursor: an arrow from the position along the heading.
+    arrow_m = 0.04 * extent.size_m
+    vec = arrow_m * np.column_stack((np.sin(tr.heading_rad), np.cos(tr.heading_rad)))
+    h = f"map/enu/vehicles/{vid}/heading"
+    rec.log(
+        h,
+        rr.Arrows2D.from_fields(
+            colors=[rgb],
+            radii=rr.Radius.ui_points(2.0),
+            labels=[vid],
+            draw_order=ORDER_MARK,
+        ),
+        static=True,
+    )
+    rec.send_columns(h, indexes=times, columns=rr.Arrows2D.columns(origins=en, vectors=vec))
+    # On the geographic map the marker moves at GEO_MARKER_HZ (a cue; the track is exact).
+    step = max(1, round(1.0 / (GEO_MARKER_HZ * _sample_dt(tr))))
+    g = f"geo/vehicles/{vid}/position"
+    rec.log(g, rr.GeoPoints.from_fields(colors=[rgb], radii=rr.Radius.ui_points(6.0)), static=True)
+    rec.send_columns(
+        g,
+        indexes=[rr.TimeColumn(TIMELINE, duration=tr.t_s[::step])],
+        columns=rr.GeoPoints.columns(positions=latlon[::step]),
+    )
+
+    # Time series, all in one entity per vehicle (one row id and time per sample, not six);
+    # each plot shows its own columns (blueprint ``visible_series``). Angles in degrees.
+    deg = math.degrees(1.0)
+    columns = {
+        "turn_rate": (tr.turn_rate_rps * deg, tr.heading_rate_rps * deg),
+        "bank": (tr.bank_rad * deg, tr.cmd_bank_rad * deg),
+        "airspeed": (tr.airspeed_mps, tr.cmd_airspeed_mps, tr.groundspeed_mps),
+        "altitude": (tr.alt_m, tr.cmd_alt_m),
+        "xtrack": (tr.xtrack_m,),
+        "clearance": (tr.sam_clearance_m, tr.safe_clearance_m),
+    }
+    values = np.column_stack([c for plot in PLOTS for c in columns[plot.key]])
+    shades = [rgb, tint(rgb, 0.55), tint(rgb, 0.8)]
+    path = f"series/{vid}/samples"
+    rec.log(
+        path,
+        rr.SeriesLines(
+            colors=[shades[i] for plot in PLOTS for i in range(len(plot.series))],
+            names=[name for plot in PLOTS for name in plot.series],
+        ),
+        static=True,
+    )
+    rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=values))
+
+    t_ends = np.array([tr.t_s[0], tr.t_s[-1]])
+    lines: list[tuple[str, str, float]] = [("clearance", "SAM range edge", 0.0)]
+    if limit is not None and limit.turn_rate_dps is not None:
+        lines.append(("turn_rate", "turn-rate limit (deg/s)", limit.turn_rate_dps))
+    if limit is not None and limit.bank_deg is not None:
+        lines.append(("bank", "bank limit (deg)", limit.bank_deg))
+    for name, label, value in lines:
+        path = f"series/{vid}/limits/{name}"
+        both = value != 0.0
+        rec.log(
+            path,
+            rr.SeriesLines(
+                colors=[SAM_RANGE_RGB] * (2 if both else 1),
+                names=[f"+{label}", f"−{label}"] if both else [label],
+                widths=[1.0] * (2 if both else 1),
+            ),
+            static=True,
+        )
+        vals = np.array([[value, -value]] * 2) if both else np.array([[value]] * 2)
+        rec.send_columns(
+            path,
+            indexes=[rr.TimeColumn(TIMELINE, duration=t_ends)],
+            columns=rr.Scalars.columns(scalars=vals),
+        )
+
+
+def _log_replans(
+    rec: rr.RecordingStream,
+    traces: Sequence[Trace],
+    replans: Iterable[Replan],
+    colours: Mapping[str, Rgb],
+    geo: LocalFrame,
+) -> None:
+    by_id = {tr.vehicle_id: tr for tr in traces}
+    for tr in traces:
+        evs = sorted((e for e in tr.events if e.kind == "replan"), key=lambda e: e.t_s)
+        # Each marker set holds every re-plan so far, so all of them stay visible after theirs.
+        for i, ev in enumerate(evs):
+            rec.set_time(TIMELINE, duration=ev.t_s)
+            pts = np.array([position_at(tr, e.t_s) for e in evs[: i + 1]], dtype=np.float64)
+            rec.log(
+                f"map/enu/vehicles/{tr.vehicle_id}/replans",
+                rr.Points2D(
+                    pts,
+                    colors=[REPLAN_RGB],
+                    radii=rr.Radius.ui_points(4.0),
+                    labels=[f"re-plan t={e.t_s:.0f} s" for e in evs[: i + 1]],
+                    draw_order=[ORDER_MARK],
+                ),
+            )
+    for rp in sorted(replans, key=lambda r: r.t_s):
+        if rp.vehicle_id not in by_id:
+            continue
+        rec.set_time(TIMELINE, duration=rp.t_s)
+        rgb = tint(colours.get(rp.vehicle_id, REPLAN_RGB), 0.2)
+        _log_path(rec, geo, rp.vehicle_id, "replan", rp.plan, rgb, static=False)
+    rec.reset_time()
