@@ -444,11 +444,11 @@ def test_a_dead_worker_is_an_error_run_not_a_crash() -> None:
     from concurrent.futures import Future
     from concurrent.futures.process import BrokenProcessPool
 
-    from flightcheck.flight.fleet import _result
+    from flightcheck.flight.fleet import trace_of_worker
 
     fut: Future[Trace] = Future()
     fut.set_exception(BrokenProcessPool("terminated abruptly"))
-    tr = _result(fut, "u1")
+    tr = trace_of_worker(fut, "u1")
     assert tr.end.reason is EndReason.ERROR and "terminated abruptly" in tr.end.detail
     assert tr.vehicle_id == "u1" and tr.n_samples == 0
 

@@ -17,7 +17,7 @@ from flightcheck.geometry import Arc, Line, circumscribed_vertices
 from flightcheck.planning.graph import TangentGraph, plan_path
 from flightcheck.planning.paths import NoPathError, Path, Zone, turning_waypoints, zones_for
 from flightcheck.planning.query import Query
-from flightcheck.planning.search import _range_constrained
+from flightcheck.planning.search import range_constrained_route
 from flightcheck.scenario.model import PlannerSettings, Radar, Sam
 
 TOL = 1e-6
@@ -514,7 +514,7 @@ def test_range_constrained_search_matches_dijkstra_when_loose():
     q = Query(g, (0.0, 0.0), [(42000.0, 0.0)], None)
     e = q.edges
     cost = g.k * (e.radar + e.sam) + (1 - g.k) * e.length
-    route = _range_constrained(e.u, e.v, cost, e.length, q.n_nodes, 0, 1, best.length_m + 1.0)
+    route = range_constrained_route(e.u, e.v, cost, e.length, q.n_nodes, 0, 1, best.length_m + 1.0)
     assert route.edges is not None
     assert float(np.sum(cost[list(route.edges)])) == pytest.approx(best.cost, rel=1e-9)
 
@@ -631,7 +631,7 @@ def test_range_constrained_search_against_enumeration():
     lengths = sorted(ln for _, ln in found)
     for cap in lengths[:: max(1, len(lengths) // 8)]:
         best = min(c for c, ln in found if ln <= cap + 1e-9)
-        route = _range_constrained(e.u, e.v, cost, e.length, q.n_nodes, 0, 1, cap + 1e-9)
+        route = range_constrained_route(e.u, e.v, cost, e.length, q.n_nodes, 0, 1, cap + 1e-9)
         assert route.edges is not None
         ids = list(route.edges)
         assert float(np.sum(e.length[ids])) <= cap + 1e-6

@@ -94,3 +94,6 @@ class Trace:
     @property
     def duration_s(self) -> float:
         return float(self.t_s[-1] - self.t_s[0]) if self.n_samples else 0.0
+
+
+TRACE_COLUMNS = Trace.column_names()  # the columns of every trace, in order

@@ -116,12 +116,12 @@ def _fly_parallel(
             deliver(vid, block_trace(vid, block, events, end))
             if end is not None:
                 open_ids.discard(vid)
-        traces = tuple(_result(f, vid) for f, vid in zip(futures, ids, strict=True))
+        traces = tuple(trace_of_worker(f, vid) for f, vid in zip(futures, ids, strict=True))
     stream.close()
     return traces
 
 
-def _result(future: Any, vehicle_id: str) -> Trace:
+def trace_of_worker(future: Any, vehicle_id: str) -> Trace:
     """A worker's trace; a worker that died (or raised) is that vehicle's ``error`` run."""
     try:
         trace: Trace = future.result()

@@ -27,7 +27,7 @@ from ..plan import MissionPlan, VehiclePlan
 from ..planning.mission import replan_vehicle
 from ..planning.vehicles import steady_wind
 from ..scenario.model import Sam, Scenario, Vehicle
-from ..trace import End, EndReason, Event, Trace
+from ..trace import TRACE_COLUMNS, End, EndReason, Event, Trace
 from . import jsbsim_props as jp
 from .autopilot import Autopilot, PathTracker, Sensors, Trim, curvature_1pm, wrap_pi
 from .fdm import InitialCondition, TrimError, set_wind, trim
@@ -35,7 +35,6 @@ from .fdm import InitialCondition, TrimError, set_wind, trim
 ChunkCallback = Callable[[str, Trace], None]
 # a chunk as the flight loop hands it on: (columns × samples) block, its events, the End if last
 BlockSink = Callable[[np.ndarray, tuple[Event, ...], End | None], None]
-COLUMNS = Trace.column_names()
 
 WIND_RAMP_S = 10.0  # the steady wind is ramped in over this time after a calm-air trim
 STALL_HOLD_S = 1.0  # alpha must stay past the stall this long to count as a stall
@@ -104,20 +103,20 @@ def _clearances_of(
 def _slice(
     vehicle_id: str, buf: np.ndarray, a: int, b: int, events: Sequence[Event], end: End | None
 ) -> Trace:
-    cols: dict[str, Any] = {name: buf[a:b, i].copy() for i, name in enumerate(COLUMNS)}
+    cols: dict[str, Any] = {name: buf[a:b, i].copy() for i, name in enumerate(TRACE_COLUMNS)}
     extra: dict[str, Any] = {} if end is None else {"end": end}
     return Trace(vehicle_id=vehicle_id, events=tuple(events), **cols, **extra)
 
 
 def empty_trace(vehicle_id: str, end: End, events: Sequence[Event]) -> Trace:
-    return _slice(vehicle_id, np.zeros((0, len(COLUMNS))), 0, 0, events, end)
+    return _slice(vehicle_id, np.zeros((0, len(TRACE_COLUMNS))), 0, 0, events, end)
 
 
 def block_trace(
     vehicle_id: str, block: np.ndarray, events: Sequence[Event], end: End | None
 ) -> Trace:
     """A chunk's Trace slice from its (columns × samples) block (columns are views of rows)."""
-    cols: dict[str, Any] = {name: block[i] for i, name in enumerate(COLUMNS)}
+    cols: dict[str, Any] = {name: block[i] for i, name in enumerate(TRACE_COLUMNS)}
     extra: dict[str, Any] = {} if end is None else {"end": end}
     return Trace(vehicle_id=vehicle_id, events=tuple(events), **cols, **extra)
 
@@ -164,7 +163,7 @@ def fly_vehicle_blocks(
         )
         events = (Event(0.0, "end", end.detail),)
         if sink is not None:
-            sink(np.zeros((len(COLUMNS), 0)), events, end)
+            sink(np.zeros((len(TRACE_COLUMNS), 0)), events, end)
         return empty_trace(vehicle_id, end, events)
     loop = _FlightLoop(scenario, vp, vehicle, airframe, frame, fdm, props, sink, chunk_wall_s)
     return loop.run()
@@ -221,7 +220,7 @@ class _FlightLoop:
 
     def run(self) -> Trace:
         rows = int((self.timeout_s + 10.0) / (self.ctrl_dt * self.trace_every)) + 2
-        self.buf = np.full((rows, len(COLUMNS)), np.nan)
+        self.buf = np.full((rows, len(TRACE_COLUMNS)), np.nan)
         self.n = 0
         self.sent = 0
         self.sent_events = 0

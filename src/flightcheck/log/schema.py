@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-from ..trace import End, EndReason, Event, FloatArray, Trace
+from ..trace import TRACE_COLUMNS, End, EndReason, Event, FloatArray, Trace
 
 RUN_FORMAT = "flightcheck.run/1"  # the ``run`` metadata record's format
 EPOCH_NS = 946_684_800 * 10**9  # 2000-01-01T00:00:00Z: log_time = EPOCH_NS + simulated time
@@ -39,7 +39,6 @@ DOUBLE_COLUMNS = frozenset({"t_s", "lat_deg", "lon_deg"})
 _FULL = {"t_s": 52, "east_m": 23, "north_m": 23, "alt_m": 23, "lat_deg": 36, "lon_deg": 36}
 
 _F = descriptor_pb2.FieldDescriptorProto
-COLUMNS = Trace.column_names()
 
 
 @cache
@@ -48,7 +47,7 @@ def _file() -> descriptor_pb2.FileDescriptorProto:
         name="flightcheck/run_log.proto", package=PACKAGE, syntax="proto2"
     )
     state = fdp.message_type.add(name="VehicleState")
-    for i, col in enumerate(COLUMNS, start=1):
+    for i, col in enumerate(TRACE_COLUMNS, start=1):
         kind = _F.TYPE_DOUBLE if col in DOUBLE_COLUMNS else _F.TYPE_FLOAT
         state.field.add(name=col, number=i, type=kind, label=_F.LABEL_OPTIONAL)
     event = fdp.message_type.add(name="VehicleEvent")
@@ -90,7 +89,7 @@ def _layout() -> tuple[np.dtype[Any], dict[str, bytes]]:
     """The numpy record of one fixed-layout VehicleState, and each field's tag bytes."""
     spec: list[tuple[str, str]] = []
     tags: dict[str, bytes] = {}
-    for i, col in enumerate(COLUMNS, start=1):
+    for i, col in enumerate(TRACE_COLUMNS, start=1):
         wire = 1 if col in DOUBLE_COLUMNS else 5  # 64-bit / 32-bit wire types
         tag = _varint((i << 3) | wire)
         tags[col] = tag
@@ -107,7 +106,7 @@ def encode_states(trace: Trace) -> tuple[bytes, int]:
     """All samples of ``trace`` as back-to-back VehicleState messages, and the size of each."""
     dtype, tags = _layout()
     arr = np.empty(trace.n_samples, dtype)
-    for i, col in enumerate(COLUMNS, start=1):
+    for i, col in enumerate(TRACE_COLUMNS, start=1):
         arr[f"_tag{i}"] = np.void(tags[col])
         arr[col] = _stored(col, getattr(trace, col))
     return arr.tobytes(), dtype.itemsize
@@ -139,12 +138,12 @@ def decode_states(payloads: Sequence[bytes]) -> dict[str, FloatArray]:
     arr = None
     if payloads and all(len(p) == size for p in payloads):
         arr = np.frombuffer(b"".join(payloads), dtype)
-        for i, col in enumerate(COLUMNS, start=1):
+        for i, col in enumerate(TRACE_COLUMNS, start=1):
             if not np.all(arr[f"_tag{i}"] == np.void(tags[col])):
                 arr = None
                 break
     if arr is not None:
-        cols = {c: arr[c].astype(np.float64) for c in COLUMNS}
+        cols = {c: arr[c].astype(np.float64) for c in TRACE_COLUMNS}
     else:
         cols = _decode_slow(payloads)
     order = np.argsort(cols["t_s"], kind="stable")
@@ -155,11 +154,11 @@ def decode_states(payloads: Sequence[bytes]) -> dict[str, FloatArray]:
 
 def _decode_slow(payloads: Sequence[bytes]) -> dict[str, FloatArray]:
     cls = message_class(STATE_TYPE)
-    cols = {c: np.full(len(payloads), np.nan) for c in COLUMNS}
+    cols = {c: np.full(len(payloads), np.nan) for c in TRACE_COLUMNS}
     msg = cls()
     for k, p in enumerate(payloads):
         msg.ParseFromString(p)
-        for c in COLUMNS:
+        for c in TRACE_COLUMNS:
             if msg.HasField(c):
                 cols[c][k] = getattr(msg, c)
     return cols
@@ -167,7 +166,7 @@ def _decode_slow(payloads: Sequence[bytes]) -> dict[str, FloatArray]:
 
 def as_logged(trace: Trace) -> Trace:
     """``trace`` with every column rounded to the precision the log stores it at."""
-    cols = {c: _stored(c, getattr(trace, c)).astype(np.float64) for c in COLUMNS}
+    cols = {c: _stored(c, getattr(trace, c)).astype(np.float64) for c in TRACE_COLUMNS}
     return Trace(vehicle_id=trace.vehicle_id, **cols, events=trace.events, end=trace.end)
 
 

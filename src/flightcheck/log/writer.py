@@ -46,11 +46,10 @@ from ..frame import LocalFrame
 from ..palette import vehicle_rgb
 from ..plan import MissionPlan, plan_to_dict
 from ..scenario.model import Scenario
-from ..trace import End, Trace
+from ..trace import TRACE_COLUMNS, End, Trace
 from ..verdict import Verdict, verdict_to_dict
 from .maps import plan_geojson, plan_scene, zones_geojson, zones_scene
 from .schema import (
-    COLUMNS,
     END_TYPE,
     EPOCH_NS,
     EVENT_TYPE,
@@ -222,7 +221,7 @@ class RunLogWriter:
         pending, self._pending = self._pending, {}
         for vehicle_id, chunks in pending.items():
             cols: dict[str, Any] = {
-                c: np.concatenate([getattr(ch, c) for ch in chunks]) for c in COLUMNS
+                c: np.concatenate([getattr(ch, c) for ch in chunks]) for c in TRACE_COLUMNS
             }
             self._log_states(vehicle_id, Trace(vehicle_id=vehicle_id, **cols))
 

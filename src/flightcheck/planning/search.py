@@ -72,11 +72,11 @@ def cheapest_routes(
         if float(np.sum(length[ids])) <= max_length:
             out.append(Route(tuple(ids.tolist())))
         else:
-            out.append(_range_constrained(u, v, cost, length, n_nodes, source, t, max_length))
+            out.append(range_constrained_route(u, v, cost, length, n_nodes, source, t, max_length))
     return out
 
 
-def _range_constrained(
+def range_constrained_route(
     u: np.ndarray,
     v: np.ndarray,
     cost: np.ndarray,
