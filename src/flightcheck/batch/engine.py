@@ -48,7 +48,6 @@ DEFAULT_TIMEOUT_S = 900.0  # per-run wall-clock limit; a c172x flight runs ≥ 1
 STARTUP_TIMEOUT_S = 300.0  # for a run process to import flightcheck (not counted as run time)
 _HEADER = struct.Struct("!Q")  # length prefix of every pickle on the run-process pipe
 _STDERR_TAIL = 400  # characters of a crashed run's stderr kept in its reason
-WARM_MODULE = "flightcheck.run"  # what a run process imports once, before its first task
 
 
 # ---------------------------------------------------------------------------------------------
@@ -93,10 +92,11 @@ class Outcome:
 # The run process (child of a worker): reads (func, payload) pickles, writes (status, …) back.
 
 
-def serve_run_process() -> (
-    None
-):  # pragma: no cover - runs in the subprocess; exercised by the tests
-    """Serve tasks on stdin/stdout until stdin closes. Anything the run prints goes nowhere."""
+def serve_run_process(warm_modules: Sequence[str] = ()) -> None:  # pragma: no cover - subprocess
+    """Serve tasks on stdin/stdout until stdin closes. Anything the run prints goes nowhere.
+
+    ``warm_modules`` (the modules of the tasks to come) are imported once, before the parent's
+    clock starts, so a run's time is not its imports'."""
     _die_with_parent()
     proto_in = os.fdopen(os.dup(0), "rb")
     proto_out = os.fdopen(os.dup(1), "wb")
@@ -104,8 +104,9 @@ def serve_run_process() -> (
     os.dup2(devnull, 0)
     os.dup2(devnull, 1)  # JSBSim and friends write to fd 1; keep it off the protocol pipe
     sys.stdout = sys.stderr
-    with contextlib.suppress(ImportError):  # warm the imports a flight needs, once
-        importlib.import_module(WARM_MODULE)
+    for module in warm_modules:  # a module that fails to import fails its tasks, with why
+        with contextlib.suppress(Exception):
+            importlib.import_module(module)
     ready = pickle.dumps("ready")
     proto_out.write(_HEADER.pack(len(ready)) + ready)  # the parent's clock starts after this
     proto_out.flush()
@@ -154,14 +155,12 @@ def _one_line(exc: BaseException) -> str:
 class _RunProcess:
     """The worker's handle on one run process; ``call`` runs one task with a time limit."""
 
-    def __init__(self) -> None:
+    def __init__(self, warm_modules: Sequence[str] = ()) -> None:
         self._stderr: IO[bytes] = tempfile.TemporaryFile()  # noqa: SIM115 - closed in close()
         serve = serve_run_process
-        cmd = [
-            sys.executable,
-            "-c",
-            f"from {serve.__module__} import {serve.__name__}; {serve.__name__}()",
-        ]
+        code = f"import sys; from {serve.__module__} import {serve.__name__}; "
+        code += f"{serve.__name__}(sys.argv[1:])"
+        cmd = [sys.executable, "-c", code, *warm_modules]
         self.proc = subprocess.Popen(
             cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr, bufsize=0
         )
@@ -253,15 +252,20 @@ _POOL: list[_RunProcess] = []
 _POOL_LOCK = threading.Lock()
 
 
+def _modules_of(tasks: Sequence[Task]) -> list[str]:
+    """The modules the tasks' functions live in (what a new run process imports first)."""
+    return sorted({t.func.partition(":")[0] for t in tasks})
+
+
 @contextlib.contextmanager
-def _run_process() -> Iterator[_RunProcess]:
+def _run_process(warm_modules: Sequence[str] = ()) -> Iterator[_RunProcess]:
     with _POOL_LOCK:
         rp = _POOL.pop() if _POOL else None
     if rp is not None and not rp.alive:
         rp.close()
         rp = None
     if rp is None:
-        rp = _RunProcess()
+        rp = _RunProcess(warm_modules)
     try:
         yield rp
     finally:
@@ -274,13 +278,13 @@ def _run_process() -> Iterator[_RunProcess]:
 
 def execute(task: Task, timeout_s: float = DEFAULT_TIMEOUT_S) -> Outcome:
     """Run one task in this process's run process (the function a Dask worker executes)."""
-    with _run_process() as rp:
+    with _run_process(_modules_of([task])) as rp:
         return rp.call(task, timeout_s)
 
 
-def _warm() -> int:
+def _warm(warm_modules: Sequence[str]) -> int:
     """Start this worker's run process ahead of the first task (so start-up is not run time)."""
-    with _run_process() as rp:
+    with _run_process(warm_modules) as rp:
         rp.wait_ready()
         return rp.proc.pid
 
@@ -369,7 +373,7 @@ def run_tasks(
     from distributed import as_completed
     from tqdm import tqdm
 
-    client.run(_warm)
+    client.run(_warm, _modules_of(tasks))
     batch_id = uuid.uuid4().hex[:8]
     # Longest first (LPT): a long run started last would leave the other workers idle.
     order = sorted(tasks, key=lambda t: (-t.cost, t.index))
