@@ -3,8 +3,8 @@
 ``LocalFrame`` is used by the flight (initial conditions, and the position every control step),
 the run log's maps and the Rerun recording's geographic view: each conversion is written once,
 here. Forward (geodetic → local) is the closed form geodetic → ECEF → ENU rotation in ``math``
-(it runs 40 times per simulated second); back (local → geodetic) is pymap3d's, on scalars or on
-numpy arrays alike.
+(it runs 40 times per simulated second; ``to_enu_arrays`` is the same over numpy arrays, for
+foreign logs); back (local → geodetic) is pymap3d's, on scalars or on numpy arrays alike.
 """
 
 from __future__ import annotations
@@ -56,6 +56,44 @@ class LocalFrame:
         north = -self._sp * self._cl * dx - self._sp * self._sl * dy + self._cp * dz
         up = self._cp * self._cl * dx + self._cp * self._sl * dy + self._sp * dz
         return east, north, up
+
+    def to_enu_arrays(
+        self, lat_deg: Any, lon_deg: Any, alt_m: Any
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``to_enu`` over numpy arrays (the same closed form): east, north, up."""
+        phi = np.radians(np.asarray(lat_deg, dtype=np.float64))
+        lam = np.radians(np.asarray(lon_deg, dtype=np.float64))
+        h = np.asarray(alt_m, dtype=np.float64)
+        sphi, cphi = np.sin(phi), np.cos(phi)
+        n = self.A_M / np.sqrt(1.0 - self.E2 * sphi * sphi)
+        dx = (n + h) * cphi * np.cos(lam) - self._x0
+        dy = (n + h) * cphi * np.sin(lam) - self._y0
+        dz = (n * (1.0 - self.E2) + h) * sphi - self._z0
+        sl, cl, sp, cp = self._sl, self._cl, self._sp, self._cp
+        east = -sl * dx + cl * dy
+        north = -sp * cl * dx - sp * sl * dy + cp * dz
+        up = cp * cl * dx + cp * sl * dy + sp * dz
+        return east, north, up
+
+    def geodetic_arrays(
+        self, east_m: Any, north_m: Any, up_m: Any
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``to_geodetic`` over numpy arrays: latitude, longitude, altitude."""
+        import pymap3d
+
+        lat, lon, alt = pymap3d.enu2geodetic(
+            np.asarray(east_m, dtype=np.float64),
+            np.asarray(north_m, dtype=np.float64),
+            np.asarray(up_m, dtype=np.float64),
+            self.lat0,
+            self.lon0,
+            self.h0,
+        )
+        return (
+            np.atleast_1d(lat).astype(np.float64),
+            np.atleast_1d(lon).astype(np.float64),
+            np.atleast_1d(alt).astype(np.float64),
+        )
 
     def enu_function(self) -> Callable[[float, float, float], tuple[float, float, float]]:
         """``to_enu`` as a closure over the frame's constants (the same arithmetic, fewer

@@ -3,7 +3,9 @@
 A ``Trace`` is pure data (no JSBSim): the flight module fills it, the checks read it, the MCAP
 log stores it column for column and ``review`` rebuilds it. ``End`` says why the run ended, as
 Gymnasium separates terminated from truncated: ``arrived`` is success, ``timeout`` a truncation,
-the rest failures; a log cut before a vehicle's end gives it the end ``END_UNKNOWN``.
+the rest failures; a log cut before a vehicle's end gives it the end ``END_UNKNOWN``. A trace read
+from another autopilot's log (``log.foreign``) ends ``log_ended``, and its columns the log does
+not hold (commands, sideslip, load factor; attitude where not logged) are NaN.
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ class EndReason(StrEnum):
     STALLED = "stalled"  # airspeed below stall / angle of attack past the stall
     TRIM_FAILED = "trim_failed"  # the initial condition could not be trimmed
     ERROR = "error"  # anything else that went wrong inside the run (detail says what)
+    LOG_ENDED = (
+        "log_ended"  # a foreign autopilot's log: it ends, and does not say how the flight did
+    )
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,13 @@
 
 One record per check and vehicle (``vehicle=None`` for a mission-level check); ``passed`` is
 exactly ``value <= limit`` (``> limit`` for clearances), the limit being the threshold applied.
+A check the data cannot support (a foreign log without attitude has no bank to judge) is a
+**not applicable** record (``applicable=False``, made by ``not_applicable``): never passed
+(``passed`` is False, value and limit NaN, the detail says why), and left out of ``passed`` and
+``failing`` of the verdict, which lists it in ``not_applicable`` instead. In the JSON its row adds
+``"status": "n/a"`` beside ``"passed": false`` (so a reader that knows only ``passed`` never takes
+it for a pass) and the document a ``not_applicable`` list; rows and documents without such a
+check are exactly as before.
 ``CHECK_NAMES`` are the checks there are, in the order the checker runs them (scenario
 ``[expect]`` tables name them). ``verdict_to_dict`` / ``verdict_from_dict`` are the
 ``flightcheck.verdict/1`` JSON format, in which non-finite numbers are null (strict JSON has no
@@ -37,6 +44,24 @@ class CheckResult:
     unit: str
     t_s: float | None  # time of the worst point (None when not a point in time)
     detail: str
+    applicable: bool = True  # False: the data cannot support the check (see ``not_applicable``)
+
+    @property
+    def status(self) -> str:
+        """``"pass"``, ``"fail"`` or ``"n/a"`` (the JSON and the tables)."""
+        if not self.applicable:
+            return STATUS_NA
+        return "pass" if self.passed else "fail"
+
+
+STATUS_NA = "n/a"
+
+
+def not_applicable(vehicle: str | None, check: str, reason: str) -> CheckResult:
+    """The record of a check the data cannot support: not passed, not failed, ``reason`` why."""
+    return CheckResult(
+        vehicle, check, False, math.nan, math.nan, "", None, reason, applicable=False
+    )
 
 
 @dataclass(frozen=True)
@@ -47,12 +72,18 @@ class Verdict:
 
     @property
     def passed(self) -> bool:
-        return not self.truncated and all(c.passed for c in self.checks)
+        """Not truncated and every applicable check passed (not-applicable ones are not counted)."""
+        return not self.truncated and all(c.passed for c in self.checks if c.applicable)
 
     @property
     def failing(self) -> tuple[str, ...]:
-        """Names of the checks that failed (each once, sorted)."""
-        return tuple(sorted({c.check for c in self.checks if not c.passed}))
+        """Names of the applicable checks that failed (each once, sorted)."""
+        return tuple(sorted({c.check for c in self.checks if c.applicable and not c.passed}))
+
+    @property
+    def not_applicable(self) -> tuple[str, ...]:
+        """Names of the checks reported not applicable (each once, sorted)."""
+        return tuple(sorted({c.check for c in self.checks if not c.applicable}))
 
     def for_vehicle(self, vehicle: str | None) -> tuple[CheckResult, ...]:
         return tuple(c for c in self.checks if c.vehicle == vehicle)
@@ -62,27 +93,34 @@ def _num(x: float | None) -> float | None:
     return x if x is not None and math.isfinite(x) else None
 
 
+def _check_dict(c: CheckResult) -> dict[str, Any]:
+    d = {
+        "vehicle": c.vehicle,
+        "check": c.check,
+        "passed": c.passed,
+        "value": _num(c.value),
+        "limit": _num(c.limit),
+        "unit": c.unit,
+        "t_s": _num(c.t_s),
+        "detail": c.detail,
+    }
+    if not c.applicable:  # rows of applicable checks keep their form of before
+        d["status"] = STATUS_NA
+    return d
+
+
 def verdict_to_dict(v: Verdict) -> dict[str, Any]:
-    return {
+    d = {
         "format": VERDICT_FORMAT,
         "scenario": v.scenario,
         "passed": v.passed,
         "truncated": v.truncated,
         "failing": list(v.failing),
-        "checks": [
-            {
-                "vehicle": c.vehicle,
-                "check": c.check,
-                "passed": c.passed,
-                "value": _num(c.value),
-                "limit": _num(c.limit),
-                "unit": c.unit,
-                "t_s": _num(c.t_s),
-                "detail": c.detail,
-            }
-            for c in v.checks
-        ],
+        "checks": [_check_dict(c) for c in v.checks],
     }
+    if v.not_applicable:
+        d["not_applicable"] = list(v.not_applicable)
+    return d
 
 
 def _float(x: Any) -> float:
@@ -105,6 +143,7 @@ def verdict_from_dict(d: Mapping[str, Any]) -> Verdict:
                 unit=str(c["unit"]),
                 t_s=None if c["t_s"] is None else float(c["t_s"]),
                 detail=str(c["detail"]),
+                applicable=c.get("status") != STATUS_NA,
             )
             for c in d["checks"]
         ),

@@ -6,18 +6,24 @@ per vehicle, in scenario order, then the mission's, deterministically.
 
 A truncated log (``truncated=True``) is checked on what it holds; a vehicle whose end was not
 recorded (``End.detail == END_UNKNOWN``) gets no arrival, envelope or rendezvous record.
+
+``unsupported`` names the checks the data cannot support (vehicle id, or None for the mission's
+checks → check name → why; a review of a foreign log fills it): each becomes a not-applicable
+record in its place (``verdict.not_applicable``), never a pass; names the suite does not run are
+ignored, so a reviewer may name checks that a later suite adds.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 from ..airframe import Airframe, vehicle_airframe
 from ..plan import MissionPlan
 from ..scenario.model import Scenario
 from ..trace import Trace
-from ..verdict import CheckResult, Verdict
+from ..verdict import CheckResult, Verdict, not_applicable
 from .arrival import check_arrival, check_envelope, check_eta, check_rendezvous_spread
 from .clearance import check_nfz_clearance
 from .common import end_known
@@ -32,14 +38,24 @@ def check_run(
     *,
     truncated: bool = False,
     airframes: Mapping[str, Airframe] | None = None,
+    unsupported: Mapping[str | None, Mapping[str, str]] | None = None,
 ) -> Verdict:
     """Every check of every vehicle, then the mission's; in scenario order, deterministic.
 
     ``airframes`` (vehicle id → card with overrides, as flown; a run log records them) replaces
-    reading the cards again, so a review judges against the limits the run had.
+    reading the cards again, so a review judges against the limits the run had. ``unsupported``:
+    the checks to report not applicable instead of running them (see the module docstring).
     """
     by_id = {tr.vehicle_id: tr for tr in traces}
     results: list[CheckResult] = []
+
+    def add(vehicle_id: str | None, name: str, check: Callable[..., CheckResult], *args: Any,
+            **kwargs: Any) -> None:  # fmt: skip
+        reason = (unsupported or {}).get(vehicle_id, {}).get(name)
+        results.append(
+            not_applicable(vehicle_id, name, reason) if reason else check(*args, **kwargs)
+        )
+
     follow_arcs = scenario.sim.follow == "arcs"
     planned = {vp.vehicle_id for vp in plan.vehicles}
     for vehicle in scenario.vehicles:
@@ -54,18 +70,19 @@ def check_run(
                 )  # fmt: skip
             continue
         af = (airframes or {}).get(vehicle.id) or vehicle_airframe(scenario, vehicle)
+        vid = vehicle.id
         if tr.n_samples >= 1:
-            results.append(check_turn_rate(tr, vehicle, af))
-            results.append(check_bank(tr, af))
-            results.append(check_nfz_clearance(tr, scenario))
-            results.append(check_tracking(tr, plan, af, follow_arcs=follow_arcs))
+            add(vid, "turn_rate", check_turn_rate, tr, vehicle, af)
+            add(vid, "bank", check_bank, tr, af)
+            add(vid, "nfz_clearance", check_nfz_clearance, tr, scenario)
+            add(vid, "tracking", check_tracking, tr, plan, af, follow_arcs=follow_arcs)
         if not end_known(tr, truncated):
             continue
         if tr.n_samples >= 1:
-            results.append(check_arrival(tr, scenario, plan))
-        results.append(check_envelope(tr, plan))
+            add(vid, "arrival", check_arrival, tr, scenario, plan)
+        add(vid, "envelope", check_envelope, tr, plan)
         if scenario.mission.rendezvous:
-            results.append(check_eta(tr, scenario, plan))
+            add(vid, "rendezvous", check_eta, tr, scenario, plan)
     if scenario.mission.rendezvous and len(plan.vehicles) > 1:
-        results.append(check_rendezvous_spread(traces, scenario, plan, truncated))
+        add(None, "rendezvous", check_rendezvous_spread, traces, scenario, plan, truncated)
     return Verdict(scenario=scenario.name, checks=tuple(results), truncated=truncated)

@@ -40,7 +40,8 @@ def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe) -> CheckResult:
         how = f"g·tan({af.max_bank_deg:g}°)/V at each sample's airspeed"
     thr_h = lim * (1.0 + TOLERANCE)
     thr_g = thr_h * va / vg
-    rh = np.abs(smooth(tr.heading_rate_rps, t, SMOOTH_WINDOW_S))
+    # a trace without the nose's heading (a foreign log without attitude) is judged on its track
+    rh = np.nan_to_num(np.abs(smooth(tr.heading_rate_rps, t, SMOOTH_WINDOW_S)), nan=0.0)
     rg = np.abs(smooth(tr.turn_rate_rps, t, SMOOTH_WINDOW_S))
     ratio = np.maximum(rh / thr_h, rg / thr_g)
     i = int(np.argmax(ratio))

@@ -71,13 +71,16 @@ def _num(v: float, unit: str) -> object:
     return round(v, 3 if unit == "deg/s" else 2)
 
 
+_RESULT = {"pass": "pass", "fail": "FAIL", "n/a": "n/a"}  # CheckResult.status → table cell
+
+
 def verdict_table(verdict: Verdict) -> str:
     """The checks of one verdict as a table, and a closing line with the result."""
     rows = [
         (
             c.vehicle or "mission",
             c.check,
-            "pass" if c.passed else "FAIL",
+            _RESULT[c.status],
             _num(c.value, c.unit),
             _num(c.limit, c.unit),
             c.unit,
@@ -87,11 +90,15 @@ def verdict_table(verdict: Verdict) -> str:
         for c in verdict.checks
     ]
     headers = ("vehicle", "check", "result", "value", "limit", "unit", "t s", "detail")
-    n_fail = sum(not c.passed for c in verdict.checks)
+    n_na = sum(not c.applicable for c in verdict.checks)
+    n_run = len(verdict.checks) - n_na
+    n_fail = sum(c.applicable and not c.passed for c in verdict.checks)
     if verdict.passed:
-        last = f"{verdict.scenario}: passed ({len(verdict.checks)} checks)"
+        last = f"{verdict.scenario}: passed ({n_run} checks)"
     else:
-        last = f"{verdict.scenario}: FAILED {n_fail} of {len(verdict.checks)} checks"
+        last = f"{verdict.scenario}: FAILED {n_fail} of {n_run} checks"
         if verdict.failing:
             last += f" ({', '.join(verdict.failing)})"
+    if n_na:  # never counted as passed: said apart
+        last += f"; {n_na} not applicable ({', '.join(verdict.not_applicable)})"
     return format_table(headers, rows) + "\n" + last

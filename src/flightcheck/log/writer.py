@@ -281,7 +281,7 @@ class RunLogWriter:
         (so a log cut anywhere before its end has no verdict)."""
         self._drain()
         for c in verdict.checks:
-            if not c.passed:
+            if c.applicable and not c.passed:
                 t = c.t_s if c.t_s is not None and math.isfinite(c.t_s) else 0.0
                 text = f"check {c.check} failed: {c.value:.4g} {c.unit} (limit {c.limit:.4g}); "
                 self._log_event(c.vehicle, t, text + c.detail, fm.LogLevel.Warning)

@@ -123,7 +123,7 @@ def log_violations(
     by_id = {tr.vehicle_id: tr for tr in traces}
     marks: dict[str, list[tuple[Vec2, str]]] = {}
     for c in verdict.checks:
-        if c.passed or c.vehicle not in by_id or c.t_s is None:
+        if c.passed or not c.applicable or c.vehicle not in by_id or c.t_s is None:
             continue
         pos = position_at(by_id[c.vehicle], c.t_s)
         label = f"{c.check}: {c.value:.4g} vs {c.limit:.4g} {c.unit} at t={c.t_s:.1f} s"
@@ -182,9 +182,11 @@ def log_text(
     mission += [(e.t_s, _event_level(e), f"{e.kind}: {e.detail}".rstrip(": ")) for e in events]
     if verdict is not None:
         for c in verdict.checks:
-            level = _INFO if c.passed else _ERROR
-            word = "pass" if c.passed else "FAIL"
+            level = _INFO if c.passed or not c.applicable else _ERROR
+            word = {"pass": "pass", "fail": "FAIL", "n/a": "not applicable"}[c.status]
             text = f"check {c.check} {word}: {c.value:.4g} (limit {c.limit:.4g}) {c.unit}"
+            if not c.applicable:
+                text = f"check {c.check} {word}"
             if c.detail:
                 text += f" — {c.detail}"
             key = c.vehicle if c.vehicle in rows else "mission"
@@ -243,12 +245,13 @@ def log_properties(
         "run": {"seed": str(scenario.sim.seed), "wind_seed": str(scenario.wind.seed)},
     }
     if verdict is not None:
-        failing = sorted({c.check for c in verdict.checks if not c.passed})
+        failing = list(verdict.failing)
         groups["verdict"] = {
             "passed": bool(verdict.passed),
             "failing": ", ".join(failing) if failing else "-",
             "truncated": bool(verdict.truncated),
             "checks": len(verdict.checks),
+            "not_applicable": ", ".join(verdict.not_applicable) or "-",
         }
     else:
         groups["verdict"] = {"failing": "no verdict in the run"}
