@@ -142,6 +142,18 @@ class LocalFrame:
         )
         return np.column_stack((np.atleast_1d(lat), np.atleast_1d(lon))).astype(np.float64)
 
+    def en_of_lat_lon(self, lat_deg: Any, lon_deg: Any) -> FloatArray:
+        """The inverse of ``lat_lon``: points at local up 0 given by latitude and longitude →
+        ``(n, 2)`` east/north (their height, where the earth curves away below the local plane,
+        found by iterating ``to_enu_arrays``; exact to well under a millimetre)."""
+        lat = np.atleast_1d(np.asarray(lat_deg, dtype=np.float64))
+        lon = np.atleast_1d(np.asarray(lon_deg, dtype=np.float64))
+        h = np.full(lat.shape, self.h0)
+        for _ in range(3):
+            e, n, u = self.to_enu_arrays(lat, lon, h)
+            h = h - u
+        return np.column_stack((e, n))
+
     def lon_lat_list(self, en_m: Any) -> list[list[float]]:
         """The same points as ``[[lon, lat], …]`` (GeoJSON's order), plain floats."""
         return [[lon, lat] for lat, lon in self.lat_lon(en_m).tolist()]

@@ -9,7 +9,8 @@ import json
 import math
 import os
 import sys
-from collections.abc import Sequence
+import tempfile
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -102,3 +103,23 @@ def verdict_table(verdict: Verdict) -> str:
     if n_na:  # never counted as passed: said apart
         last += f"; {n_na} not applicable ({', '.join(verdict.not_applicable)})"
     return format_table(headers, rows) + "\n" + last
+
+
+def write_all(writers: list[tuple[str, Callable[[str], None]]]) -> None:
+    """Write every output to a temporary file beside it, then rename them all (or none)."""
+    temps: list[tuple[str, str]] = []
+    try:
+        for dest, write in writers:
+            fd, tmp = tempfile.mkstemp(
+                dir=os.path.dirname(os.path.abspath(dest)), prefix=".tmp-", suffix=".part"
+            )
+            os.close(fd)
+            temps.append((tmp, dest))
+            write(tmp)
+        for tmp, dest in temps:
+            os.replace(tmp, dest)
+        temps.clear()
+    finally:
+        for tmp, _ in temps:
+            if os.path.exists(tmp):
+                os.unlink(tmp)

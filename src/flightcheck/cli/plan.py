@@ -9,12 +9,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import tempfile
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from ..errors import UsageError
-from ._common import EXIT_OK, format_table
+from ._common import EXIT_OK, format_table, write_all
 
 if TYPE_CHECKING:
     from ..plan import MissionPlan
@@ -101,28 +100,8 @@ def run(args: argparse.Namespace) -> int:
         from ..view.plan_figure import plot_plan  # matplotlib only when a figure is asked for
 
         writers.append((args.png, lambda tmp: plot_plan(scenario, plan, tmp)))
-    _write_all(writers)
+    write_all(writers)
     print(plan_table(scenario, plan))
     for path, _ in writers:
         print(f"wrote {path}")
     return EXIT_OK
-
-
-def _write_all(writers: list[tuple[str, Callable[[str], None]]]) -> None:
-    """Write every output to a temporary file beside it, then rename them all (or none)."""
-    temps: list[tuple[str, str]] = []
-    try:
-        for dest, write in writers:
-            fd, tmp = tempfile.mkstemp(
-                dir=os.path.dirname(os.path.abspath(dest)), prefix=".tmp-", suffix=".part"
-            )
-            os.close(fd)
-            temps.append((tmp, dest))
-            write(tmp)
-        for tmp, dest in temps:
-            os.replace(tmp, dest)
-        temps.clear()
-    finally:
-        for tmp, _ in temps:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
