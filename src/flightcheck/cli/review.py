@@ -1,19 +1,29 @@
-"""``flightcheck review RUN.mcap [RUN2.mcap …] [--json OUT]``: re-check runs from their logs alone.
+"""``flightcheck review RUN.mcap [RUN2.mcap …] [--json OUT]``: re-check runs from their logs alone;
+``flightcheck review LOG [LOG2 …] --scenario SCENARIO [--plan PLAN.json] [--vehicle ID …]``: check
+flights that other autopilots logged (PX4 ULog, ArduPilot DataFlash, MAVLink tlog).
 
-Scenario and plan come from the log's attachments and the traces from ``/<vehicle>/state``; no
-scenario file and no re-flight. Every check is recomputed. One log: its table of checks; several:
-one row per run. A truncated or unfinished log is reviewed on what it holds, said in one line,
-exit 1. A file that is not an MCAP, or not flightcheck's, is one ``error:`` line and exit 2.
+Run logs: scenario and plan come from the log's attachments and the traces from
+``/<vehicle>/state``; no scenario file and no re-flight. Every check is recomputed. One log: its
+table of checks; several: one row per run. A truncated or unfinished log is reviewed on what it
+holds, said in one line, exit 1. A file that is not an MCAP, or not flightcheck's, is one
+``error:`` line and exit 2.
+
+Foreign logs (``log.foreign_review``): one vehicle per log, all checked together against the
+scenario (and ``--plan``, else the scenario's own plan): one line per log (what it holds and
+where from), the table with the checks the logs cannot support as ``n/a``, notes; exit 1 when an
+applicable check fails. ``--json`` writes the verdict with a ``logs`` list.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-from ..errors import InputError
+from ..errors import InputError, UsageError
 from ._common import (
     EXIT_BAD_INPUT,
     EXIT_CHECK_FAILED,
@@ -25,7 +35,10 @@ from ._common import (
 )
 
 if TYPE_CHECKING:
+    from ..log.foreign_records import ForeignLog
+    from ..log.foreign_review import ForeignReview
     from ..log.reader import RunLog
+    from ..plan import MissionPlan
     from ..verdict import Verdict
 
 
@@ -37,8 +50,28 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         "print the verdict. Exit 1 when a check fails or a log is truncated, 2 when a file is "
         "not a flightcheck run log.",
     )
-    p.add_argument("logs", nargs="+", metavar="RUN.mcap", help="run log(s) written by fly -o")
+    p.add_argument(
+        "logs",
+        nargs="+",
+        metavar="LOG",
+        help="run log(s) written by fly -o (.mcap), or PX4 (.ulg), ArduPilot (.bin) or MAVLink "
+        "(.tlog) logs with --scenario",
+    )
     p.add_argument("--json", metavar="OUT", help="write the verdict(s) as JSON")
+    p.add_argument(
+        "--scenario", metavar="SCENARIO", help="the scenario foreign logs flew (required for them)"
+    )
+    p.add_argument(
+        "--plan", metavar="PLAN.json", help="the plan they flew (tracking is judged against it)"
+    )
+    p.add_argument(
+        "--vehicle",
+        action="append",
+        default=[],
+        metavar="ID",
+        help="the vehicle of each foreign log, once per log in order (default: log file names "
+        "that are vehicle ids, else the planned vehicles in order)",
+    )
     p.set_defaults(func=run)
 
 
@@ -59,10 +92,23 @@ def review_log(log: RunLog) -> Verdict:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..log.foreign import sniff
     from ..log.reader import read_run
     from ..verdict import verdict_to_dict
 
     paths: Sequence[str] = args.logs
+    for path in paths:
+        kind = sniff(path) if os.path.isfile(path) else None
+        if kind and not args.scenario:
+            raise UsageError(f"{path}: a {kind}: review it with --scenario SCENARIO")
+        if args.scenario and kind is None and os.path.isfile(path) and is_mcap(path):
+            raise UsageError(
+                f"{path}: a run log carries its scenario: review it without --scenario"
+            )
+    if args.scenario:
+        return run_foreign(args)
+    if args.plan or args.vehicle:
+        raise UsageError("--plan and --vehicle go with --scenario (foreign logs)")
     results: list[tuple[str, RunLog, Verdict]] = []
     code = EXIT_OK
     for path in paths:
@@ -107,3 +153,80 @@ def run(args: argparse.Namespace) -> int:
         else:
             write_json(args.json, [dict(verdict_to_dict(v), log=p) for p, _, v in results])
     return code
+
+
+def is_mcap(path: str) -> bool:
+    with open(path, "rb") as fh:
+        return fh.read(8) == b"\x89MCAP0\r\n"
+
+
+def log_line(vehicle_id: str, log: ForeignLog) -> str:
+    """What one foreign log holds, and where each quantity came from."""
+    parts = [
+        f"{log.format}, {log.duration_s:.1f} s, {log.t_s.size} positions ({log.position_source})",
+        f"velocity {log.velocity_source or 'from the positions'}",
+        f"attitude {log.roll.source if log.roll else 'not logged'}",
+        "airspeed " + (log.airspeed.source if log.airspeed else "ground velocity − wind"),
+        f"{len(log.mission)} mission items",
+    ]
+    return f"{vehicle_id}: {log.path}: " + "; ".join(parts + list(log.notes))
+
+
+def logs_json(review: ForeignReview) -> list[dict[str, object]]:
+    return [
+        {
+            "vehicle": vid,
+            "path": lg.path,
+            "format": lg.format,
+            "positions": int(lg.t_s.size),
+            "duration_s": lg.duration_s,
+            "position_source": lg.position_source,
+            "velocity_source": lg.velocity_source,
+            "attitude_source": lg.roll.source if lg.roll else None,
+            "airspeed_source": lg.airspeed.source if lg.airspeed else None,
+            "mission_items": len(lg.mission),
+            "utc_start_s": lg.utc_start_s,
+            "notes": list(lg.notes),
+        }
+        for vid, lg in review.logs
+    ]
+
+
+def load_plan(path: str | None) -> MissionPlan | None:
+    if path is None:
+        return None
+    from ..plan import plan_from_dict
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return plan_from_dict(json.load(fh))
+    except (ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f"{path}: not a flightcheck plan ({exc})") from None
+
+
+def foreign_review(args: argparse.Namespace) -> ForeignReview:
+    """The review of the foreign logs named by ``args`` (also ``view``'s)."""
+    from ..log.foreign_review import review_foreign
+    from ..scenario.load import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    plan = load_plan(args.plan)
+    if plan is not None and plan.scenario != scenario.name:
+        raise UsageError(
+            f'{args.plan}: the plan is of scenario "{plan.scenario}", not "{scenario.name}"'
+        )
+    return review_foreign(args.logs, scenario, plan=plan, vehicle_ids=args.vehicle)
+
+
+def run_foreign(args: argparse.Namespace) -> int:
+    from ..verdict import verdict_to_dict
+
+    review = foreign_review(args)
+    for vid, lg in review.logs:
+        print(log_line(vid, lg))
+    print(verdict_table(review.verdict))
+    for note in review.notes:
+        print(f"note: {note}")
+    if args.json:
+        write_json(args.json, dict(verdict_to_dict(review.verdict), logs=logs_json(review)))
+    return EXIT_OK if review.verdict.passed else EXIT_CHECK_FAILED

@@ -5,6 +5,10 @@ viewer is spawned (one viewer, one recording per run); ``--save OUT.rrd`` writes
 (with several runs, one file each: ``OUT-<log stem>.rrd``); ``--serve`` serves the web viewer on
 localhost and prints its address; ``--screenshot OUT.png`` renders one run in a headless viewer.
 Without a display and without any of these, one line says so and the exit code is 2.
+
+``--scenario SCENARIO [--plan PLAN.json] [--vehicle ID …]`` shows foreign logs (PX4 ULog, ArduPilot
+DataFlash, MAVLink tlog) instead: read and checked as ``review`` does them (one recording of all
+the logs together, against the scenario; its ``logs`` property says what each log held).
 """
 
 from __future__ import annotations
@@ -29,7 +33,17 @@ def add_parser(sub: Any) -> None:
         help="review runs in the Rerun viewer (or write .rrd files)",
         description="Open run logs (MCAP) in the Rerun viewer, one recording per run.",
     )
-    p.add_argument("logs", nargs="+", metavar="RUN.mcap", help="run logs written by fly -o")
+    p.add_argument(
+        "logs",
+        nargs="+",
+        metavar="LOG",
+        help="run logs written by fly -o, or foreign logs (.ulg, .bin, .tlog) with --scenario",
+    )
+    p.add_argument("--scenario", metavar="SCENARIO", help="the scenario foreign logs flew")
+    p.add_argument("--plan", metavar="PLAN.json", help="the plan foreign logs flew")
+    p.add_argument(
+        "--vehicle", action="append", default=[], metavar="ID", help="each foreign log's vehicle"
+    )
     out = p.add_mutually_exclusive_group()
     out.add_argument("--save", metavar="OUT.rrd", help="write a .rrd file instead of a viewer")
     out.add_argument(
@@ -77,17 +91,29 @@ def run(args: argparse.Namespace) -> int:
     from ..log.reader import read_run
     from ..view import recording as rerun_view
 
-    # Read every log first: a bad one is reported before anything is written or opened.
-    runs = [read_run(p) for p in args.logs]
-    recs = [
-        rerun_view.recording_from_log(r, recording_id=rerun_view.log_recording_id(r.path))
-        for r in runs
-    ]
-    for r in runs:
-        if r.truncated:
-            print(
-                f"{r.path}: truncated log (the run did not finish writing); showing what is there"
-            )
+    if args.scenario:  # foreign logs: one recording of them all, checked as review does
+        from .review import foreign_review, log_line
+
+        review = foreign_review(args)
+        for vid, lg in review.logs:
+            print(log_line(vid, lg))
+        recs = [rerun_view.recording_from_foreign(review)]
+        args.logs = args.logs[:1]  # one recording: one file for --save
+    else:
+        if args.plan or args.vehicle:
+            raise UsageError("--plan and --vehicle go with --scenario (foreign logs)")
+        # Read every log first: a bad one is reported before anything is written or opened.
+        runs = [read_run(p) for p in args.logs]
+        recs = [
+            rerun_view.recording_from_log(r, recording_id=rerun_view.log_recording_id(r.path))
+            for r in runs
+        ]
+        for r in runs:
+            if r.truncated:
+                print(
+                    f"{r.path}: truncated log (the run did not finish writing); "
+                    "showing what is there"
+                )
 
     if args.screenshot:
         from ..view.screenshot import ScreenshotError, screenshot, vulkan_available

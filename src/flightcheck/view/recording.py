@@ -79,6 +79,7 @@ from .layout import (
 )
 
 if TYPE_CHECKING:  # the readers' records, for types only (no MCAP import at run time here)
+    from ..log.foreign_review import ForeignReview
     from ..log.reader import RunLog
     from ..run import RunResult
 
@@ -230,6 +231,27 @@ def recording_from_log(run_log: RunLog, *, recording_id: str | None = None) -> r
         replans=replans_from_events(run_log.scenario, run_log.plan, run_log.traces),
         properties=props,
         recording_id=recording_id,
+    )
+
+
+def recording_from_foreign(review: ForeignReview) -> rr.RecordingStream:
+    """``build_recording`` over the review of foreign logs (their checks, what each log held)."""
+    logs = {
+        vid: f"{lg.path}: {lg.format}, {lg.t_s.size} positions ({lg.position_source}); attitude "
+        f"{lg.roll.source if lg.roll else 'not logged'}"
+        for vid, lg in review.logs
+    }
+    props: dict[str, dict[str, Any]] = {
+        "logs": logs,
+        "verdict": {"source": "checked from the foreign logs"},
+    }
+    return build_recording(
+        review.scenario,
+        review.plan,
+        review.traces,
+        verdict=review.verdict,
+        properties=props,
+        recording_name=f"{review.scenario.name} (foreign logs)",
     )
 
 
