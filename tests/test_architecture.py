@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from conftest import REPO_DIR
+from flightcheck.scenario.load import load_scenario
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "flightcheck"
 MODULES = sorted(SRC.rglob("*.py"))
@@ -28,6 +29,8 @@ HEAVY = (
     "dask",
     "distributed",
     "matplotlib",
+    "pymavlink",
+    "pyulog",
 )
 
 
@@ -58,6 +61,26 @@ def _loaded_by(*argv: str) -> set[str]:
 def test_help_imports_nothing_heavy() -> None:
     assert _loaded_by("--help") & set(HEAVY) == set()
     assert _loaded_by("fly", "--help") & set(HEAVY) == set()
+    assert _loaded_by("export", "--help") & set(HEAVY) == set()
+    assert _loaded_by("review", "--help") & set(HEAVY) == set()
+
+
+def test_export_loads_no_edge_library(tmp_path: Path) -> None:
+    loaded = _loaded_by("export", "scenarios/paper-fig13.toml", "--out", str(tmp_path / "x"))
+    assert {"numpy", "scipy"} <= loaded and (tmp_path / "x" / "uav1.plan").exists()
+    assert loaded & (set(HEAVY) - {"numpy", "scipy"}) == set()
+
+
+def test_review_of_a_foreign_log_loads_its_reader_only(tmp_path: Path) -> None:
+    from _foreign_logs import straight, write_tlog
+
+    scenario = REPO_DIR / "scenarios" / "direct-line.toml"
+    log = tmp_path / "uav1.tlog"
+    write_tlog(log, load_scenario(scenario).origin, straight(0.0, 2000.0))
+    loaded = _loaded_by("review", str(log), "--scenario", str(scenario))
+    assert "pymavlink" in loaded
+    assert loaded & {"jsbsim", "foxglove", "rerun", "dask", "distributed", "matplotlib",
+                     "pyulog"} == set()  # fmt: skip
 
 
 def test_plan_loads_no_edge_library(tmp_path: Path) -> None:

@@ -1,0 +1,258 @@
+"""Foreign autopilot logs written for the tests (and the benchmark): flights given in the local
+frame, written as a MAVLink telemetry log by pymavlink's own encoder (a fixed-wing HEARTBEAT at
+1 Hz; GLOBAL_POSITION_INT, ATTITUDE, VFR_HUD at the sample rate) or as an ArduPilot DataFlash
+log (FMT records, then POS, ATT, XKF1, GPS and CMD messages, packed as ArduPilot packs them).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from flightcheck.frame import LocalFrame
+from flightcheck.scenario.model import Origin
+
+G = 9.80665
+
+
+@dataclass(frozen=True)
+class Flight:
+    """A flight in the local frame: positions, ground velocity, bank, nose heading, airspeed."""
+
+    t_s: np.ndarray
+    east_m: np.ndarray
+    north_m: np.ndarray
+    up_m: np.ndarray
+    vel_east_mps: np.ndarray
+    vel_north_mps: np.ndarray
+    bank_rad: np.ndarray
+    heading_rad: np.ndarray
+    airspeed_mps: np.ndarray
+
+
+def flight_along(t_s: np.ndarray, east: np.ndarray, north: np.ndarray, *, up_m: float) -> Flight:
+    """A coordinated flight in calm air along the given track: velocity by differencing, bank
+    from the turn rate (tan φ = V·ω/g), nose along the track."""
+    ve, vn = np.gradient(east, t_s), np.gradient(north, t_s)
+    course = np.unwrap(np.arctan2(ve, vn))
+    omega = np.gradient(course, t_s)
+    v = np.hypot(ve, vn)
+    return Flight(
+        t_s,
+        east,
+        north,
+        np.full(t_s.shape, up_m),
+        ve,
+        vn,
+        np.arctan(v * omega / G),
+        np.mod(course, math.tau),
+        v,
+    )
+
+
+def straight(
+    x0: float,
+    x1: float,
+    *,
+    speed: float = 50.0,
+    hz: float = 10.0,
+    y: float = 0.0,
+    up_m: float = 1000.0,
+) -> Flight:
+    t = np.arange(0.0, (x1 - x0) / speed, 1.0 / hz)
+    return flight_along(t, x0 + speed * t, np.full(t.shape, y), up_m=up_m)
+
+
+def write_tlog(
+    path: Path,
+    origin: Origin,
+    fl: Flight,
+    *,
+    utc0_s: float = 1.7e9,
+    sysid: int = 1,
+    mission: tuple[tuple[int, float, float], ...] = (),
+) -> None:
+    """``fl`` as a MAVLink 2 telemetry log, ``mission`` (command, east, north) as
+    MISSION_ITEM_INT messages before the flight."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=1)
+    frame = LocalFrame.at(origin)
+    lat, lon, h = frame.geodetic_arrays(fl.east_m, fl.north_m, fl.up_m)
+    out = bytearray()
+
+    def put(t: float, msg: object) -> None:
+        out.extend(struct.pack(">Q", round((utc0_s + t) * 1e6)))
+        out.extend(msg.pack(mav))  # type: ignore[attr-defined]
+
+    for seq, (cmd, e, n) in enumerate(mission):
+        la, lo, _ = frame.to_geodetic(e, n, 0.0)
+        put(
+            0.0,
+            mav.mission_item_int_encode(
+                255, 0, seq, 3, cmd, 0, 1, 0, 0, 0, 0, round(la * 1e7), round(lo * 1e7), 1000.0
+            ),
+        )
+    last_beat = -math.inf
+    for i, t in enumerate(fl.t_s):
+        if t - last_beat >= 1.0:
+            put(t, mav.heartbeat_encode(1, 3, 0, 0, 4))  # MAV_TYPE 1 fixed wing, ArduPilot
+            last_beat = t
+        ms = round(t * 1000)
+        put(
+            t,
+            mav.global_position_int_encode(
+                ms,
+                round(lat[i] * 1e7),
+                round(lon[i] * 1e7),
+                round(h[i] * 1000),
+                round((h[i] - origin.alt_m) * 1000),
+                round(fl.vel_north_mps[i] * 100),
+                round(fl.vel_east_mps[i] * 100),
+                0,
+                round(math.degrees(fl.heading_rad[i]) * 100),
+            ),
+        )
+        put(
+            t,
+            mav.attitude_encode(
+                ms, fl.bank_rad[i], 0.0, _pi_wrap(fl.heading_rad[i]), 0.0, 0.0, 0.0
+            ),
+        )
+        put(
+            t,
+            mav.vfr_hud_encode(
+                fl.airspeed_mps[i],
+                float(np.hypot(fl.vel_east_mps[i], fl.vel_north_mps[i])),
+                round(math.degrees(fl.heading_rad[i])) % 360,
+                50,
+                h[i],
+                0.0,
+            ),
+        )
+    path.write_bytes(bytes(out))
+
+
+def _pi_wrap(a: float) -> float:
+    return (a + math.pi) % math.tau - math.pi
+
+
+# --- DataFlash -----------------------------------------------------------------------------
+_FORMATS = {  # type: (name, format, columns)
+    0x80: ("FMT", "BBnNZ", "Type,Length,Name,Format,Columns"),
+    201: ("POS", "QLLfff", "TimeUS,Lat,Lng,Alt,RelHomeAlt,RelOriginAlt"),
+    202: ("ATT", "QccccCCCC", "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw"),
+    203: ("XKF1", "QBff", "TimeUS,C,VN,VE"),
+    204: ("GPS", "QBIHBcLLefff", "TimeUS,Status,GMS,GWk,NSats,HDop,Lat,Lng,Alt,Spd,GCrs,VZ"),
+    205: ("CMD", "QHHHffffLLf", "TimeUS,CTot,CNum,CId,Prm1,Prm2,Prm3,Prm4,Lat,Lng,Alt"),
+    206: ("IMU", "QIffffff", "TimeUS,TimeMS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ"),
+}
+_STRUCT = {
+    "B": "B",
+    "n": "4s",
+    "N": "16s",
+    "Z": "64s",
+    "Q": "Q",
+    "L": "i",
+    "f": "f",
+    "c": "h",
+    "C": "H",
+    "I": "I",
+    "H": "H",
+    "e": "i",
+}
+
+
+def _packer(fmt: str) -> struct.Struct:
+    return struct.Struct("<" + "".join(_STRUCT[c] for c in fmt))
+
+
+def write_dataflash(
+    path: Path,
+    origin: Origin,
+    fl: Flight,
+    *,
+    boot_s: float = 30.0,
+    mission: tuple[tuple[int, float, float], ...] = (),
+    imu_hz: float = 0.0,
+) -> None:
+    """``fl`` as an ArduPilot DataFlash log (TimeUS from ``boot_s`` on; GPS week 2300)."""
+    frame = LocalFrame.at(origin)
+    lat, lon, h = frame.geodetic_arrays(fl.east_m, fl.north_m, fl.up_m)
+    packers = {k: _packer(f) for k, (_, f, _) in _FORMATS.items()}
+    out = bytearray()
+
+    def put(mtype: int, *values: object) -> None:
+        out.extend(b"\xa3\x95" + bytes([mtype]) + packers[mtype].pack(*values))
+
+    for k, (name, f, cols) in _FORMATS.items():
+        put(0x80, k, 3 + packers[k].size, name.encode(), f.encode(), cols.encode())
+    for seq, (cmd, e, n) in enumerate(mission):
+        la, lo, _ = frame.to_geodetic(e, n, 0.0)
+        put(
+            205,
+            round(boot_s * 1e6),
+            len(mission),
+            seq,
+            cmd,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            round(la * 1e7),
+            round(lo * 1e7),
+            1000.0,
+        )
+    next_imu = 0.0
+    for i, t in enumerate(fl.t_s):
+        us = round((boot_s + t) * 1e6)
+        while imu_hz and next_imu <= t:  # filler at the IMU's rate, as a real log has
+            put(
+                206,
+                round((boot_s + next_imu) * 1e6),
+                round(next_imu * 1e3),
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                -G,
+            )
+            next_imu += 1.0 / imu_hz
+        put(201, us, round(lat[i] * 1e7), round(lon[i] * 1e7), float(h[i]), 0.0, 0.0)
+        put(
+            202,
+            us,
+            0,
+            round(math.degrees(fl.bank_rad[i]) * 100),
+            0,
+            0,
+            0,
+            round(math.degrees(fl.heading_rad[i]) * 100) % 36000,
+            0,
+            0,
+        )
+        put(203, us, 0, float(fl.vel_north_mps[i]), float(fl.vel_east_mps[i]))
+        if i % 2 == 0:
+            spd = float(np.hypot(fl.vel_east_mps[i], fl.vel_north_mps[i]))
+            crs = math.degrees(math.atan2(fl.vel_east_mps[i], fl.vel_north_mps[i])) % 360
+            put(
+                204,
+                us,
+                3,
+                round(t * 1000) + 100_000_000,
+                2300,
+                12,
+                80,
+                round(lat[i] * 1e7),
+                round(lon[i] * 1e7),
+                round(h[i] * 100),
+                spd,
+                crs,
+                0.0,
+            )
+    path.write_bytes(bytes(out))
