@@ -256,3 +256,94 @@ def write_dataflash(
                 0.0,
             )
     path.write_bytes(bytes(out))
+
+
+# --- ULog ----------------------------------------------------------------------------------
+_ULOG_TOPICS = {  # name: (msg id, fields)
+    "vehicle_local_position": (
+        0,
+        [
+            ("uint64_t", "timestamp"),
+            ("float", "x"),
+            ("float", "y"),
+            ("float", "z"),
+            ("float", "vx"),
+            ("float", "vy"),
+            ("float", "vz"),
+            ("float", "heading"),
+            ("double", "ref_lat"),
+            ("double", "ref_lon"),
+            ("float", "ref_alt"),
+            ("bool", "xy_valid"),
+            ("bool", "xy_global"),
+            ("uint8_t", "xy_reset_counter"),
+        ],
+    ),
+    "vehicle_attitude": (1, [("uint64_t", "timestamp"), ("float[4]", "q")]),
+    "airspeed_validated": (2, [("uint64_t", "timestamp"), ("float", "true_airspeed_m_s")]),
+}
+_ULOG_PACK = {
+    "uint64_t": "Q",
+    "float": "f",
+    "double": "d",
+    "bool": "B",
+    "uint8_t": "B",
+    "float[4]": "4f",
+}
+
+
+def write_ulog(
+    path: Path, origin: Origin, fl: Flight, *, boot_s: float = 20.0, utc_boot_s: float = 1.7e9
+) -> None:
+    """``fl`` as a PX4 ULog (ULog file format, version 1): vehicle_local_position around the
+    origin as its reference, vehicle_attitude (quaternion of roll and yaw), airspeed_validated."""
+
+    def msg(kind: bytes, body: bytes) -> bytes:
+        return struct.pack("<HB", len(body), kind[0]) + body
+
+    out = bytearray(b"ULog\x01\x12\x35\x01" + struct.pack("<Q", round(boot_s * 1e6)))
+    out += msg(b"B", bytes(16) + struct.pack("<3Q", 0, 0, 0))
+    key = b"uint64_t boot_time_utc_us"
+    out += msg(b"I", bytes([len(key)]) + key + struct.pack("<Q", round(utc_boot_s * 1e6)))
+    for name, (_, fields) in _ULOG_TOPICS.items():
+        out += msg(b"F", (name + ":" + "".join(f"{t} {n};" for t, n in fields)).encode())
+    for name, (mid, _) in _ULOG_TOPICS.items():
+        out += msg(b"A", struct.pack("<BH", 0, mid) + name.encode())
+    packers = {
+        n: struct.Struct("<H" + "".join(_ULOG_PACK[t] for t, _ in f))
+        for n, (_, f) in _ULOG_TOPICS.items()
+    }
+    for i, t in enumerate(fl.t_s):
+        us = round((boot_s + t) * 1e6)
+        yaw, roll = float(fl.heading_rad[i]), float(fl.bank_rad[i])
+        out += msg(
+            b"D",
+            packers["vehicle_local_position"].pack(
+                0,
+                us,
+                fl.north_m[i],
+                fl.east_m[i],
+                -(fl.up_m[i]),
+                fl.vel_north_mps[i],
+                fl.vel_east_mps[i],
+                0.0,
+                _pi_wrap(yaw),
+                origin.lat_deg,
+                origin.lon_deg,
+                origin.alt_m,
+                1,
+                1,
+                0,
+            ),
+        )
+        cr, sr, cy, sy = (
+            math.cos(roll / 2),
+            math.sin(roll / 2),
+            math.cos(yaw / 2),
+            math.sin(yaw / 2),
+        )
+        out += msg(
+            b"D", packers["vehicle_attitude"].pack(1, us, cr * cy, sr * cy, sr * sy, cr * sy)
+        )
+        out += msg(b"D", packers["airspeed_validated"].pack(2, us, fl.airspeed_mps[i]))
+    path.write_bytes(bytes(out))

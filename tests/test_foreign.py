@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from _foreign_logs import flight_along, straight, write_dataflash, write_tlog
+from _foreign_logs import flight_along, straight, write_dataflash, write_tlog, write_ulog
 from conftest import REPO_DIR
 from flightcheck.cli import main
 from flightcheck.log.foreign import read_foreign
@@ -162,6 +162,22 @@ def test_dataflash_reads_as_the_tlog_does(tmp_path: Path, scenario_path: Path) -
     code, doc = _review(tmp_path, scenario_path, tmp_path / "dip.bin")
     assert code == 1 and doc["failing"] == ["nfz_clearance"]
     assert _check(doc, "nfz_clearance")["value"] == pytest.approx(-300.0, abs=1.0)
+
+
+def test_ulog_local_positions_around_their_reference(tmp_path: Path, scenario_path: Path) -> None:
+    scenario = load_scenario(scenario_path)
+    fl = _circle(20.0)
+    write_ulog(tmp_path / "circle.ulg", scenario.origin, fl)
+    log = read_foreign(tmp_path / "circle.ulg")
+    assert log.format == "PX4 ULog" and "vehicle_local_position" in log.position_source
+    trace = review_foreign([str(tmp_path / "circle.ulg")], scenario, plan=None).traces[0]
+    assert np.allclose(trace.east_m, fl.east_m, atol=0.01)  # NED around the origin, back to ENU
+    assert np.allclose(trace.north_m, fl.north_m, atol=0.01)
+    assert np.allclose(trace.bank_rad, fl.bank_rad, atol=1e-6)  # from the quaternion
+    assert log.utc_start_s is not None and log.airspeed is not None
+    code, doc = _review(tmp_path, scenario_path, tmp_path / "circle.ulg")
+    assert code == 1 and {"turn_rate", "bank"} <= set(doc["failing"])  # (and short of t1)
+    assert _check(doc, "turn_rate")["value"] == pytest.approx(20.0, rel=0.02)
 
 
 def test_several_logs_several_vehicles_on_one_clock(tmp_path: Path) -> None:
