@@ -39,7 +39,10 @@ from flightcheck.scenario.load import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / "scenarios" / "direct-line.toml"
-REAL_ULOG = REPO.parent.parent / "shared" / "reallogs" / "px4-fixedwing-ekf-selector-whipsaw.ulg"
+REAL_ULOG = next(
+    (p for p in (REPO.parent / "shared", REPO.parent.parent / "shared") if p.is_dir()),
+    REPO.parent / "shared",
+) / "reallogs" / "px4-fixedwing-ekf-selector-whipsaw.ulg"  # fmt: skip
 MINUTES = 30.0
 
 

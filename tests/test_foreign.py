@@ -24,7 +24,12 @@ from flightcheck.planning.mission import plan_mission
 from flightcheck.scenario.load import load_scenario, parse_scenario
 from flightcheck.verdict import verdict_from_dict
 
-REAL_LOGS = REPO_DIR.parent.parent / "shared" / "reallogs"  # /work/shared beside the worktrees
+# shared/ lies beside the repository (a clone, CI's too) or beside the worktrees' folder
+REAL_LOGS = next(
+    (p for p in (REPO_DIR.parent / "shared" / "reallogs", REPO_DIR.parent.parent / "shared" /
+                 "reallogs") if p.is_dir()),
+    REPO_DIR.parent / "shared" / "reallogs",
+)  # fmt: skip
 SCENARIO = """
 name = "foreign"
 [origin]
