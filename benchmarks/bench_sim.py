@@ -65,7 +65,7 @@ def bare_rate(dt_s: float, n_steps: int) -> float:
     """Steps per second of a bare trimmed ``fdm.run()`` loop."""
     sc, plan = racetrack()
     af = get_airframe("c172x")
-    fdm, _ = trim(af, _initial(sc, plan), dt_s, 0)
+    fdm = trim(af, _initial(sc, plan), dt_s, 0).fdm
     run = fdm.run
     t0 = time.perf_counter()
     for _ in range(n_steps):

@@ -25,9 +25,12 @@ def test_unit_conversions() -> None:
 
 
 def test_every_declared_property_exists_in_c172x(fdm) -> None:  # type: ignore[no-untyped-def]
+    """Every property the flight loop needs; the optional ones (other engines, gear, a
+    turbine's spools…) only where a model has them."""
     pm = fdm.get_property_manager()
-    missing = [p.path for p in jp.ALL if not pm.hasNode(p.path)]
+    missing = [p.path for p in jp.ALL if not p.optional and not pm.hasNode(p.path)]
     assert missing == []
+    assert [p.path for p in jp.ALL if p.optional and pm.hasNode(p.path) and "[" in p.path] == []
 
 
 def test_writes_and_reads_in_si(fdm) -> None:  # type: ignore[no-untyped-def]

@@ -3,8 +3,12 @@
 A card names a JSBSim model (one bundled with the jsbsim package, or ``<name>/<name>.xml`` kept in
 the card's own folder, JSBSim's aircraft layout) and gives what the planner, the autopilot and
 the checks need: speeds, bank and roll-rate limits, the turn-rate limit (derived as g·tanφ/V when
-the card gives none), range, the trim altitude band, autopilot gains and tracking limits.
+the card gives none), range, the trim altitude band, autopilot gains and tracking limits, and
+how the model is set up before its trim (``[startup]``: properties to write, a settle time;
+``[[engine]]``: each engine's throttle scale, mixture and propeller). Property names are checked
+against the model when it is loaded (``flight.fdm``), not here: the core imports no JSBSim.
 Parsing is strict: an unknown key or a bad value is an ``AirframeError`` naming the card and key.
+docs/airframes.md describes every key.
 
 Cards are looked up in the directories of ``$FLIGHTCHECK_AIRCRAFT_PATH`` (``os.pathsep``
 separated), then in the repository's ``aircraft/``. ``get_airframe`` caches what it read;
@@ -38,6 +42,15 @@ class AirframeError(InputError):
 
 
 @dataclass(frozen=True)
+class EngineSetup:
+    """One engine of the model, as the card sets it up (``[[engine]]``, in the model's order)."""
+
+    throttle_scale: float = 1.0  # JSBSim throttle command = scale × the autopilot's throttle 0–1
+    mixture: float | None = None  # fcs/mixture-cmd-norm at start-up (piston engines)
+    propeller: float | None = None  # fcs/advance-cmd-norm at start-up (variable-pitch propellers)
+
+
+@dataclass(frozen=True)
 class Airframe:
     """One aircraft type. Every numeric field may be overridden by a scenario's ``[airframe]``."""
 
@@ -51,6 +64,10 @@ class Airframe:
     # --- model ---
     model: str = "c172x"  # JSBSim model name
     model_dir: str = ""  # folder holding <model>/<model>.xml; "" = jsbsim's bundled aircraft
+    # --- start-up (before the trim): properties written in order, then settle_s of flight ---
+    startup: tuple[tuple[str, float], ...] = ()
+    settle_s: float = 0.0
+    engines: tuple[EngineSetup, ...] = ()  # () = every engine at scale 1, mixture 1 (the default)
     # --- limits ---
     roll_rate_limit_dps: float = 15.0
     turn_reserve: float = 0.2  # fraction of the turn capability the planner leaves for tracking
@@ -114,9 +131,12 @@ class Airframe:
         return self.model_dir or None
 
 
-# Card layout: table → keys (each an Airframe field, except the [model] names).
+# Card layout: table → keys (each an Airframe field, except the [model] names; [startup] and
+# [[engine]] are read by _startup and _engines).
 _SECTIONS: dict[str, tuple[str, ...]] = {
     "model": ("jsbsim", "dir"),
+    "startup": ("settle_s", "properties"),
+    "engine": ("throttle_scale", "mixture", "propeller"),
     "performance": (
         "cruise_mps",
         "min_speed_mps",
@@ -154,9 +174,8 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
 }
 _REQUIRED = ("cruise_mps", "min_speed_mps", "max_speed_mps", "range_m", "max_bank_deg")
 _ALIASES: dict[str, str] = {"turn_rate_limit_dps": "turn_rate_limit_dps_given"}
-_NUMERIC = tuple(
-    f.name for f in dataclasses.fields(Airframe) if f.name not in ("name", "model", "model_dir")
-)
+_NOT_NUMERIC = ("name", "model", "model_dir", "startup", "settle_s", "engines")
+_NUMERIC = tuple(f.name for f in dataclasses.fields(Airframe) if f.name not in _NOT_NUMERIC)
 
 
 def search_path() -> tuple[Path, ...]:
@@ -166,15 +185,21 @@ def search_path() -> tuple[Path, ...]:
     return (*dirs, _REPO_AIRCRAFT)
 
 
+def card_paths() -> dict[str, Path]:
+    """Every card found, name → the card that wins (the first on the search path), by name."""
+    found: dict[str, Path] = {}
+    for base in search_path():
+        if not base.is_dir():
+            continue
+        for d in sorted(base.iterdir()):
+            card = d / "airframe.toml"
+            if card.is_file() and d.name not in found:
+                found[d.name] = card
+    return dict(sorted(found.items()))
+
+
 def known_airframes() -> tuple[str, ...]:
-    names = {
-        d.name
-        for base in search_path()
-        if base.is_dir()
-        for d in base.iterdir()
-        if (d / "airframe.toml").is_file()
-    }
-    return tuple(sorted(names))
+    return tuple(card_paths())
 
 
 def card_path(name: str) -> Path:
@@ -204,8 +229,14 @@ def parse_card(text: str, path: Path, name: str) -> Airframe:
     for section, table in data.items():
         if section not in _SECTIONS:
             raise AirframeError(f"{path}: {section}: unknown table")
+        if section == "engine":
+            values["engines"] = _engines(path, table)
+            continue
         if not isinstance(table, dict):
             raise AirframeError(f"{path}: {section}: expected a table")
+        if section == "startup":
+            values.update(_startup(path, table))
+            continue
         for key, value in table.items():
             if key not in _SECTIONS[section]:
                 raise AirframeError(f"{path}: {section}.{key}: unknown key")
@@ -229,6 +260,46 @@ def parse_card(text: str, path: Path, name: str) -> Airframe:
     return card
 
 
+def _startup(path: Path, table: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        if key == "settle_s":
+            out["settle_s"] = _number(path, "startup.settle_s", value)
+        elif key == "properties":
+            if not isinstance(value, dict):
+                raise AirframeError(f"{path}: startup.properties: expected a table")
+            pairs = []
+            for prop, v in value.items():
+                if not prop or any(c.isspace() for c in prop):
+                    raise AirframeError(f'{path}: startup.properties."{prop}": not a property')
+                pairs.append((prop, _number(path, f'startup.properties."{prop}"', v)))
+            out["startup"] = tuple(pairs)
+        else:
+            raise AirframeError(f"{path}: startup.{key}: unknown key")
+    return out
+
+
+def _engines(path: Path, tables: Any) -> tuple[EngineSetup, ...]:
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise AirframeError(f"{path}: engine: expected [[engine]] tables")
+    engines = []
+    for i, table in enumerate(tables):
+        values: dict[str, float] = {}
+        for key, value in table.items():
+            if key not in _SECTIONS["engine"]:
+                raise AirframeError(f"{path}: engine[{i}].{key}: unknown key")
+            values[key] = _number(path, f"engine[{i}].{key}", value)
+        engine = EngineSetup(**values)
+        if engine.throttle_scale <= 0.0:
+            raise AirframeError(f"{path}: engine[{i}].throttle_scale: must be > 0")
+        for key in ("mixture", "propeller"):
+            v = getattr(engine, key)
+            if v is not None and not 0.0 <= v <= 1.0:
+                raise AirframeError(f"{path}: engine[{i}].{key}: must be within [0, 1]")
+        engines.append(engine)
+    return tuple(engines)
+
+
 def _validate(card: Airframe, where: str) -> None:
     def bad(key: str, what: str) -> AirframeError:
         return AirframeError(f"{where}: {key}: {what}")
@@ -241,6 +312,8 @@ def _validate(card: Airframe, where: str) -> None:
         raise bad("limits.turn_rate_limit_dps", "must be > 0")
     if not 0.0 <= card.turn_reserve < 1.0:
         raise bad("limits.turn_reserve", "must be within [0, 1)")
+    if card.settle_s < 0.0:
+        raise bad("startup.settle_s", "must be >= 0")
     if card.trim_alt_min_m >= card.trim_alt_max_m:
         raise bad("performance.trim_alt_max_m", "must be above trim_alt_min_m")
     for key in (

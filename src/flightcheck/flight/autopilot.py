@@ -283,6 +283,8 @@ class Trim:
     pitch_rad: float
     throttle: float
     bank_rad: float = 0.0
+    aileron: float = 0.0  # trimmed surface commands, kept for the integrators (not used yet)
+    rudder: float = 0.0
 
 
 @dataclass(slots=True)

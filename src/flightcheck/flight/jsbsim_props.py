@@ -5,21 +5,36 @@ name that is not (a) declared below and (b) present in the loaded model's proper
 (``FGPropertyManager.hasNode``). Values cross this door in SI units (metres, m/s, radians); feet,
 knots and JSBSim's own degrees stay on the far side. Reads and writes go through cached property
 nodes (``get_double_value`` / ``set_double_value``), the cheapest path the jsbsim API offers.
+
+Per-engine properties are declared for engines 0…``MAX_ENGINES − 1`` (``engine_prop``). A card
+may declare more names (its start-up ``[setup]``): ``declared`` makes them, ``Properties`` takes
+them as ``extra`` and checks them against the model like every other name. JSBSim's console
+output — the load warnings and the trim's per-axis report — is captured (``captured_output``),
+never printed: ``TrimFailed`` carries the trim's diagnosis in one line (``trim_diagnosis``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import os
+import re
 import sys
+import tempfile
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 FT_M = 0.3048  # metres per foot (exact)
 KT_MPS = 1852.0 / 3600.0  # metres per second per knot (exact)
 DEG_RAD = math.pi / 180.0
+LBF_N = 4.4482216152605  # newtons per pound-force (exact)
+SLUG_KG = LBF_N / FT_M  # kilograms per slug
+FT2_M2 = FT_M * FT_M
+PSF_PA = LBF_N / FT2_M2  # pascals per pound-force per square foot
+LBFFT_NM = LBF_N * FT_M  # newton-metres per pound-force-foot
+MAX_ENGINES = 8  # per-engine properties are declared for engines 0 … MAX_ENGINES − 1
 
 
 def ft_to_m(ft: float) -> float:
@@ -46,22 +61,77 @@ class TrimFailed(RuntimeError):
     """JSBSim's trim did not converge (the FDM's state is no longer usable)."""
 
 
-TRIM_FULL = 1  # JSBSim trim modes (FGTrim::TrimMode)
-TRIM_TURN = 5
+TRIM_LONGITUDINAL = 0  # JSBSim trim modes (FGTrim::TrimMode): alpha, throttle, pitch trim only
+TRIM_FULL = 1  # … and roll angle, ailerons, rudder (β held at 0)
+TRIM_TURN = 5  # … a steady turn at the initial bank: sideslip, ailerons, rudder
+
+
+def _flush_c_stdio() -> None:
+    """Flush C's stdio buffers (std::cout writes through them when stdout is not a terminal)."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).fflush(None)
+
+
+class CapturedOutput:
+    """What JSBSim printed inside a ``captured_output`` block (``text`` once it has closed)."""
+
+    text: str = ""
+
+    @property
+    def lines(self) -> tuple[str, ...]:
+        return tuple(line.rstrip() for line in self.text.splitlines() if line.strip())
 
 
 @contextlib.contextmanager
-def _muted_stdout() -> Iterator[None]:
-    """Send file descriptor 1 to /dev/null for the duration (JSBSim prints with std::cout)."""
+def captured_output() -> Iterator[CapturedOutput]:
+    """Send file descriptors 1 and 2 to a temporary file for the duration, and keep the text.
+
+    JSBSim prints with std::cout and std::cerr; nothing of it reaches the terminal (or a verdict
+    table). C's buffers are flushed before the descriptors are put back.
+    """
+    out = CapturedOutput()
     sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "wb") as null:
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+    sys.stderr.flush()
+    saved = (os.dup(1), os.dup(2))
+    with tempfile.TemporaryFile() as tmp:
+        try:
+            os.dup2(tmp.fileno(), 1)
+            os.dup2(tmp.fileno(), 2)
+            yield out
+        finally:
+            _flush_c_stdio()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+            tmp.seek(0)
+            out.text = tmp.read().decode("utf-8", errors="replace")
+
+
+_NOT_TRIMMABLE = re.compile(r"Sorry, (\w+) doesn't appear to be trimmable")
+_AXIS_LINE = re.compile(
+    r"^\s*(.+?)\s*:\s*(\S+)\s+(\w+)\s*:\s*(\S+)\s+Tolerance:.*\b(Passed|Failed)"
+)
+
+
+def trim_diagnosis(text: str) -> str:
+    """One line from JSBSim's trim report: the axis it gave up on and the axes that failed.
+
+    E.g. ``udot doesn't appear to be trimmable; failed: wdot (Angle of Attack 1.6),
+    udot (Throttle 0.5)``. JSBSim prints "Sorry, <axis> doesn't appear to be trimmable" when an
+    axis cannot be brought to zero within its control's range, then a line per axis with the
+    control's last value and the state's residual; without either, the iteration limit ran out.
+    """
+    given_up = _NOT_TRIMMABLE.findall(text)
+    failed = []
+    for line in text.splitlines():
+        m = _AXIS_LINE.match(line)
+        if m and m.group(5) == "Failed":
+            failed.append(f"{m.group(3)} ({m.group(1)} {m.group(2)})")
+    parts = [f"{axis} doesn't appear to be trimmable" for axis in dict.fromkeys(given_up)]
+    if failed:
+        parts.append("failed: " + ", ".join(failed))
+    return "; ".join(parts) if parts else "no convergence within the iteration limit"
 
 
 @dataclass(frozen=True)
@@ -71,6 +141,7 @@ class Prop:
     path: str
     to_si: float = 1.0  # SI = raw · to_si
     writable: bool = False
+    optional: bool = False  # not every model has it (the flight loop never needs it)
 
 
 # --- initial conditions (written before run_ic; lat/lon before altitude and speed) ---
@@ -83,14 +154,28 @@ IC_HEADING_RAD = Prop("ic/psi-true-deg", DEG_RAD, True)
 IC_GAMMA_RAD = Prop("ic/gamma-deg", DEG_RAD, True)
 IC_BANK_RAD = Prop("ic/phi-deg", DEG_RAD, True)
 
+IC_ALPHA_RAD = Prop("ic/alpha-rad", 1.0, True)  # for probing a model's aerodynamics
+IC_BETA_RAD = Prop("ic/beta-rad", 1.0, True)
+IC_P_RPS = Prop("ic/p-rad_sec", 1.0, True)
+IC_Q_RPS = Prop("ic/q-rad_sec", 1.0, True)
+IC_R_RPS = Prop("ic/r-rad_sec", 1.0, True)
+
 # --- simulation and trim ---
 TRIM_COMPLETED = Prop("simulation/trim-completed", 1.0)
 SIM_RANDOM_SEED = Prop("simulation/randomseed", 1.0, True)
 ATMOS_RANDOM_SEED = Prop("atmosphere/randomseed", 1.0, True)
 
-# --- propulsion ---
+# --- propulsion and start-up ---
 SET_RUNNING = Prop("propulsion/set-running", 1.0, True)  # -1: every engine
 ENGINE_RUNNING = Prop("propulsion/engine/set-running", 1.0)
+STARTER_CMD = Prop("propulsion/starter_cmd", 1.0, True, optional=True)  # piston and turbine
+MAGNETO_CMD = Prop("propulsion/magneto_cmd", 1.0, True, optional=True)  # piston: 3 = both
+CUTOFF_CMD = Prop("propulsion/cutoff_cmd", 1.0, True, optional=True)  # turbine: 0 = fuel on
+GEAR_CMD = Prop("gear/gear-cmd-norm", 1.0, True, optional=True)  # 0 up, 1 down
+GEAR_POS = Prop("gear/gear-pos-norm", 1.0, optional=True)
+GEAR_UNIT0_POS = Prop("gear/unit/pos-norm", 1.0, optional=True)  # only a retractable gear has it
+FLAP_CMD = Prop("fcs/flap-cmd-norm", 1.0, True, optional=True)
+FLAP_POS = Prop("fcs/flap-pos-norm", 1.0, optional=True)
 
 # --- controls (normalised, dimensionless) ---
 AILERON_CMD = Prop("fcs/aileron-cmd-norm", 1.0, True)  # + rolls right
@@ -99,6 +184,11 @@ RUDDER_CMD = Prop("fcs/rudder-cmd-norm", 1.0, True)  # + yaws nose left, β +
 THROTTLE_CMD = Prop("fcs/throttle-cmd-norm", 1.0, True)
 MIXTURE_CMD = Prop("fcs/mixture-cmd-norm", 1.0, True)
 PITCH_TRIM_CMD = Prop("fcs/pitch-trim-cmd-norm", 1.0, True)
+
+# --- surfaces (what the commands above move to; a model's FCS decides the scale) ---
+AILERON_POS_RAD = Prop("fcs/left-aileron-pos-rad", 1.0, optional=True)
+ELEVATOR_POS_RAD = Prop("fcs/elevator-pos-rad", 1.0, optional=True)
+RUDDER_POS_RAD = Prop("fcs/rudder-pos-rad", 1.0, optional=True)
 
 # --- atmosphere ---
 WIND_NORTH_MPS = Prop("atmosphere/wind-north-fps", FT_M, True)  # NED, where the air moves to
@@ -126,25 +216,123 @@ V_EAST_MPS = Prop("velocities/v-east-fps", FT_M)
 V_DOWN_MPS = Prop("velocities/v-down-fps", FT_M)
 ALPHA_RAD = Prop("aero/alpha-rad")
 BETA_RAD = Prop("aero/beta-rad")
+ALPHADOT_RPS = Prop("aero/alphadot-rad_sec")
+BETADOT_RPS = Prop("aero/betadot-rad_sec")
 NZ_PILOT = Prop("accelerations/n-pilot-z-norm")  # −1 in level flight (z axis points down)
 WOW = Prop("gear/wow")  # weight on wheels: ground contact
+UDOT_MPS2 = Prop("accelerations/udot-ft_sec2", FT_M)  # body-axis accelerations
+WDOT_MPS2 = Prop("accelerations/wdot-ft_sec2", FT_M)
+QDOT_RPS2 = Prop("accelerations/qdot-rad_sec2")
+PDOT_RPS2 = Prop("accelerations/pdot-rad_sec2")
+RDOT_RPS2 = Prop("accelerations/rdot-rad_sec2")
+
+# --- the model (read only): mass, geometry, its own alpha limits ---
+MASS_KG = Prop("inertia/mass-slugs", SLUG_KG)
+WINGSPAN_M = Prop("metrics/bw-ft", FT_M)
+WING_AREA_M2 = Prop("metrics/Sw-sqft", FT2_M2)
+CHORD_M = Prop("metrics/cbarw-ft", FT_M)
+ALPHA_MAX_RAD = Prop("aero/alpha-max-rad")  # 0 when the model declares no <alphalimits>
+ALPHA_MIN_RAD = Prop("aero/alpha-min-rad")
+
+# --- forces and moments (N, N·m); aero forces in body axes, lift/drag in wind axes ---
+QBAR_PA = Prop("aero/qbar-psf", PSF_PA)
+DRAG_N = Prop("forces/fwx-aero-lbs", LBF_N)  # wind axes: drag, + aft
+LIFT_N = Prop("forces/fwz-aero-lbs", LBF_N)  # wind axes: lift, + up
+AERO_X_N = Prop("forces/fbx-aero-lbs", LBF_N)  # body axes, x forward
+AERO_Y_N = Prop("forces/fby-aero-lbs", LBF_N)
+AERO_Z_N = Prop("forces/fbz-aero-lbs", LBF_N)
+AERO_L_NM = Prop("moments/l-aero-lbsft", LBFFT_NM)  # about the CG, body axes
+AERO_M_NM = Prop("moments/m-aero-lbsft", LBFFT_NM)
+AERO_N_NM = Prop("moments/n-aero-lbsft", LBFFT_NM)
+PROP_X_N = Prop("forces/fbx-prop-lbs", LBF_N)  # engines' thrust along body x
+EXTERNAL_X_N = Prop("forces/fbx-external-lbs", LBF_N)  # external forces (a modelled motor)
+
+
+# --- per engine: engine_prop(name, i); engine 0's paths carry no index (the same nodes) ---
+_ENGINE_PATHS: dict[str, tuple[str, float, bool]] = {
+    "throttle": ("fcs/throttle-cmd-norm", 1.0, True),
+    "throttle_pos": ("fcs/throttle-pos-norm", 1.0, False),
+    "mixture": ("fcs/mixture-cmd-norm", 1.0, True),
+    "propeller": ("fcs/advance-cmd-norm", 1.0, True),  # pitch or rpm lever, 1 = fine/max rpm
+    "running": ("propulsion/engine/set-running", 1.0, False),
+    "thrust": ("propulsion/engine/thrust-lbs", LBF_N, False),
+    "power": ("propulsion/engine/power-hp", 1.0, False),  # shaft power (hp): propeller engines
+    "rpm": ("propulsion/engine/engine-rpm", 1.0, False),  # piston and electric
+    "map": ("propulsion/engine/map-inhg", 1.0, False),  # piston: manifold pressure
+    "n1": ("propulsion/engine/n1", 1.0, False),  # turbine, turboprop
+    "n2": ("propulsion/engine/n2", 1.0, False),  # turbine
+    "aug_thrust": ("propulsion/engine/AugThrust", 1.0, False),  # turbine with afterburner
+    "blade_angle": ("propulsion/engine/blade-angle", 1.0, False),  # propeller
+    "constant_speed": ("propulsion/engine/constant-speed-mode", 1.0, False),
+}
+
+
+def _indexed(path: str, i: int) -> str:
+    if i == 0:
+        return path
+    if path.startswith("propulsion/engine/"):
+        return f"propulsion/engine[{i}]/" + path[len("propulsion/engine/") :]
+    return f"{path}[{i}]"
+
+
+_ENGINE_PROPS: dict[tuple[str, int], Prop] = {
+    (name, i): Prop(_indexed(path, i), k, w, optional=True)
+    for name, (path, k, w) in _ENGINE_PATHS.items()
+    for i in range(MAX_ENGINES)
+}
+
+
+def engine_prop(name: str, i: int) -> Prop:
+    """Engine ``i``'s property ``name`` (``throttle``, ``mixture``, ``running``, ``thrust``, …)."""
+    try:
+        return BY_PATH[_ENGINE_PROPS[(name, i)].path]  # engine 0: the module's own record
+    except KeyError:
+        raise PropertyError(f"no declared engine property {name!r} for engine {i}") from None
+
 
 ALL: tuple[Prop, ...] = tuple(v for v in dict(globals()).values() if isinstance(v, Prop))
+ALL += tuple(p for p in _ENGINE_PROPS.values() if p.path not in {q.path for q in ALL})
 BY_PATH: dict[str, Prop] = {p.path: p for p in ALL}
+
+_PATH_CHARS = re.compile(r"^/?[A-Za-z0-9_\-]+(\[[0-9]+\])?(/[A-Za-z0-9_\-]+(\[[0-9]+\])?)*$")
+
+
+def declared(path: str) -> Prop:
+    """A writable property a card declares (its start-up), for ``Properties(extra=…)``.
+
+    A name this module declares comes back as declared here (one name, one record); anything
+    else must look like a JSBSim path. Whether the model has it is checked on first use.
+    """
+    known = BY_PATH.get(path)
+    if known is not None:
+        if not known.writable:
+            raise PropertyError(f"JSBSim property {path!r} is read-only here")
+        return known
+    if not _PATH_CHARS.match(path):
+        raise PropertyError(f"{path!r} is not a JSBSim property path")
+    return Prop(path, 1.0, True, optional=True)
 
 
 class Properties:
-    """Checked, cached access to one FDM's properties, in SI units."""
+    """Checked, cached access to one FDM's properties, in SI units.
 
-    def __init__(self, fdm: Any) -> None:
+    ``extra`` are the properties a card declares (``declared``): accepted like this module's
+    own, and checked against the model the same way.
+    """
+
+    def __init__(self, fdm: Any, extra: Iterable[Prop] = ()) -> None:
         self._fdm = fdm
         self._pm = fdm.get_property_manager()
         self._nodes: dict[str, Any] = {}
+        self._extra: dict[str, Prop] = {p.path: p for p in extra}
+
+    def _known(self, path: str) -> Prop | None:
+        return BY_PATH.get(path) or self._extra.get(path)
 
     def _node(self, prop: Prop) -> Any:
         node = self._nodes.get(prop.path)
         if node is None:
-            if BY_PATH.get(prop.path) != prop:
+            if self._known(prop.path) != prop:
                 raise PropertyError(f"undeclared JSBSim property {prop.path!r}")
             if not self._pm.hasNode(prop.path):
                 raise PropertyError(f"the model has no property {prop.path!r}")
@@ -156,18 +344,30 @@ class Properties:
         """Run JSBSim's trim (``TRIM_FULL``, ``TRIM_TURN``, ...); raises ``TrimFailed``.
 
         Through ``FGFDMExec.do_trim``, not the ``simulation/do_simple_trim`` property: a trim
-        failure raised inside a property write is not translated and aborts the process. The
-        trim's own console chatter goes to C-level stdout, which is muted for the call.
+        failure raised inside a property write is not translated and aborts the process.
+        JSBSim's trim report is printed only at debug level 1, so the level is raised for the
+        call and the console output captured: a failure carries JSBSim's own diagnosis
+        (``trim_diagnosis``), not just "Trim Failed".
         """
-        with _muted_stdout():
+        import jsbsim
+
+        base = jsbsim.FGJSBBase()
+        level = cast("int", base.debug_lvl)  # jsbsim's stub types the getter as None
+        with captured_output() as out:
+            base.debug_lvl = 1
             try:
                 self._fdm.do_trim(mode)
-            except RuntimeError as exc:  # jsbsim's TrimFailureError
-                raise TrimFailed(str(exc).splitlines()[0] if str(exc) else "trim failed") from None
+                failed = False
+            except RuntimeError:  # jsbsim's TrimFailureError ("Trim Failed")
+                failed = True
+            finally:
+                base.debug_lvl = level
+        if failed:
+            raise TrimFailed(trim_diagnosis(out.text))
 
     def has(self, prop: Prop) -> bool:
         """Whether the loaded model has this (declared) property."""
-        return prop.path in BY_PATH and bool(self._pm.hasNode(prop.path))
+        return self._known(prop.path) is not None and bool(self._pm.hasNode(prop.path))
 
     def get(self, prop: Prop) -> float:
         return float(self._node(prop).get_double_value()) * prop.to_si
@@ -178,15 +378,15 @@ class Properties:
         self._node(prop).set_double_value(value_si / prop.to_si)
 
     def get_path(self, path: str) -> float:
-        """Read by JSBSim path; refuses a path that is not declared in this module."""
-        prop = BY_PATH.get(path)
+        """Read by JSBSim path; refuses a path that is not declared (here or by the card)."""
+        prop = self._known(path)
         if prop is None:
             raise PropertyError(f"undeclared JSBSim property {path!r}")
         return self.get(prop)
 
     def set_path(self, path: str, value_si: float) -> None:
-        """Write by JSBSim path; refuses a path that is not declared in this module."""
-        prop = BY_PATH.get(path)
+        """Write by JSBSim path; refuses a path that is not declared (here or by the card)."""
+        prop = self._known(path)
         if prop is None:
             raise PropertyError(f"undeclared JSBSim property {path!r}")
         self.set(prop, value_si)

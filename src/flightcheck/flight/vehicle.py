@@ -6,7 +6,8 @@ autopilot runs every ``round(1 / (dt·control_hz))`` steps (40 Hz by default) an
 samples every ``floor(control_hz / trace_hz)`` control steps (20 Hz by default). Pop-up SAM sites
 trigger ``mission.replan_vehicle`` from the current state. The run ends ``arrived``, ``timeout``
 (1.5 × ETA + 60 s), ``crashed``, ``diverged``, ``stalled``, ``trim_failed`` or ``error`` — never
-an exception out of the loop. The trace is handed on in chunks as it is flown
+an exception out of the loop. A start turn that would not trim is flown from a level trim (a
+``trim`` event says why). The trace is handed on in chunks as it is flown
 (``fly_vehicle_blocks``: (columns × samples) blocks, what ``fleet`` streams from its workers).
 """
 
@@ -30,7 +31,7 @@ from ..scenario.model import Sam, Scenario, Vehicle
 from ..trace import TRACE_COLUMNS, End, EndReason, Event, Trace
 from . import jsbsim_props as jp
 from .autopilot import Autopilot, PathTracker, Sensors, Trim, curvature_1pm, wrap_pi
-from .fdm import InitialCondition, TrimError, set_wind, trim
+from .fdm import InitialCondition, TrimError, Trimmed, set_wind, trim
 
 ChunkCallback = Callable[[str, Trace], None]
 # a chunk as the flight loop hands it on: (columns × samples) block, its events, the End if last
@@ -154,7 +155,7 @@ def fly_vehicle_blocks(
     ic = initial_condition(scenario, vehicle, vp, frame, airframe)
     sim = scenario.sim
     try:
-        fdm, props = trim(airframe, ic, sim.dt_s, scenario.wind.seed or sim.seed)
+        trimmed = trim(airframe, ic, sim.dt_s, scenario.wind.seed or sim.seed)
     except TrimError as exc:
         end = End(
             EndReason.TRIM_FAILED,
@@ -165,7 +166,7 @@ def fly_vehicle_blocks(
         if sink is not None:
             sink(np.zeros((len(TRACE_COLUMNS), 0)), events, end)
         return empty_trace(vehicle_id, end, events)
-    loop = _FlightLoop(scenario, vp, vehicle, airframe, frame, fdm, props, sink, chunk_wall_s)
+    loop = _FlightLoop(scenario, vp, vehicle, airframe, frame, trimmed, sink, chunk_wall_s)
     return loop.run()
 
 
@@ -179,13 +180,13 @@ class _FlightLoop:
         vehicle: Vehicle,
         airframe: Airframe,
         frame: LocalFrame,
-        fdm: Any,
-        props: jp.Properties,
+        trimmed: Trimmed,
         sink: BlockSink | None,
         chunk_wall_s: float = 0.0,
     ) -> None:
         self.scenario, self.vp, self.vehicle, self.airframe = scenario, vp, vehicle, airframe
-        self.frame, self.fdm, self.props, self.sink = frame, fdm, props, sink
+        self.frame, self.fdm, self.props, self.sink = frame, trimmed.fdm, trimmed.props, sink
+        self.throttles = trimmed.throttles
         self.chunk_wall_s = chunk_wall_s
         sim = scenario.sim
         self.steps_per_ctrl = max(1, round(1.0 / (sim.dt_s * sim.control_hz)))
@@ -199,14 +200,20 @@ class _FlightLoop:
         self.popups = sorted(scenario.popups, key=lambda p: p.t_s)
         self.timeout_s = _timeout_s(vp.eta_s)
         self.events: list[Event] = []
+        state = trimmed.state
+        if trimmed.failures:  # a fallback trim: the start turn (or wings-level) would not trim
+            detail = f"{state.mode} trim after: " + "; ".join(trimmed.failures)
+            self.events.append(Event(0.0, "trim", detail))
         self.autopilot = Autopilot(
             airframe=airframe,
             tracker=self._tracker(vp),
             alt_cmd_m=vehicle.altitude_m,
             trim=Trim(
-                pitch_rad=props.get(jp.PITCH_RAD),
-                throttle=props.get(jp.THROTTLE_CMD),
-                bank_rad=props.get(jp.BANK_RAD),
+                pitch_rad=state.pitch_rad,
+                throttle=state.throttle,
+                bank_rad=state.bank_rad,
+                aileron=state.aileron,
+                rudder=state.rudder,
             ),
             plan_speed_mps=vp.speed_mps,
             dt_s=self.ctrl_dt,
@@ -245,7 +252,7 @@ class _FlightLoop:
         ft = jp.FT_M  # the unit factors as the loop applies them: feet for six, 1 for the rest
         assert [k for _, k in getters] == [1.0, 1.0, ft, ft] + [1.0] * 7 + [ft] * 4 + [1.0] * 4
         set_ail, set_elev = p.writer(jp.AILERON_CMD), p.writer(jp.ELEVATOR_CMD)
-        set_rud, set_thr = p.writer(jp.RUDDER_CMD), p.writer(jp.THROTTLE_CMD)
+        set_rud, set_thr = p.writer(jp.RUDDER_CMD), self.throttles.writer()
         wind = self.scenario.wind
         set_wind(p, wind, fraction=0.0, turbulence=True)
         run = self.fdm.run
