@@ -10,6 +10,7 @@ import pytest
 from flightcheck.airframe import (
     G_MPS2,
     AirframeError,
+    EngineSetup,
     get_airframe,
     known_airframes,
     resolve_airframe,
@@ -109,3 +110,42 @@ def test_model_kept_in_the_cards_folder(tmp_path: Path, monkeypatch: pytest.Monk
     path.write_text(text + "\n")  # a new text: not the cached card
     af = get_airframe("t4")
     assert af.model == "mine" and af.model_path == str((path.parent / "models").resolve())
+
+
+def test_startup_and_engines_are_read_in_order(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    text = GOOD + (
+        '[startup]\nsettle_s = 2.0\n[startup.properties]\n"gear/gear-cmd-norm" = 0.0\n'
+        '"propulsion/starter_cmd" = 1\n'
+        "[[engine]]\nthrottle_scale = 0.5\nmixture = 1.0\n[[engine]]\npropeller = 0.3\n"
+    )
+    card(tmp_path, monkeypatch, text, "t5")
+    af = get_airframe("t5")
+    assert af.startup == (("gear/gear-cmd-norm", 0.0), ("propulsion/starter_cmd", 1.0))
+    assert af.settle_s == 2.0
+    assert af.engines == (EngineSetup(0.5, 1.0, None), EngineSetup(1.0, None, 0.3))
+    with pytest.raises(AirframeError, match="not an airframe field"):
+        resolve_airframe("t5", {"settle_s": 1.0})  # start-up is the card's, not a scenario's
+
+
+@pytest.mark.parametrize(
+    ("extra", "where"),
+    [
+        ("[startup]\nsettle = 1.0\n", "startup.settle: unknown key"),
+        ("[startup]\nsettle_s = -1.0\n", "startup.settle_s: must be >= 0"),
+        ('[startup.properties]\n"gear/gear-cmd-norm" = "up"\n', "expected a number"),
+        ('[startup.properties]\n"gear cmd" = 0\n', "not a property"),
+        ("[[engine]]\nthrottle_scale = 0.0\n", "engine[0].throttle_scale: must be > 0"),
+        ("[[engine]]\nmixture = 1.5\n", "engine[0].mixture: must be within [0, 1]"),
+        ("[[engine]]\nthrottle = 1.0\n", "engine[0].throttle: unknown key"),
+        ("[engine]\nmixture = 1.0\n", "engine: expected [[engine]] tables"),
+    ],
+)
+def test_bad_startup_or_engine_names_the_key(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, extra: str, where: str
+) -> None:
+    path = card(tmp_path, monkeypatch, GOOD + extra, "t6")
+    with pytest.raises(AirframeError) as exc:
+        get_airframe("t6")
+    assert str(path) in str(exc.value) and where in str(exc.value)

@@ -58,6 +58,13 @@ def _loaded_by(*argv: str) -> set[str]:
 def test_help_imports_nothing_heavy() -> None:
     assert _loaded_by("--help") & set(HEAVY) == set()
     assert _loaded_by("fly", "--help") & set(HEAVY) == set()
+    assert _loaded_by("airframe", "measure", "--help") & set(HEAVY) == set()
+
+
+def test_airframe_list_loads_jsbsim_and_no_log_viewer_or_cluster() -> None:
+    loaded = _loaded_by("airframe", "list")
+    assert "jsbsim" in loaded
+    assert loaded & {"foxglove", "mcap", "rerun", "dask", "distributed", "matplotlib"} == set()
 
 
 def test_plan_loads_no_edge_library(tmp_path: Path) -> None:

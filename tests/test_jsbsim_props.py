@@ -77,3 +77,78 @@ def test_refuses_writing_read_only(fdm) -> None:  # type: ignore[no-untyped-def]
         props.set(jp.ALT_M, 0.0)
     with pytest.raises(jp.PropertyError, match="read-only"):
         props.writer(jp.TAS_MPS)
+
+
+# A failed turn trim's report, as JSBSim 1.3 prints it at debug level 1 (pa28, 50 m/s, 30°)
+TRIM_REPORT = """
+  Sorry, rdot doesn't appear to be trimmable
+
+  Trim failed
+  Angle of Attack     : 0.56   wdot : -1.17e+01 Tolerance: 1e-03  Failed
+  Throttle            : 1      udot : -8.14e-02 Tolerance: 1e-03  Failed
+  Pitch Trim          : -0.23  qdot : -1.10e+00 Tolerance: 1e-04  Failed
+  Sideslip            : 17     vdot : 1.60e+01  Tolerance: 1e-03  Failed
+  Ailerons            : 0.7    pdot : -5.02e-01 Tolerance: 1e-04  Failed
+  Rudder              : 1      rdot : -5.39e-05 Tolerance: 1e-04  Passed
+  Trim Results:
+"""
+
+
+def test_trim_diagnosis_names_the_axis_and_the_failed_ones() -> None:
+    text = jp.trim_diagnosis(TRIM_REPORT)
+    assert text.startswith("rdot doesn't appear to be trimmable; failed: wdot (Angle of Attack")
+    assert "udot (Throttle 1)" in text and "rdot (Rudder" not in text  # rdot passed
+    assert "\n" not in text
+    assert jp.trim_diagnosis("") == "no convergence within the iteration limit"
+
+
+def test_a_failed_trim_carries_jsbsims_diagnosis_and_prints_nothing(
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    fdm = build_fdm(get_airframe("c172x"), 1.0 / 120.0)
+    props = jp.Properties(fdm)
+    props.set(jp.IC_ALT_M, 1000.0)
+    props.set(jp.IC_TAS_MPS, 12.0)  # far below the stall
+    fdm.run_ic()
+    props.set(jp.SET_RUNNING, -1.0)
+    with pytest.raises(jp.TrimFailed) as exc:
+        props.trim(jp.TRIM_FULL)
+    assert "failed:" in str(exc.value) or "trimmable" in str(exc.value)
+    assert capfd.readouterr() == ("", "")  # JSBSim's report went to the diagnosis, not the terminal
+
+
+def test_captured_output_keeps_what_c_code_prints(capfd: pytest.CaptureFixture[str]) -> None:
+    import ctypes
+
+    with jp.captured_output() as out:
+        ctypes.CDLL(None).printf(b"from C\n")
+    assert out.lines == ("from C",)
+    assert capfd.readouterr().out == ""
+
+
+def test_a_card_may_declare_properties_checked_against_the_model(fdm) -> None:  # type: ignore[no-untyped-def]
+    flaps = jp.declared("fcs/flap-cmd-norm")
+    assert flaps is jp.FLAP_CMD  # a name this module owns: its own record
+    mine = jp.declared("ap/elevator_cmd")  # the c172x's own autopilot input
+    props = jp.Properties(fdm, (mine,))
+    props.set_path("ap/elevator_cmd", 0.0)
+    assert props.get(mine) == 0.0
+    with pytest.raises(jp.PropertyError, match="undeclared"):
+        jp.Properties(fdm).set(mine, 0.0)  # not declared by this card
+    ghost = jp.declared("ap/elevator_cmdd")
+    with pytest.raises(jp.PropertyError, match="model has no property"):
+        jp.Properties(fdm, (ghost,)).set(ghost, 0.0)
+    assert not fdm.get_property_manager().hasNode("ap/elevator_cmdd")
+    with pytest.raises(jp.PropertyError, match="not a JSBSim property path"):
+        jp.declared("fcs/flap cmd")
+    with pytest.raises(jp.PropertyError, match="read-only"):
+        jp.declared("velocities/vt-fps")
+
+
+def test_engine_properties_are_declared_per_engine() -> None:
+    assert jp.engine_prop("throttle", 0) is jp.THROTTLE_CMD
+    assert jp.engine_prop("throttle", 1).path == "fcs/throttle-cmd-norm[1]"
+    assert jp.engine_prop("running", 2).path == "propulsion/engine[2]/set-running"
+    assert jp.engine_prop("thrust", 0).to_si == pytest.approx(4.4482216152605)
+    with pytest.raises(jp.PropertyError):
+        jp.engine_prop("throttle", jp.MAX_ENGINES)

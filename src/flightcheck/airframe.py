@@ -172,6 +172,13 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
         "toa_min_time_s",
     ),
 }
+
+
+def card_keys(table: str) -> tuple[str, ...]:
+    """The keys of one card table, in the card's order (what a card writer lays out)."""
+    return _SECTIONS[table]
+
+
 _REQUIRED = ("cruise_mps", "min_speed_mps", "max_speed_mps", "range_m", "max_bank_deg")
 _ALIASES: dict[str, str] = {"turn_rate_limit_dps": "turn_rate_limit_dps_given"}
 _NOT_NUMERIC = ("name", "model", "model_dir", "startup", "settle_s", "engines")
@@ -360,6 +367,16 @@ def resolve_airframe(name: str, overrides: Mapping[str, float] | None = None) ->
     out = dataclasses.replace(card, **values)
     _validate(out, "airframe")
     return out
+
+
+def airframe_from_record(record: Mapping[str, Any]) -> Airframe:
+    """An ``Airframe`` from its ``dataclasses.asdict`` record as JSON gave it back (lists for
+    tuples; keys it does not know are left out). A record that no longer fits: ``TypeError``."""
+    known = {f.name for f in dataclasses.fields(Airframe)}
+    values = {k: v for k, v in record.items() if k in known}
+    values["startup"] = tuple((str(p), float(v)) for p, v in values.get("startup", ()))
+    values["engines"] = tuple(EngineSetup(**e) for e in values.get("engines", ()))
+    return Airframe(**values)
 
 
 def vehicle_airframe(scenario: Scenario, vehicle: Vehicle) -> Airframe:

@@ -1,6 +1,7 @@
 """One run, the pipeline ``fly``, ``regress`` and ``sweep`` share: plan → fly → check → log.
 
-The plan is made before the log is opened, so bad input or an infeasible mission writes nothing.
+The plan is made, and every card's start-up checked against its JSBSim model, before the log is
+opened, so bad input or an infeasible mission writes nothing.
 The log is written straight to its final path (not renamed at the end): a run that is killed
 leaves a log that ``review`` reads as truncated, short only of its last second. The verdict is
 computed on the traces exactly as the log stores them (``log.schema.as_logged``), so the
@@ -13,8 +14,10 @@ import dataclasses
 import os
 from dataclasses import dataclass
 
+from .airframe import vehicle_airframe
 from .checks.suite import check_run
 from .errors import UsageError
+from .flight.fdm import check_model
 from .flight.fleet import fly_mission
 from .log.schema import as_logged
 from .log.writer import RunLogWriter
@@ -56,6 +59,8 @@ def run_scenario(
 ) -> RunResult:
     """Plan, fly every vehicle, check; with ``log_path``, log it all to one MCAP file."""
     plan = plan_mission(scenario)  # raises InfeasibleError before anything is written
+    for vehicle in scenario.vehicles:  # a card's start-up names, against its model (exit 2)
+        check_model(vehicle_airframe(scenario, vehicle))
     writer = None
     if log_path is not None:
         toml = scenario_bytes(scenario)

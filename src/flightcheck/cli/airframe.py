@@ -136,13 +136,15 @@ def summary(m: Any) -> str:
 
 def run_list(args: argparse.Namespace) -> int:
     from ..airframe import card_paths, get_airframe
-    from ..flight.fdm import build_model
+    from ..flight.fdm import build_model, rerun_ic
     from ..flight.jsbsim_props import MASS_KG, WINGSPAN_M, Properties
 
     rows: list[dict[str, Any]] = []
     for name, path in card_paths().items():
         card = get_airframe(name)
-        props = Properties(build_model(card.model, card.model_path, 1.0 / 120.0).fdm)
+        fdm = build_model(card.model, card.model_path, 1.0 / 120.0).fdm
+        rerun_ic(fdm)  # the mass with the model's fuel and payload loaded
+        props = Properties(fdm)
         rows.append(
             {
                 "name": name,

@@ -82,19 +82,46 @@ class CapturedOutput:
         return tuple(line.rstrip() for line in self.text.splitlines() if line.strip())
 
 
+def _collecting_logger(parts: list[str]) -> Any:
+    """A JSBSim logger (jsbsim ≥ 1.3 routes its log records through one) that keeps the text."""
+    import jsbsim
+
+    class Collect(jsbsim.FGLogger):
+        def set_level(self, level: Any) -> None:
+            pass
+
+        def file_location(self, filename: str, line: int) -> None:
+            parts.append(f"In file {filename}: line {line}\n")
+
+        def message(self, message: str) -> None:
+            parts.append(message)
+
+        def format(self, format: Any) -> None:
+            pass
+
+        def flush(self) -> None:
+            pass
+
+    return Collect()
+
+
 @contextlib.contextmanager
 def captured_output() -> Iterator[CapturedOutput]:
-    """Send file descriptors 1 and 2 to a temporary file for the duration, and keep the text.
+    """Keep everything JSBSim prints for the duration: its log records (through a collecting
+    logger) and what it writes straight to std::cout or std::cerr (file descriptors 1 and 2 sent
+    to a temporary file; C's buffers flushed before they are put back). Nothing of it reaches
+    the terminal or a verdict table."""
+    import jsbsim
 
-    JSBSim prints with std::cout and std::cerr; nothing of it reaches the terminal (or a verdict
-    table). C's buffers are flushed before the descriptors are put back.
-    """
     out = CapturedOutput()
+    parts: list[str] = []
+    previous = jsbsim.get_logger()
     sys.stdout.flush()
     sys.stderr.flush()
     saved = (os.dup(1), os.dup(2))
     with tempfile.TemporaryFile() as tmp:
         try:
+            jsbsim.set_logger(_collecting_logger(parts))
             os.dup2(tmp.fileno(), 1)
             os.dup2(tmp.fileno(), 2)
             yield out
@@ -104,8 +131,9 @@ def captured_output() -> Iterator[CapturedOutput]:
             os.dup2(saved[1], 2)
             os.close(saved[0])
             os.close(saved[1])
+            jsbsim.set_logger(previous)
             tmp.seek(0)
-            out.text = tmp.read().decode("utf-8", errors="replace")
+            out.text = "".join(parts) + tmp.read().decode("utf-8", errors="replace")
 
 
 _NOT_TRIMMABLE = re.compile(r"Sorry, (\w+) doesn't appear to be trimmable")

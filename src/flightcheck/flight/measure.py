@@ -20,7 +20,6 @@ import math
 from typing import Any
 
 from ..airframe import G_MPS2, Airframe, EngineSetup
-from ..errors import InputError
 from . import jsbsim_props as jp
 from .fdm import (
     InitialCondition,
@@ -44,7 +43,7 @@ SPEED_STEP = 0.04  # the scan's step, a fraction of the reference speed
 THROTTLE_RESERVE = 0.1  # the card's top speed keeps this much throttle in a bank-limit turn
 
 
-class CannotFly(InputError):
+class CannotFly(RuntimeError):
     """The model cannot be flown: one line naming why."""
 
 
@@ -124,7 +123,7 @@ def default_startup(
     return tuple(startup), settle, engines
 
 
-def _provisional(
+def measuring_card(
     facts: ModelFacts,
     startup: tuple[tuple[str, float], ...],
     settle_s: float,
@@ -187,7 +186,7 @@ def _point(t: Trimmed, how: str) -> TrimPoint:
     )
 
 
-def _trim_point(
+def trim_point(
     card: Airframe, alt_m: float, v: float, bank_rad: float, guesses: tuple[float, ...] = (0.6,)
 ) -> TrimPoint | str:
     try:
@@ -277,7 +276,7 @@ def _scan_level(
         # near the top of the power range the trim is found from full power; a failing JSBSim
         # trim takes seconds (the engine is marched to a steady state at every iteration)
         top = bool(level) and level[-1].throttle > 0.7 and v > level[-1].airspeed_mps
-        point = _trim_point(card, alt_m, v, 0.0, (0.9,) if top else (0.6,))
+        point = trim_point(card, alt_m, v, 0.0, (0.9,) if top else (0.6,))
         if isinstance(point, str):
             failures.append((v, point))
             return False
@@ -339,7 +338,7 @@ def measure(
     if not facts.engines:
         raise CannotFly(f"{model}: the model has no engine")
     startup, settle, engines = default_startup(facts)
-    card = _provisional(facts, startup, settle, engines, bank_deg)
+    card = measuring_card(facts, startup, settle, engines, bank_deg)
     bank = math.radians(bank_deg)
     why = preflight(card, facts, alt_m, _v_ref(facts, alt_m))
     if why is not None:
@@ -356,7 +355,7 @@ def measure(
         raise CannotFly(f"{model}: every level trim is beyond the stall or the throttle range")
     v_mp = min(level, key=lambda p: p.throttle).airspeed_mps  # least power (a jet: thrust)
     trimmed: dict[float, TrimPoint | str] = {
-        p.airspeed_mps: _trim_point(card, alt_m, p.airspeed_mps, bank, (min(0.9, p.throttle),))
+        p.airspeed_mps: trim_point(card, alt_m, p.airspeed_mps, bank, (min(0.9, p.throttle),))
         for p in level
     }
     # the plant at the cruise of the band the trimmed turns give (or the level band's)

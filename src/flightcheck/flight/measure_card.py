@@ -14,34 +14,16 @@ import math
 import os
 
 from .. import __version__
-from ..airframe import G_MPS2
+from ..airframe import G_MPS2, card_keys
 from .measure_records import Measurement, TrimPoint
 
-_AUTOPILOT_FIXED = (
-    ("l1_period_s", 18.0, "the c172x's L1 period (the roll loop is ≥ 10× faster)"),
-    ("l1_damping", 0.75, "Park, Deyst & How's damping, as on the c172x"),
-    ("alt_kp", 0.25, "climb rate per metre of altitude error, as on the c172x"),
-    ("max_pitch_deg", 15.0, "as on the c172x"),
-    ("toa_min_time_s", 10.0, "as on the c172x"),
-)
-_ORDER = (
-    "roll_kp",
-    "roll_ki",
-    "roll_kd",
-    "roll_lag_s",
-    "yaw_kbeta",
-    "yaw_kibeta",
-    "yaw_kr",
-    "yaw_kroll",
-    "pitch_kp",
-    "pitch_ki",
-    "pitch_kd",
-    "climb_kp",
-    "climb_ki",
-    "max_climb_mps",
-    "speed_kp",
-    "speed_ki",
-)
+_AUTOPILOT_FIXED = {  # the c172x's values, kept: not derived from the plant
+    "l1_period_s": (18.0, "the c172x's L1 period (the roll loop is ≥ 10× faster)"),
+    "l1_damping": (0.75, "Park, Deyst & How's damping, as on the c172x"),
+    "alt_kp": (0.25, "climb rate per metre of altitude error, as on the c172x"),
+    "max_pitch_deg": (15.0, "as on the c172x"),
+    "toa_min_time_s": (10.0, "as on the c172x"),
+}
 
 
 def _f(x: float, digits: int = 3) -> str:
@@ -93,19 +75,17 @@ def _header(m: Measurement) -> list[str]:
     for v, why in (m.failures[:1] + m.failures[-1:]) if m.failures else ():
         lines.append(f"#   no level trim at {v:.1f} m/s: {why[:150]}")
     flown = [t for t in m.turns if t.how == "flown"]
-    how = (
-        "JSBSim's turn trim"
-        if not flown
-        else "flown under the autopilot with the gains below (JSBSim's turn trim fails"
-        + (" at every speed)" if len(flown) == len(m.turns) else f" at {len(flown)} speeds)")
-    )
+    how = f"JSBSim's turn trim at {len(m.turns) - len(flown)}"
+    if flown:
+        how += f", flown under the autopilot with the gains below at {len(flown)}"
+        how += " (JSBSim's turn trim fails there)"
     err = max(
         abs(t.turn_rate_rps / (G_MPS2 * math.tan(t.bank_rad) / t.airspeed_mps) - 1.0)
         for t in m.turns
     )
     lines.append(
-        f"# {m.bank_deg:.0f}° turns {_range(m.turns)}, {how}; heading rate = g·tanφ/V "
-        f"within {100 * err:.1f} %."
+        f"# {m.bank_deg:.0f}° turns {_range(m.turns)}: {how}; the heading rate flown is "
+        f"g·tanφ/V within {100 * err:.1f} %."
     )
     for v, why in m.turn_failures[:1]:
         lines.append(f"#   no steady turn at {v:.1f} m/s: {why[:150]}")
@@ -187,10 +167,12 @@ def _performance(m: Measurement) -> list[str]:
 def _autopilot(m: Measurement) -> list[str]:
     values = m.gains.card_values()
     lines = ["", f"[autopilot]  # derived from the plant at {m.plant.airspeed_mps:.1f} m/s"]
-    for key, value, note in _AUTOPILOT_FIXED:
-        lines.append(f"{key} = {_f(value)}  # {note}")
-    for key in _ORDER:
-        lines.append(f"{key} = {_f(values[key])}  # {m.gains.note(key)}")
+    for key in card_keys("autopilot"):
+        if key in _AUTOPILOT_FIXED:
+            value, note = _AUTOPILOT_FIXED[key]
+            lines.append(f"{key} = {_f(value)}  # {note}")
+        else:
+            lines.append(f"{key} = {_f(values[key])}  # {m.gains.note(key)}")
     return lines
 
 

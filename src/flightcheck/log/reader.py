@@ -8,12 +8,11 @@ and the airframe cards the run flew with from the ``run`` record.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 from dataclasses import dataclass, field
 
-from ..airframe import Airframe
+from ..airframe import Airframe, airframe_from_record
 from ..errors import InputError
 from ..plan import MissionPlan, plan_from_dict
 from ..scenario.load import parse_scenario
@@ -55,7 +54,6 @@ class RunLog:
 def _airframes(text: str) -> dict[str, Airframe]:
     """The cards the run flew with; a vehicle whose record no longer fits ``Airframe`` (the
     record changed since) is left out, and the review reads its card again."""
-    known = {f.name for f in dataclasses.fields(Airframe)}
     out = {}
     try:
         records = json.loads(text)
@@ -63,8 +61,8 @@ def _airframes(text: str) -> dict[str, Airframe]:
         return {}
     for vid, d in records.items():
         try:
-            out[vid] = Airframe(**{k: v for k, v in d.items() if k in known})
-        except TypeError:
+            out[vid] = airframe_from_record(d)
+        except (TypeError, ValueError):
             continue
     return out
 

@@ -1,0 +1,231 @@
+"""``airframe measure`` and ``airframe list``: what a measurement finds, the gains it derives, the
+card it drafts, the one line for a model it cannot fly — and the Aerosonde flown on its card.
+
+The Aerosonde is measured once per session (about 2 s); the c172x's plant (step responses only)
+once, to check that the gain rules give back its hand-tuned card.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from flightcheck.airframe import G_MPS2, AirframeError, get_airframe, parse_card
+from flightcheck.cli import main
+from flightcheck.flight import jsbsim_props as jp
+from flightcheck.flight.fdm import InitialCondition, trim
+from flightcheck.flight.measure import (
+    CannotFly,
+    default_startup,
+    identify,
+    measure,
+    measuring_card,
+    model_facts,
+    trim_point,
+)
+from flightcheck.flight.measure_card import draft_card
+from flightcheck.flight.measure_gains import measure_gains
+from flightcheck.flight.measure_steps import Plant
+from flightcheck.run import run_scenario
+from flightcheck.scenario.load import parse_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+AEROSONDE_DIR = str(REPO / "aircraft" / "aerosonde")
+
+
+@functools.cache
+def aerosonde():  # type: ignore[no-untyped-def]
+    return measure("aerosonde", AEROSONDE_DIR)
+
+
+def test_the_aerosonde_trims_level_and_turns_across_its_card_band() -> None:
+    m = aerosonde()
+    card = get_airframe("aerosonde")
+    level = [p.airspeed_mps for p in m.level]
+    turns = [t.airspeed_mps for t in m.turns]
+    assert min(level) < card.min_speed_mps and max(level) > card.max_speed_mps
+    assert min(turns) < card.min_speed_mps and max(turns) > card.max_speed_mps
+    for t in m.turns:  # a steady coordinated turn: ψ̇ = g·tanφ/V (closed form)
+        ideal = G_MPS2 * math.tan(t.bank_rad) / t.airspeed_mps
+        assert t.turn_rate_rps == pytest.approx(ideal, rel=0.06)
+        assert abs(math.degrees(t.bank_rad) - 30.0) < 3.0
+    inside = [t for t in m.turns if card.min_speed_mps <= t.airspeed_mps <= card.max_speed_mps]
+    assert inside and all(t.throttle <= 0.9 for t in inside)  # throttle left at the bank limit
+
+
+def test_the_shipped_aerosonde_card_is_the_measured_draft() -> None:
+    m = aerosonde()
+    card = get_airframe("aerosonde")
+    assert (card.min_speed_mps, card.cruise_mps, card.max_speed_mps) == (
+        m.min_speed_mps,
+        m.cruise_mps,
+        m.max_speed_mps,
+    )
+    assert card.stall_alpha_deg == pytest.approx(math.degrees(m.stall_alpha_rad), abs=0.05)
+    for key, value in m.gains.values:  # the gains, as drafted (3 significant figures)
+        assert getattr(card, key) == pytest.approx(value, rel=0.01, abs=1e-3), key
+
+
+def test_the_draft_card_parses_and_says_what_it_measured(tmp_path: Path) -> None:
+    m = aerosonde()
+    folder = tmp_path / "uav"
+    folder.mkdir()
+    text = draft_card(m, str(folder))
+    card = parse_card(text, folder / "airframe.toml", "uav")
+    assert card.model == "aerosonde"
+    assert Path(card.model_dir) == Path(AEROSONDE_DIR).resolve()
+    assert card.cruise_mps == m.cruise_mps and card.engines == m.engines
+    assert "# The trims at 1000 m" in text and "flown" in text  # JSBSim's turn trim fails
+
+
+def test_the_aerosonde_flies_a_short_plan_with_its_measured_gains() -> None:
+    sc = parse_scenario(
+        """
+name = "aerosonde-short"
+[origin]
+lat_deg = 31.25
+lon_deg = 32.30
+[[sam]]
+id = "sam1"
+position_m = [1500.0, 300.0]
+range_m = 300.0
+[[vehicle]]
+id = "uav1"
+position_m = [0.0, 0.0]
+heading_deg = 0.0
+altitude_m = 1000.0
+airframe = "aerosonde"
+target = "t1"
+[[target]]
+id = "t1"
+position_m = [3000.0, 500.0]
+""",
+        path="aerosonde-short.toml",
+    )
+    result = run_scenario(sc)
+    trace = result.traces[0]
+    assert trace.end.ok, trace.end.detail
+    assert result.verdict.passed, [c for c in result.verdict.checks if not c.passed]
+    trims = [e for e in trace.events if e.kind == "trim"]  # the start turn would not trim
+    assert trims and "longitudinal" in trims[0].detail and "turn trim:" in trims[0].detail
+
+
+def test_the_gain_rules_give_back_the_c172x_card() -> None:
+    """The design constants are the c172x's: its measured plant must give its tuned gains."""
+    facts = model_facts("c172x")
+    startup, settle, engines = default_startup(facts)
+    card = measuring_card(facts, (), 0.0, (), 30.0)
+    level = [trim_point(card, 1000.0, v, 0.0) for v in (48.0, 50.0, 52.0)]
+    plant = identify(card, 1000.0, 50.0, facts.mass_kg, level)  # type: ignore[arg-type]
+    u = level[1].throttle  # type: ignore[union-attr]
+    gains = measure_gains(plant, plant.speed_a2 * facts.mass_kg * (1 - u), facts.mass_kg * G_MPS2)
+    tuned = get_airframe("c172x")
+    for key, value in gains.values:
+        if key in ("roll_lag_s",):  # the card's 0.5 s includes the roll-rate slew
+            continue
+        assert value == pytest.approx(getattr(tuned, key), rel=0.2), key
+    assert startup and settle == 3.0 and engines[0].mixture == 1.0  # starter, magnetos
+
+
+def test_the_gains_place_the_closed_loops_they_promise() -> None:
+    """Closed forms: the roll loop's ω² = a2·kp and 2ζω = a1 + a2·kd; the pitch loop's
+    ω² = a2 + a3·kp; the speed loop's ω² = a_V2·ki; the roll cap holds at 8 rad/s."""
+    plant = Plant(50.0, 4.0, 5.0, 1.25, -0.17, -0.69, 0.05, 0.13, 0.013, -20.0, -2.0, 3.5,
+                  -3.5, 5.2, 0.5, 22.0, 0.0, 0.03, 4.0, 1.5)  # fmt: skip
+    g = measure_gains(plant, 1000.0, 10000.0).card_values()
+    omega = math.sqrt(5.0 * g["roll_kp"])
+    assert (4.0 + 5.0 * g["roll_kd"]) / (2 * omega) == pytest.approx(0.75)
+    a1, a2 = -(-3.5 - 2.0), (-3.5 * -2.0) + 20.0
+    w_theta = math.sqrt(a2 + 3.5 * g["pitch_kp"])
+    assert (a1 + 3.5 * g["pitch_kd"]) / (2 * w_theta) == pytest.approx(0.75)
+    assert math.sqrt(4.0 * g["speed_ki"]) == pytest.approx(0.3)
+    fast = Plant(**{**plant.__dict__, "roll_a2": 100.0})
+    assert math.sqrt(100.0 * measure_gains(fast, 1000.0, 1e4).card_values()["roll_kp"]) == (
+        pytest.approx(8.0)
+    )
+
+
+@pytest.mark.parametrize(
+    ("model", "why"),
+    [
+        ("pc7", "turboprop gives no power while the trim evaluates"),
+        ("p51d", "fcs/throttle-pos-norm does not follow fcs/throttle-cmd-norm"),
+    ],
+)
+def test_a_model_it_cannot_fly_is_one_line_naming_why(model: str, why: str) -> None:
+    with pytest.raises(CannotFly) as exc:
+        measure(model)
+    assert why in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_measure_cli_one_line_and_exit_codes(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["airframe", "measure", "pc7"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("cannot fly: pc7: ")
+    assert main(["airframe", "measure", "b747x"]) == 2
+    assert "unknown JSBSim model" in capsys.readouterr().err
+    assert main(["airframe", "measure", "c172x", "--speeds", "40:20"]) == 2
+    assert "--speeds" in capsys.readouterr().err
+
+
+def test_list_shows_every_card_with_its_models_mass_and_span(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    mine = tmp_path / "c172x"  # a card on the path shadows the built-in one of the same name
+    mine.mkdir()
+    text = (REPO / "aircraft" / "c172x" / "airframe.toml").read_text()
+    (mine / "airframe.toml").write_text(text.replace("cruise_mps = 50.0", "cruise_mps = 51.0"))
+    monkeypatch.setenv("FLIGHTCHECK_AIRCRAFT_PATH", str(tmp_path))
+    assert main(["airframe", "list", "--json"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert set(rows["c172x"]) == {
+        "name",
+        "model",
+        "mass_kg",
+        "wingspan_m",
+        "cruise_mps",
+        "min_speed_mps",
+        "max_speed_mps",
+        "max_bank_deg",
+        "source",
+    }
+    assert rows["c172x"]["source"] == str(mine / "airframe.toml")
+    assert rows["c172x"]["cruise_mps"] == 51.0
+    assert rows["aerosonde"]["mass_kg"] == pytest.approx(13.5)
+    assert rows["aerosonde"]["wingspan_m"] == pytest.approx(2.8956, abs=1e-3)
+    assert rows["c172x"]["wingspan_m"] == pytest.approx(36.0 * 0.3048, abs=1e-3)
+
+
+def test_every_engine_gets_the_autopilots_throttle_scaled() -> None:
+    """The T38 has two engines and an FCS that doubles the command: both are commanded, each at
+    throttle_scale × the autopilot's throttle, and the trim's throttle is read back unscaled."""
+    facts = model_facts("T38")
+    startup, _settle, engines = default_startup(facts)
+    assert [e.throttle_scale for e in engines] == [0.5, 0.5]
+    card = measuring_card(facts, startup, 0.0, engines, 30.0)
+    t = trim(card, InitialCondition(0.0, 0.0, 1000.0, 0.0, 0.0, 200.0), 1 / 120, 0)
+    assert 0.0 < t.state.throttle < 1.0
+    t.throttles.writer()(0.8)
+    cmds = [t.props.get(jp.engine_prop("throttle", i)) for i in (0, 1)]
+    assert cmds == pytest.approx([0.4, 0.4])
+
+
+def test_a_misspelt_startup_property_is_refused_before_anything_flies(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    folder = tmp_path / "bad"
+    folder.mkdir()
+    text = (REPO / "aircraft" / "c172x" / "airframe.toml").read_text()
+    text += '\n[startup.properties]\n"fcs/flap-cmd-nrom" = 0.0\n'
+    (folder / "airframe.toml").write_text(text)
+    monkeypatch.setenv("FLIGHTCHECK_AIRCRAFT_PATH", str(tmp_path))
+    sc = parse_scenario(
+        (REPO / "scenarios" / "direct-line.toml").read_text().replace('"c172x"', '"bad"'),
+        path="direct-line.toml",
+    )
+    with pytest.raises(AirframeError, match=r"flap-cmd-nrom.*model has no property"):
+        run_scenario(sc)
