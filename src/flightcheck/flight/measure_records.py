@@ -67,7 +67,3 @@ class Measurement:
     max_speed_mps: float
     plant: Plant
     gains: Gains
-
-    @property
-    def cruise(self) -> TrimPoint:
-        return min(self.level, key=lambda p: abs(p.airspeed_mps - self.cruise_mps))

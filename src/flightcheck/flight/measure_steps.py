@@ -139,12 +139,11 @@ def lateral_steps(
     both = {k: np.concatenate([roll[k], yaw[k]]) for k in roll}
     p, r, beta = both["p"], both["r"], both["beta"]
     lp, l_da, _lb, _lr, _ldr = _lstsq(both["pdot"], p, da, beta, r, dr)
-    n_b, n_r, n_p, n_da, n_dr = _lstsq(both["rdot"], beta, r, p, da, dr)
+    _n_b, _n_r, n_p, n_da, n_dr = _lstsq(both["rdot"], beta, r, p, da, dr)
     # sideslip: β̇ + r − p·sin α − g·sinφ·cosθ/V = y_β β + y_δr δr (the aerodynamic part)
     v = both["airspeed"]
     kin = r - p * np.sin(both["alpha"]) - G_MPS2 * np.sin(both["phi"]) * np.cos(both["theta"]) / v
     y_b, y_dr = _lstsq(both["betadot"] + kin, beta, dr)
-    del n_b, n_r
     a1 = -float(lp)
     return {
         "roll_a1": a1,
