@@ -63,6 +63,7 @@ def test_help_imports_nothing_heavy() -> None:
     assert _loaded_by("fly", "--help") & set(HEAVY) == set()
     assert _loaded_by("export", "--help") & set(HEAVY) == set()
     assert _loaded_by("review", "--help") & set(HEAVY) == set()
+    assert _loaded_by("airframe", "measure", "--help") & set(HEAVY) == set()
 
 
 def test_export_loads_no_edge_library(tmp_path: Path) -> None:
@@ -81,6 +82,12 @@ def test_review_of_a_foreign_log_loads_its_reader_only(tmp_path: Path) -> None:
     assert "pymavlink" in loaded
     assert loaded & {"jsbsim", "foxglove", "rerun", "dask", "distributed", "matplotlib",
                      "pyulog"} == set()  # fmt: skip
+
+
+def test_airframe_list_loads_jsbsim_and_no_log_viewer_or_cluster() -> None:
+    loaded = _loaded_by("airframe", "list")
+    assert "jsbsim" in loaded
+    assert loaded & {"foxglove", "mcap", "rerun", "dask", "distributed", "matplotlib"} == set()
 
 
 def test_plan_loads_no_edge_library(tmp_path: Path) -> None:
