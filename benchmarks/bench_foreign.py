@@ -1,7 +1,8 @@
 """Reading a 30-minute foreign autopilot log (issue 13: ≤ 2 s).
 
 Three 30-minute fixed-wing flights (a 50 m/s lazy figure over the scenario's field) are written
-and read back with ``log.foreign.read_foreign``, best of ``--repeat`` (the machine is shared: the
+and read back with ``log.foreign.read.read_foreign``, best of ``--repeat`` (the machine is
+shared: the
 minimum is the least disturbed), in process, the reader's imports not counted (printed apart):
 
 - MAVLink telemetry log, as the tests write it (pymavlink's encoder): HEARTBEAT 1 Hz;
@@ -33,8 +34,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from _foreign_logs import flight_along, write_dataflash, write_tlog
-from flightcheck.log.foreign import read_foreign
-from flightcheck.log.foreign_review import review_foreign
+from flightcheck.log.foreign.read import read_foreign
+from flightcheck.log.foreign.review import review_foreign
 from flightcheck.scenario.load import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]

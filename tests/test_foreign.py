@@ -17,8 +17,8 @@ import pytest
 from _foreign_logs import flight_along, straight, write_dataflash, write_tlog, write_ulog
 from conftest import REPO_DIR
 from flightcheck.cli import main
-from flightcheck.log.foreign import read_foreign
-from flightcheck.log.foreign_review import review_foreign
+from flightcheck.log.foreign.read import read_foreign
+from flightcheck.log.foreign.review import review_foreign
 from flightcheck.plan import plan_to_dict
 from flightcheck.planning.mission import plan_mission
 from flightcheck.scenario.load import load_scenario, parse_scenario

@@ -18,7 +18,9 @@ from flightcheck.airframe import G_MPS2, AirframeError, get_airframe, parse_card
 from flightcheck.cli import main
 from flightcheck.flight import jsbsim_props as jp
 from flightcheck.flight.fdm import InitialCondition, trim
-from flightcheck.flight.measure import (
+from flightcheck.flight.measure.card import draft_card
+from flightcheck.flight.measure.gains import measure_gains
+from flightcheck.flight.measure.measure import (
     CannotFly,
     default_startup,
     identify,
@@ -27,9 +29,7 @@ from flightcheck.flight.measure import (
     model_facts,
     trim_point,
 )
-from flightcheck.flight.measure_card import draft_card
-from flightcheck.flight.measure_gains import measure_gains
-from flightcheck.flight.measure_steps import Plant
+from flightcheck.flight.measure.steps import Plant
 from flightcheck.run import run_scenario
 from flightcheck.scenario.load import parse_scenario
 

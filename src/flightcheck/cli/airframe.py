@@ -83,8 +83,8 @@ def run_measure(args: argparse.Namespace) -> int:
     if args.out and not os.path.isdir(os.path.dirname(os.path.abspath(args.out))):
         raise UsageError(f"{args.out}: --out: no such directory")
     name, folder = model_location(args.model)
-    from ..flight.measure import CannotFly, measure
-    from ..flight.measure_card import draft_card
+    from ..flight.measure.card import draft_card
+    from ..flight.measure.measure import CannotFly, measure
 
     try:
         m = measure(name, folder, alt_m=args.alt, speeds=speeds, bank_deg=args.bank)

@@ -8,7 +8,7 @@ table of checks; several: one row per run. A truncated or unfinished log is revi
 holds, said in one line, exit 1. A file that is not an MCAP, or not flightcheck's, is one
 ``error:`` line and exit 2.
 
-Foreign logs (``log.foreign_review``): one vehicle per log, all checked together against the
+Foreign logs (``log.foreign.review``): one vehicle per log, all checked together against the
 scenario (and ``--plan``, else the scenario's own plan): one line per log (what it holds and
 where from), the table with the checks the logs cannot support as ``n/a``, notes; exit 1 when an
 applicable check fails. ``--json`` writes the verdict with a ``logs`` list.
@@ -35,8 +35,8 @@ from ._common import (
 )
 
 if TYPE_CHECKING:
-    from ..log.foreign_records import ForeignLog
-    from ..log.foreign_review import ForeignReview
+    from ..log.foreign.records import ForeignLog
+    from ..log.foreign.review import ForeignReview
     from ..log.reader import RunLog
     from ..plan import MissionPlan
     from ..verdict import Verdict
@@ -92,7 +92,7 @@ def review_log(log: RunLog) -> Verdict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..log.foreign import sniff
+    from ..log.foreign.read import sniff
     from ..log.reader import read_run
     from ..verdict import verdict_to_dict
 
@@ -206,7 +206,7 @@ def load_plan(path: str | None) -> MissionPlan | None:
 
 def foreign_review(args: argparse.Namespace) -> ForeignReview:
     """The review of the foreign logs named by ``args`` (also ``view``'s)."""
-    from ..log.foreign_review import review_foreign
+    from ..log.foreign.review import review_foreign
     from ..scenario.load import load_scenario
 
     scenario = load_scenario(args.scenario)

@@ -79,7 +79,7 @@ from .layout import (
 )
 
 if TYPE_CHECKING:  # the readers' records, for types only (no MCAP import at run time here)
-    from ..log.foreign_review import ForeignReview
+    from ..log.foreign.review import ForeignReview
     from ..log.reader import RunLog
     from ..run import RunResult
 

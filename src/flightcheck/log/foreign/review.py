@@ -29,16 +29,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import UsageError
-from ..frame import LocalFrame
-from ..geometry import segment_point_distance, segment_points
-from ..plan import MissionPlan, VehiclePlan
-from ..planning.vehicles import steady_wind
-from ..scenario.model import Scenario
-from ..trace import End, EndReason, Event, FloatArray, Trace
-from ..verdict import Verdict
-from .foreign import read_foreign
-from .foreign_records import ForeignLog, Series
+from ...errors import UsageError
+from ...frame import LocalFrame
+from ...geometry import segment_point_distance, segment_points
+from ...plan import MissionPlan, VehiclePlan
+from ...planning.vehicles import steady_wind
+from ...scenario.model import Scenario
+from ...trace import End, EndReason, Event, FloatArray, Trace
+from ...verdict import Verdict
+from .read import read_foreign
+from .records import ForeignLog, Series
 
 STILL_MPS = 1.0  # slower than this over the ground, the course is noise: its rate counts 0
 FAR_M = 200e3  # a flight this far from the scenario's origin is probably not of that scenario
@@ -226,11 +226,11 @@ def review_foreign(
     vehicle_ids: Sequence[str] = (),
 ) -> ForeignReview:
     """Read every log, put them in the scenario's frame on one clock, check them."""
-    from ..checks.suite import check_run
+    from ...checks.suite import check_run
 
     plan_given = plan is not None
     if plan is None:
-        from ..planning.mission import plan_mission
+        from ...planning.mission import plan_mission
 
         plan = plan_mission(scenario)
     planned = [v.vehicle_id for v in plan.vehicles]

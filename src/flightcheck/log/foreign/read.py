@@ -1,9 +1,9 @@
 """Flight logs of other autopilots: what one holds (``ForeignLog``), and which reader reads it.
 
 ``read_foreign(path)`` tells the format by the file's first bytes — PX4 ULog (``ULog`` magic,
-``foreign_ulog``, pyulog), ArduPilot DataFlash (``0xA3 0x95`` and a FMT record,
-``foreign_dataflash``, pymavlink's DataFlash reader), MAVLink telemetry log (an 8-byte time then a
-MAVLink 1 or 2 packet, ``foreign_tlog``, pymavlink) — and returns the log's flight in SI on its
+``ulog``, pyulog), ArduPilot DataFlash (``0xA3 0x95`` and a FMT record,
+``dataflash``, pymavlink's DataFlash reader), MAVLink telemetry log (an 8-byte time then a
+MAVLink 1 or 2 packet, ``tlog``, pymavlink) — and returns the log's flight in SI on its
 own clock: positions (WGS-84 latitude, longitude, AMSL height), the ground velocity where logged,
 attitude, airspeed and mission items where the log has them, and where each came from.
 ``foreign_trace`` makes the ``Trace`` the checks take of it. A file that is none of these, or
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 
-from .foreign_records import (
+from .records import (
     FORMAT_DATAFLASH,
     FORMAT_TLOG,
     FORMAT_ULOG,
@@ -45,15 +45,15 @@ def read_foreign(path: str | os.PathLike[str]) -> ForeignLog:
     label = os.fspath(path)
     kind = sniff(label)
     if kind == FORMAT_ULOG:
-        from .foreign_ulog import read_ulog
+        from .ulog import read_ulog
 
         log = read_ulog(label)
     elif kind == FORMAT_DATAFLASH:
-        from .foreign_dataflash import read_dataflash
+        from .dataflash import read_dataflash
 
         log = read_dataflash(label)
     elif kind == FORMAT_TLOG:
-        from .foreign_tlog import read_tlog
+        from .tlog import read_tlog
 
         log = read_tlog(label)
     else:

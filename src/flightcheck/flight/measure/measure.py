@@ -19,9 +19,9 @@ import dataclasses
 import math
 from typing import Any
 
-from ..airframe import G_MPS2, Airframe, EngineSetup
-from . import jsbsim_props as jp
-from .fdm import (
+from ...airframe import G_MPS2, Airframe, EngineSetup
+from .. import jsbsim_props as jp
+from ..fdm import (
     InitialCondition,
     TrimError,
     Trimmed,
@@ -32,10 +32,10 @@ from .fdm import (
     start_up,
     trim,
 )
-from .measure_gains import measure_gains
-from .measure_records import EngineFacts, Measurement, ModelFacts, TrimPoint
-from .measure_steps import Plant, lateral_steps, longitudinal_steps, throttle_step
-from .measure_turns import flown_turn
+from .gains import measure_gains
+from .records import EngineFacts, Measurement, ModelFacts, TrimPoint
+from .steps import Plant, lateral_steps, longitudinal_steps, throttle_step
+from .turns import flown_turn
 
 DT_S = 1.0 / 120.0
 RHO_SL = 1.225  # kg/m³, ISA sea level

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from .measure_steps import Plant
+    from .steps import Plant
 
 E_ROLL_MAX_RAD = math.radians(15.0)  # full aileron at 15° of bank error
 E_PITCH_MAX_RAD = math.radians(20.0)  # full elevator at 20° of pitch error

@@ -21,9 +21,9 @@ import math
 
 import numpy as np
 
-from ..frame import LocalFrame
-from ..trace import FloatArray
-from .foreign_records import FORMAT_ULOG, ForeignLog, ForeignLogError, increasing, series
+from ...frame import LocalFrame
+from ...trace import FloatArray
+from .records import FORMAT_ULOG, ForeignLog, ForeignLogError, increasing, series
 
 TOPICS = [
     "vehicle_global_position",

@@ -1,13 +1,13 @@
-"""The records of an airframe measurement (``flight.measure``): what a model says of itself,
+"""The records of an airframe measurement (``measure.measure``): what a model says of itself,
 each trimmed or flown point, and the whole measurement a draft card is written from."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..airframe import EngineSetup
-from .measure_gains import Gains
-from .measure_steps import Plant
+from ...airframe import EngineSetup
+from .gains import Gains
+from .steps import Plant
 
 
 @dataclass(frozen=True)

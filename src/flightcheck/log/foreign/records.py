@@ -1,6 +1,6 @@
 """The records of a foreign autopilot's log (``ForeignLog``, ``Series``, ``LoggedCommand``), the
 format names and the error, and two helpers every reader uses; the readers are
-``foreign_ulog``, ``foreign_dataflash`` and ``foreign_tlog``, chosen by ``foreign.read_foreign``.
+``ulog``, ``dataflash`` and ``tlog``, chosen by ``read.read_foreign``.
 """
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError
-from ..trace import FloatArray
+from ...errors import InputError
+from ...trace import FloatArray
 
 FORMAT_ULOG = "PX4 ULog"
 FORMAT_DATAFLASH = "ArduPilot DataFlash"

@@ -14,13 +14,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from ..airframe import G_MPS2, Airframe
-from ..frame import LocalFrame
-from ..geometry import Arc
-from . import jsbsim_props as jp
-from .autopilot import Autopilot, PathTracker, Sensors, Trim
-from .fdm import InitialCondition, TrimError, Trimmed, trim
-from .measure_records import TrimPoint
+from ...airframe import G_MPS2, Airframe
+from ...frame import LocalFrame
+from ...geometry import Arc
+from .. import jsbsim_props as jp
+from ..autopilot import Autopilot, PathTracker, Sensors, Trim
+from ..fdm import InitialCondition, TrimError, Trimmed, trim
+from .records import TrimPoint
 
 FLOWN_TURN_S = 40.0  # the turn is flown this long, the last third averaged
 

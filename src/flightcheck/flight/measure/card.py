@@ -13,9 +13,9 @@ from __future__ import annotations
 import math
 import os
 
-from .. import __version__
-from ..airframe import G_MPS2, card_keys
-from .measure_records import Measurement, TrimPoint
+from ... import __version__
+from ...airframe import G_MPS2, card_keys
+from .records import Measurement, TrimPoint
 
 _AUTOPILOT_FIXED = {  # the c172x's values, kept: not derived from the plant
     "l1_period_s": (18.0, "the c172x's L1 period (the roll loop is ≥ 10× faster)"),

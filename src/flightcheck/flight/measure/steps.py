@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from ..airframe import G_MPS2
-from . import jsbsim_props as jp
+from ...airframe import G_MPS2
+from .. import jsbsim_props as jp
 
 # what a step test records, at every JSBSim step
 _RECORD: tuple[tuple[str, jp.Prop], ...] = (

@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from ..trace import FloatArray
-from .foreign_records import (
+from ...trace import FloatArray
+from .records import (
     FORMAT_DATAFLASH,
     ForeignLog,
     ForeignLogError,

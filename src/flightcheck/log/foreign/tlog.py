@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .foreign_records import (
+from .records import (
     FORMAT_TLOG,
     ForeignLog,
     ForeignLogError,
