@@ -2,8 +2,7 @@
 
 Three 30-minute fixed-wing flights (a 50 m/s lazy figure over the scenario's field) are written
 and read back with ``log.foreign.read.read_foreign``, best of ``--repeat`` (the machine is
-shared: the
-minimum is the least disturbed), in process, the reader's imports not counted (printed apart):
+shared: the minimum is the least disturbed), in process, the reader's imports not counted (printed apart):
 
 - MAVLink telemetry log, as the tests write it (pymavlink's encoder): HEARTBEAT 1 Hz;
   GLOBAL_POSITION_INT, ATTITUDE, VFR_HUD at 10 Hz; plus SYS_STATUS at 10 Hz and RAW_IMU at 50 Hz
