@@ -26,6 +26,8 @@ VEHICLE_KEYS = {
     "speed_mps",
     "eta_s",
     "loiter_m",
+    "altitude",
+    "deconfliction",
     "segments",
     "waypoints",
 }
@@ -57,7 +59,7 @@ def test_plan_writes_table_json_and_png(
     assert "rendezvous:" in captured.out
 
     doc = json.loads(out_json.read_text(encoding="utf-8"))
-    assert set(doc) == {"format", "scenario", "rendezvous_time_s", "vehicles"}
+    assert set(doc) == {"format", "scenario", "rendezvous_time_s", "vehicles", "separation"}
     assert doc["format"] == "flightcheck.plan/1"
     assert doc["scenario"] == scenario.name
     assert [v["id"] for v in doc["vehicles"]] == [v.id for v in scenario.vehicles]

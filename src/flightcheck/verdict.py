@@ -1,7 +1,10 @@
 """The verdict of a run: ``CheckResult`` rows, the ``Verdict`` that gathers them, their JSON.
 
-One record per check and vehicle (``vehicle=None`` for a mission-level check); ``passed`` is
-exactly ``value <= limit`` (``> limit`` for clearances), the limit being the threshold applied.
+One record per check and vehicle (``vehicle=None`` for a mission-level check, null in the JSON,
+named ``MISSION_ID`` wherever a row is shown: tables, log events, Rerun; the loader keeps the
+name from vehicles); ``passed`` is exactly ``value <= limit`` (``> limit`` for clearances and
+separation; a separation row that only informs passes whatever its value, see
+``checks.separation``), the limit being the threshold applied.
 ``CHECK_NAMES`` are the checks there are, in the order the checker runs them (scenario
 ``[expect]`` tables name them). ``verdict_to_dict`` / ``verdict_from_dict`` are the
 ``flightcheck.verdict/1`` JSON format, in which non-finite numbers are null (strict JSON has no
@@ -24,7 +27,9 @@ CHECK_NAMES = (
     "arrival",
     "envelope",
     "rendezvous",
+    "separation",
 )
+MISSION_ID = "mission"  # the name of a mission-level row (``vehicle=None``) where it is shown
 
 
 @dataclass(frozen=True)
@@ -37,6 +42,11 @@ class CheckResult:
     unit: str
     t_s: float | None  # time of the worst point (None when not a point in time)
     detail: str
+
+    @property
+    def subject(self) -> str:
+        """Who the row is about, as shown: the vehicle id, or ``MISSION_ID``."""
+        return self.vehicle if self.vehicle is not None else MISSION_ID
 
 
 @dataclass(frozen=True)
@@ -55,6 +65,7 @@ class Verdict:
         return tuple(sorted({c.check for c in self.checks if not c.passed}))
 
     def for_vehicle(self, vehicle: str | None) -> tuple[CheckResult, ...]:
+        """The rows of one vehicle (``None``: the mission's)."""
         return tuple(c for c in self.checks if c.vehicle == vehicle)
 
 

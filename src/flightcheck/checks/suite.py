@@ -1,8 +1,9 @@
 """``check_run``: every check of a flown mission (scenario, plan, traces) → its ``Verdict``.
 
 Pure numpy; ``fly``, ``review``, ``regress`` and the tests all call it. Each family of checks
-lives in its own module (``turn``, ``clearance``, ``tracking``, ``arrival``); this module runs them
-per vehicle, in scenario order, then the mission's, deterministically.
+lives in its own module (``turn``, ``clearance``, ``tracking``, ``arrival``, ``separation``); this
+module runs them per vehicle, in scenario order, then the mission's (the rendezvous spread, the
+separation between vehicles), deterministically.
 
 A truncated log (``truncated=True``) is checked on what it holds; a vehicle whose end was not
 recorded (``End.detail == END_UNKNOWN``) gets no arrival, envelope or rendezvous record.
@@ -21,6 +22,7 @@ from ..verdict import CheckResult, Verdict
 from .arrival import check_arrival, check_envelope, check_eta, check_rendezvous_spread
 from .clearance import check_nfz_clearance
 from .common import end_known
+from .separation import check_separation
 from .tracking import check_tracking
 from .turn import check_bank, check_turn_rate
 
@@ -68,4 +70,7 @@ def check_run(
             results.append(check_eta(tr, scenario, plan))
     if scenario.mission.rendezvous and len(plan.vehicles) > 1:
         results.append(check_rendezvous_spread(traces, scenario, plan, truncated))
+    if len(plan.vehicles) > 1:
+        flown = [by_id[v.vehicle_id] for v in plan.vehicles if v.vehicle_id in by_id]
+        results.append(check_separation(flown, scenario.mission))
     return Verdict(scenario=scenario.name, checks=tuple(results), truncated=truncated)

@@ -75,7 +75,7 @@ def verdict_table(verdict: Verdict) -> str:
     """The checks of one verdict as a table, and a closing line with the result."""
     rows = [
         (
-            c.vehicle or "mission",
+            c.subject,
             c.check,
             "pass" if c.passed else "FAIL",
             _num(c.value, c.unit),

@@ -1,5 +1,9 @@
 """``flightcheck plan SCENARIO [-o plan.json] [--png plan.png]``: plan, print the table, write.
 
+The table gives each vehicle's path, speed, ETA, loiter and altitude; below it the rendezvous
+time, unserved targets and the separation between vehicles: the losses of separation predicted
+for the paper's plan, what deconfliction changed (per vehicle, and why), and those left.
+
 Outputs are written to temporary files next to their destination and renamed only when the
 whole plan (and figure) succeeded, so bad input or an infeasible mission leaves nothing behind.
 """
@@ -17,7 +21,8 @@ from ..errors import UsageError
 from ._common import EXIT_OK, format_table
 
 if TYPE_CHECKING:
-    from ..plan import MissionPlan
+    from ..encounters import Encounter
+    from ..plan import MissionPlan, VehiclePlan
     from ..scenario.model import Scenario
 
 
@@ -46,6 +51,7 @@ def plan_table(scenario: Scenario, plan: MissionPlan) -> str:
             v.speed_mps,
             v.eta_s,
             v.loiter_m,
+            _altitude(scenario, v),
         )
         for v in plan.vehicles
     ]
@@ -58,6 +64,7 @@ def plan_table(scenario: Scenario, plan: MissionPlan) -> str:
         "speed m/s",
         "ETA s",
         "loiter added m",
+        "altitude m",
     )
     lines = [format_table(headers, rows)]
     if plan.rendezvous_time_s is not None:
@@ -68,7 +75,46 @@ def plan_table(scenario: Scenario, plan: MissionPlan) -> str:
     unserved = [t.id for t in scenario.targets if t.id not in served]
     if unserved:
         lines.append(f"unserved targets (fewer vehicles than targets): {', '.join(unserved)}")
+    lines += separation_lines(scenario, plan)
     return "\n".join(lines)
+
+
+def _altitude(scenario: Scenario, v: VehiclePlan) -> float:
+    if v.altitude is None:  # a plan without altitudes flies the scenario's
+        return scenario.vehicle(v.vehicle_id).altitude_m
+    return v.altitude.cruise_m
+
+
+def _encounter(en: Encounter) -> str:
+    a = en.closest
+    e, n = a.at_m
+    return (
+        f"{a.pair}: {a.horizontal_m:.1f} m apart at t = {a.t_s:.1f} s near "
+        f"({round(e) + 0}, {round(n) + 0}) m, {a.vertical_m:.0f} m vertically "
+        f"(within the minima from t = {en.t_start_s:.1f} to {en.t_end_s:.1f} s)"
+    )
+
+
+def separation_lines(scenario: Scenario, plan: MissionPlan) -> list[str]:
+    """The predicted losses of separation, and what deconfliction did about them."""
+    if len(plan.vehicles) < 2 or plan.conflicts is None:
+        return []
+    m = scenario.mission
+    head = (
+        f"separation: {m.min_separation_m:g} m horizontally or {m.min_vertical_separation_m:g} m "
+        f"vertically; deconfliction {'on' if m.deconflict else 'off'}"
+    )
+    lines = [head]
+    if plan.resolved:
+        lines.append("  predicted for the paper's plan, resolved by altitude layers:")
+        lines += [f"    {_encounter(en)}" for en in plan.resolved]
+    lines += [f"  {v.vehicle_id}: {v.deconfliction}" for v in plan.vehicles if v.deconfliction]
+    if plan.conflicts:
+        lines.append(f"  predicted losses of separation ({len(plan.conflicts)}):")
+        lines += [f"    {_encounter(en)}" for en in plan.conflicts]
+    else:
+        lines.append("  no loss of separation predicted")
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,17 +1,20 @@
 """One vehicle in JSBSim: its initial condition, the flight loop and how its run ends.
 
 ``fly_vehicle`` has ``fdm`` build and trim one vehicle's JSBSim instance at the scenario's initial
-condition and flies the plan under ``autopilot.Autopilot``: JSBSim steps at ``sim.dt_s``, the
-autopilot runs every ``round(1 / (dt·control_hz))`` steps (40 Hz by default) and the trace
-samples every ``floor(control_hz / trace_hz)`` control steps (20 Hz by default). Pop-up SAM sites
-trigger ``mission.replan_vehicle`` from the current state. The run ends ``arrived``, ``timeout``
-(1.5 × ETA + 60 s), ``crashed``, ``diverged``, ``stalled``, ``trim_failed`` or ``error`` — never
-an exception out of the loop. The trace is handed on in chunks as it is flown
-(``fly_vehicle_blocks``: (columns × samples) blocks, what ``fleet`` streams from its workers).
+condition and flies the plan under ``autopilot.Autopilot``, its altitude command following the
+plan's ``AltitudeProfile`` (a deconfliction layer: a ramp from the start altitude, then the
+layer). JSBSim steps at ``sim.dt_s``, the autopilot runs every ``round(1 / (dt·control_hz))``
+steps (40 Hz by default) and the trace samples every ``floor(control_hz / trace_hz)`` control
+steps (20 Hz by default). Pop-up SAM sites trigger ``mission.replan_vehicle`` from the current
+state. The run ends ``arrived``, ``timeout`` (1.5 × ETA + 60 s), ``crashed``, ``diverged``,
+``stalled``, ``trim_failed`` or ``error`` — never an exception out of the loop. The trace is
+handed on in chunks as it is flown (``fly_vehicle_blocks``: (columns × samples) blocks, what
+``fleet`` streams from its workers).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -23,7 +26,7 @@ from ..airframe import G_MPS2, Airframe, vehicle_airframe
 from ..errors import InfeasibleError
 from ..frame import LocalFrame
 from ..geometry import Arc
-from ..plan import MissionPlan, VehiclePlan
+from ..plan import AltitudeProfile, MissionPlan, VehiclePlan
 from ..planning.mission import replan_vehicle
 from ..planning.vehicles import steady_wind
 from ..scenario.model import Sam, Scenario, Vehicle
@@ -57,7 +60,7 @@ def initial_condition(
     scenario: Scenario, vehicle: Vehicle, vp: VehiclePlan, frame: LocalFrame, af: Airframe
 ) -> InitialCondition:
     east, north = vp.start_m
-    lat, lon, alt = frame.to_geodetic(east, north, vehicle.altitude_m)
+    lat, lon, alt = frame.to_geodetic(east, north, altitude_profile(vp, vehicle).start_m)
     first = make_tracker(scenario, vp).segments[0]  # what the autopilot flies first
     bank = 0.0
     if isinstance(first, Arc):  # start in the turn the plan begins with (a Dubins start)
@@ -72,6 +75,14 @@ def initial_condition(
         airspeed_mps=vp.speed_mps,
         bank_rad=bank,
     )
+
+
+def altitude_profile(vp: VehiclePlan, vehicle: Vehicle) -> AltitudeProfile:
+    """The altitude the vehicle flies against time: its plan's, or (a plan that has none) the
+    scenario's altitude throughout."""
+    if vp.altitude is None:
+        return AltitudeProfile(vehicle.altitude_m, vehicle.altitude_m)
+    return vp.altitude
 
 
 def _timeout_s(eta_s: float) -> float:
@@ -199,10 +210,11 @@ class _FlightLoop:
         self.popups = sorted(scenario.popups, key=lambda p: p.t_s)
         self.timeout_s = _timeout_s(vp.eta_s)
         self.events: list[Event] = []
+        self.altitude = altitude_profile(vp, vehicle)
         self.autopilot = Autopilot(
             airframe=airframe,
             tracker=self._tracker(vp),
-            alt_cmd_m=vehicle.altitude_m,
+            alt_cmd_m=self.altitude.command_m(0.0),
             trim=Trim(
                 pitch_rad=props.get(jp.PITCH_RAD),
                 throttle=props.get(jp.THROTTLE_CMD),
@@ -264,6 +276,8 @@ class _FlightLoop:
         stall_v = STALL_SPEED_FRACTION * af.min_speed_mps
         chunk_every = max(1, round(1.0 / (self.ctrl_dt * self.trace_every)))
         tx, ty = self.target
+        alt_ramp_until = self.altitude.reach_s  # the altitude command ramps until then
+        alt_command = self.altitude.command_m
         prev_course = math.nan
         ramping = wind.speed_mps > 0.0
         stall_time = 0.0
@@ -324,6 +338,10 @@ class _FlightLoop:
             sens.airspeed_mps, sens.bank_rad, sens.pitch_rad = va, phi, theta
             sens.roll_rate_rps, sens.pitch_rate_rps, sens.yaw_rate_rps = pr, qr, rr
             sens.beta_rad, sens.load_factor = beta, -nz  # JSBSim's n_z is −1 g in level flight
+            if alt_ramp_until > 0.0:
+                ap.alt_cmd_m = alt_command(t)
+                if t >= alt_ramp_until:
+                    alt_ramp_until = 0.0
             cmd = ap.step(sens)
             set_ail(cmd.aileron)
             set_elev(cmd.elevator)
@@ -456,6 +474,7 @@ class _FlightLoop:
         except InfeasibleError as exc:
             self.events.append(Event(t, "replan_failed", str(exc)))
             return
+        new = dataclasses.replace(new, altitude=self.vp.altitude)  # a re-plan keeps the layer
         self.autopilot.replace_path(self._tracker(new), eta_s=new.eta_s, speed_mps=new.speed_mps)
         self.vp = new
         self.timeout_s = max(self.timeout_s, _timeout_s(new.eta_s))

@@ -183,6 +183,8 @@ class RunLogWriter:
             if vp.vehicle_id not in self.state:
                 continue
             alt = self.scenario.vehicle(vp.vehicle_id).altitude_m
+            if vp.altitude is not None:  # drawn at the altitude it cruises at
+                alt = vp.altitude.cruise_m
             geojson = fm.GeoJson(geojson=plan_geojson(vp, frame))
             self.plan_geo[vp.vehicle_id].log(geojson, log_time=EPOCH_NS)
             scene = plan_scene(vp, alt, vehicle_rgb(i), ts)

@@ -18,6 +18,8 @@ owns the paper's §4–5 multi-vehicle part, made explicit:
   ``[wind]``, through the wind triangle (``timing.PathTimer``, exact on lines and arcs).
 - **Re-planning** (``replan_vehicle``): from any state, around the scenario's SAM sites plus the
   ones that popped up, keeping the arrival time where it can still be met.
+- **Separation** (``deconflict``): the plan's predicted conflicts between vehicles, resolved by
+  altitude layers unless ``[mission] deconflict = false``; paths, speeds and ETAs stay as above.
 
 Each vehicle's minimum turn radius is taken at its maximum speed: the time-of-arrival controller
 may fly up to that speed, so the plan must be flyable there. ``VehiclePlan.speed_mps`` is the
@@ -40,6 +42,7 @@ from ..errors import InfeasibleError
 from ..geometry import Vec2
 from ..plan import MissionPlan, VehiclePlan
 from ..scenario.model import Sam, Scenario
+from . import deconflict
 from .graph import TangentGraph
 from .paths import NoPathError, Path, zones_for
 from .rendezvous import timed_plan
@@ -218,7 +221,14 @@ def plan_mission(scenario: Scenario) -> MissionPlan:
                 late_ok=False,
             )
         )
-    return MissionPlan(scenario.name, tuple(plans), rendezvous_time_s=rendezvous_s)
+    sep = deconflict.predict(scenario, flyers, plans)
+    return MissionPlan(
+        scenario.name,
+        sep.plans,
+        rendezvous_time_s=rendezvous_s,
+        conflicts=sep.conflicts,
+        resolved=sep.resolved,
+    )
 
 
 def replan_vehicle(

@@ -21,7 +21,7 @@ from typing import Any, TypeVar, cast
 
 from ..errors import InputError
 from ..geometry import Vec2
-from ..verdict import CHECK_NAMES
+from ..verdict import CHECK_NAMES, MISSION_ID
 from .model import (
     FOLLOW_MODES,
     MIN_TRACE_HZ,
@@ -222,6 +222,11 @@ class _Reader:
         self.unique([("sam", s.id) for s in sams] + [("popup", p.id) for p in popups])
         self.unique([("radar", r.id) for r in radars])
         self.unique([("vehicle", v.id) for v in vehicles])
+        for i, v in enumerate(vehicles):
+            if v.id == MISSION_ID:
+                raise self.err(
+                    f"vehicle[{i}].id", f'"{MISSION_ID}" is reserved (mission-level checks use it)'
+                )
         self.unique([("target", t.id) for t in targets])
         target_ids = {t.id for t in targets}
         for i, v in enumerate(vehicles):
@@ -331,17 +336,25 @@ class _Reader:
 
     def mission(self, d: dict[str, Any], *, n_vehicles: int) -> Mission:
         w = "mission"
-        keys = ("rendezvous", "arrival_tolerance_s", "capture_radius_m", "speed_reserve_mps")
+        keys: tuple[str, ...] = ("rendezvous", "arrival_tolerance_s", "capture_radius_m")
+        keys += ("speed_reserve_mps", "min_separation_m", "min_vertical_separation_m", "deconflict")
         self.keys(d, w, keys)
         dflt = Mission()
         tol = self.get(d, w, "arrival_tolerance_s", dflt.arrival_tolerance_s, self.as_float)
         cap = self.get(d, w, "capture_radius_m", dflt.capture_radius_m, self.as_float)
         reserve = self.get(d, w, "speed_reserve_mps", dflt.speed_reserve_mps, self.as_float)
+        sep = self.get(d, w, "min_separation_m", dflt.min_separation_m, self.as_float)
+        vsep = self.get(
+            d, w, "min_vertical_separation_m", dflt.min_vertical_separation_m, self.as_float
+        )
         return Mission(
             rendezvous=self.get(d, w, "rendezvous", n_vehicles > 1, self.as_bool),
             arrival_tolerance_s=self.positive(tol, "mission.arrival_tolerance_s"),
             capture_radius_m=self.positive(cap, "mission.capture_radius_m"),
             speed_reserve_mps=self.positive(reserve, "mission.speed_reserve_mps", allow_zero=True),
+            min_separation_m=self.positive(sep, "mission.min_separation_m"),
+            min_vertical_separation_m=self.positive(vsep, "mission.min_vertical_separation_m"),
+            deconflict=self.get(d, w, "deconflict", dflt.deconflict, self.as_bool),
         )
 
     def wind(self, d: dict[str, Any]) -> Wind:

@@ -78,6 +78,11 @@ class Mission:
     capture_radius_m: float = 150.0
     # planning top speed = max_speed_mps − this: room the time-of-arrival control keeps (gusts)
     speed_reserve_mps: float = 4.0
+    # separation between vehicles: closer than this horizontally while closer than the vertical
+    # minimum is a loss of separation (the ``separation`` check; ~500 ft and ~100 ft)
+    min_separation_m: float = 150.0
+    min_vertical_separation_m: float = 30.0
+    deconflict: bool = True  # the planner resolves predicted conflicts (altitude layers)
 
 
 @dataclass(frozen=True)
