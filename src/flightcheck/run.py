@@ -13,6 +13,7 @@ import dataclasses
 import os
 from dataclasses import dataclass
 
+from .checks.separation import losses, separation_series
 from .checks.suite import check_run
 from .errors import UsageError
 from .flight.fleet import fly_mission
@@ -73,6 +74,9 @@ def run_scenario(
         if writer is not None:
             for tr in logged:  # a vehicle whose last chunk did not carry its end
                 writer.end_vehicle(tr.vehicle_id, tr.end)
+            writer.write_separation(
+                separation_series(logged, scenario.mission), losses(logged, scenario.mission)
+            )
             writer.write_verdict(verdict)
     finally:
         if writer is not None:

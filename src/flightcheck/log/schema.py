@@ -1,5 +1,6 @@
 """The run log's format: its clock, record names and its own protobuf schemas, built at run time
-(no protoc): ``flightcheck.VehicleState``, ``flightcheck.VehicleEvent``, ``flightcheck.VehicleEnd``.
+(no protoc): ``flightcheck.VehicleState``, ``flightcheck.VehicleEvent``, ``flightcheck.VehicleEnd``
+and ``flightcheck.Separation`` (the closest pair of the mission, one message per second).
 
 Every message's ``log_time`` is ``EPOCH_NS`` + simulated time.
 
@@ -15,6 +16,7 @@ stores, so a verdict computed before writing equals the one ``review`` computes 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from functools import cache
 from typing import Any
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
+from ..checks.separation import SeparationSeries
 from ..trace import TRACE_COLUMNS, End, EndReason, Event, FloatArray, Trace
 
 RUN_FORMAT = "flightcheck.run/1"  # the ``run`` metadata record's format
@@ -32,6 +35,8 @@ PACKAGE = "flightcheck"
 STATE_TYPE = "flightcheck.VehicleState"
 EVENT_TYPE = "flightcheck.VehicleEvent"
 END_TYPE = "flightcheck.VehicleEnd"
+SEPARATION_TYPE = "flightcheck.Separation"
+SEPARATION_TOPIC = "/mission/separation"
 DOUBLE_COLUMNS = frozenset({"t_s", "lat_deg", "lon_deg"})
 # Explicit mantissa bits each column keeps (float: 23, double: 52 = everything). Fewer bits are
 # fewer bytes of noise for the compressor. 15 bits: 3e-5 relative (bank, rates, speeds, commands,
@@ -39,6 +44,22 @@ DOUBLE_COLUMNS = frozenset({"t_s", "lat_deg", "lon_deg"})
 _FULL = {"t_s": 52, "east_m": 23, "north_m": 23, "alt_m": 23, "lat_deg": 36, "lon_deg": 36}
 
 _F = descriptor_pb2.FieldDescriptorProto
+# Separation: per second of flight, the closest pair within the vertical minimum ("near_*", left
+# out when there is none) and the closest pair of all ("any_*"), with the minima they are held to
+SEPARATION_FIELDS = (
+    ("t_s", _F.TYPE_DOUBLE),
+    ("near_a", _F.TYPE_STRING),
+    ("near_b", _F.TYPE_STRING),
+    ("near_horizontal_m", _F.TYPE_DOUBLE),
+    ("near_vertical_m", _F.TYPE_DOUBLE),
+    ("any_a", _F.TYPE_STRING),
+    ("any_b", _F.TYPE_STRING),
+    ("any_horizontal_m", _F.TYPE_DOUBLE),
+    ("any_vertical_m", _F.TYPE_DOUBLE),
+    ("min_separation_m", _F.TYPE_DOUBLE),
+    ("min_vertical_separation_m", _F.TYPE_DOUBLE),
+    ("lost", _F.TYPE_BOOL),  # a loss of separation in this second
+)
 
 
 @cache
@@ -58,6 +79,9 @@ def _file() -> descriptor_pb2.FileDescriptorProto:
     end.field.add(name="t_s", number=1, type=_F.TYPE_DOUBLE, label=_F.LABEL_OPTIONAL)
     end.field.add(name="reason", number=2, type=_F.TYPE_STRING, label=_F.LABEL_OPTIONAL)
     end.field.add(name="detail", number=3, type=_F.TYPE_STRING, label=_F.LABEL_OPTIONAL)
+    sep = fdp.message_type.add(name="Separation")
+    for i, (name, kind) in enumerate(SEPARATION_FIELDS, start=1):
+        sep.field.add(name=name, number=i, type=kind, label=_F.LABEL_OPTIONAL)
     return fdp
 
 
@@ -192,3 +216,35 @@ def encode_end(end: End) -> bytes:
 def decode_end(data: bytes) -> End:
     m = message_class(END_TYPE).FromString(data)
     return End(reason=EndReason(m.reason), t_s=float(m.t_s), detail=str(m.detail))
+
+
+def encode_separation(series: SeparationSeries) -> list[tuple[float, bytes]]:
+    """One ``Separation`` message per second of the series: (time, payload)."""
+    cls = message_class(SEPARATION_TYPE)
+    near, anyp = series.near, series.any
+    out = []
+    for k, t in enumerate(series.t_s.tolist()):
+        msg = cls(
+            t_s=t,
+            min_separation_m=series.min_separation_m,
+            min_vertical_separation_m=series.min_vertical_separation_m,
+        )
+        if math.isfinite(near.horizontal_m[k]):
+            msg.near_a, msg.near_b = near.pair_a[k], near.pair_b[k]
+            msg.near_horizontal_m = float(near.horizontal_m[k])
+            msg.near_vertical_m = float(near.vertical_m[k])
+            msg.lost = bool(near.horizontal_m[k] <= series.min_separation_m)
+        else:
+            msg.lost = False
+        if math.isfinite(anyp.horizontal_m[k]):
+            msg.any_a, msg.any_b = anyp.pair_a[k], anyp.pair_b[k]
+            msg.any_horizontal_m = float(anyp.horizontal_m[k])
+            msg.any_vertical_m = float(anyp.vertical_m[k])
+        out.append((t, msg.SerializeToString()))
+    return out
+
+
+def decode_separation(data: bytes) -> dict[str, Any]:
+    """One ``Separation`` message as a dict of the fields it carries."""
+    m = message_class(SEPARATION_TYPE).FromString(data)
+    return {name: getattr(m, name) for name, _ in SEPARATION_FIELDS if m.HasField(name)}

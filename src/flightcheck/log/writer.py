@@ -10,7 +10,10 @@ Channels (protobuf encoding):
   in Foxglove and Rerun show the tracks with no configuration).
 - ``/<vehicle>/events`` ``flightcheck.VehicleEvent`` and ``/<vehicle>/end``
   ``flightcheck.VehicleEnd``: the trace's events and end reason, machine-readable for ``review``.
-- ``/events`` ``foxglove.Log``: re-plans, arrivals, ends and check violations at their times.
+- ``/events`` ``foxglove.Log``: re-plans, arrivals, ends, losses of separation and check
+  violations at their times.
+- ``/mission/separation`` ``flightcheck.Separation`` (missions of several vehicles): the closest
+  pair once per second of flight (the exact minimum over it), written when the flight is done.
 - ``/<vehicle>/plan`` ``foxglove.GeoJSON`` (+ ``/<vehicle>/plan/scene`` ``foxglove.SceneUpdate``)
   and ``/scenario/zones`` ``foxglove.GeoJSON`` (+ ``/scenario/zones/scene``), logged once at t=0.
 
@@ -30,6 +33,7 @@ import json
 import math
 import os
 import time
+from collections.abc import Sequence
 from datetime import UTC, datetime
 from importlib import metadata as importlib_metadata
 from typing import Any
@@ -42,12 +46,14 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from .. import __version__
 from ..airframe import vehicle_airframe
+from ..checks.separation import SeparationSeries, describe
+from ..encounters import Encounter
 from ..frame import LocalFrame
 from ..palette import vehicle_rgb
 from ..plan import MissionPlan, plan_to_dict
 from ..scenario.model import Scenario
 from ..trace import TRACE_COLUMNS, End, Trace
-from ..verdict import Verdict, verdict_to_dict
+from ..verdict import MISSION_ID, Verdict, verdict_to_dict
 from .maps import plan_geojson, plan_scene, zones_geojson, zones_scene
 from .schema import (
     END_TYPE,
@@ -56,9 +62,12 @@ from .schema import (
     PLAN_ATTACHMENT,
     RUN_FORMAT,
     SCENARIO_ATTACHMENT,
+    SEPARATION_TOPIC,
+    SEPARATION_TYPE,
     STATE_TYPE,
     encode_end,
     encode_event,
+    encode_separation,
     encode_states,
     schema_bytes,
 )
@@ -166,6 +175,9 @@ class RunLogWriter:
         self.vend: dict[str, foxglove.Channel] = {}
         self.plan_geo: dict[str, Any] = {}
         self.plan_scene: dict[str, Any] = {}
+        self.separation: foxglove.Channel | None = None
+        if len(self.scenario.vehicles) > 1:
+            self.separation = custom(SEPARATION_TOPIC, SEPARATION_TYPE)
         for v in self.scenario.vehicles:
             self.state[v.id] = custom(f"/{v.id}/state", STATE_TYPE)
             self.fix[v.id] = fch.LocationFixChannel(f"/{v.id}/fix", context=ctx)
@@ -196,7 +208,7 @@ class RunLogWriter:
                 timestamp=fm.Timestamp(*divmod(_ns(t_s), 10**9)),
                 level=level,
                 message=text,
-                name=vid or "mission",
+                name=vid or MISSION_ID,
             ),
             log_time=_ns(t_s),
         )
@@ -277,6 +289,23 @@ class RunLogWriter:
         """Log every held sample, finish the MCAP chunk and flush the file."""
         self._drain()
         self.writer.flush()
+
+    def write_separation(
+        self, series: SeparationSeries | None, losses: Sequence[Encounter]
+    ) -> None:
+        """The mission's separation over time (``/mission/separation``) and an ``/events``
+        warning at the start of each loss of separation; after the flight, before the verdict."""
+        self._drain()
+        if series is not None and self.separation is not None:
+            log = self.separation.log
+            for t, payload in encode_separation(series):
+                log(payload, log_time=_ns(t))
+        for en in losses:
+            text = (
+                f"loss of separation: {describe(en.closest)} "
+                f"(from t={en.t_start_s:.1f} to {en.t_end_s:.1f} s)"
+            )
+            self._log_event(None, en.t_start_s, text, fm.LogLevel.Warning)
 
     def write_verdict(self, verdict: Verdict) -> None:
         """The check violations as ``/events`` and the ``verdict`` record, after all the data

@@ -1,4 +1,5 @@
-"""What a reviewer is told about a run in Rerun: limits, violation marks, text log, properties.
+"""What a reviewer is told about a run in Rerun: limits, violation marks, the separation between
+vehicles (over time against its limit, the closest approach on the map), text log, properties.
 
 Violations come straight from the samples where the rule is the sample's own (inside a true SAM
 range) and otherwise from the verdict's failed checks (marked at the time and place of their
@@ -19,17 +20,23 @@ import rerun as rr
 
 from .. import __version__
 from ..airframe import vehicle_airframe
+from ..checks.separation import describe, flown_tracks, separation_series
+from ..encounters import closest
 from ..errors import InputError
+from ..frame import LocalFrame
 from ..geometry import Vec2
-from ..palette import VIOLATION_RGB
+from ..palette import REPLAN_RGB, SAM_RANGE_RGB, VIOLATION_RGB
 from ..plan import MissionPlan
 from ..scenario.model import Scenario
 from ..trace import Event, Trace
-from ..verdict import Verdict
+from ..verdict import MISSION_ID, Verdict
 from .layout import ORDER_MARK, TIMELINE
 
 # Text-log levels (Rerun's standard level names).
 _ERROR, _WARN, _INFO, _DEBUG = "ERROR", "WARN", "INFO", "DEBUG"
+LOSS_EVENT = "loss of separation"  # the mission's text-log event at each loss of separation
+SEPARATION_SERIES = f"series/{MISSION_ID}/separation"
+SEPARATION_LIMIT = f"series/{MISSION_ID}/limits/separation"
 
 
 @dataclass(frozen=True)
@@ -142,8 +149,77 @@ def log_violations(
         )
 
 
+def log_separation(
+    rec: rr.RecordingStream, scenario: Scenario, traces: Sequence[Trace], geo: LocalFrame
+) -> bool:
+    """The separation between vehicles over time against its limit, and the closest approach
+    the check judged on the maps; False (nothing logged) with fewer than two vehicles."""
+    series = separation_series(traces, scenario.mission)
+    if series is None:
+        return False
+    h_min, v_min = series.min_separation_m, series.min_vertical_separation_m
+    values = np.column_stack((series.near.horizontal_m, series.any.horizontal_m))
+    values = np.where(np.isfinite(values), values, np.nan)  # no pair there: a gap in the line
+    rec.log(
+        SEPARATION_SERIES,
+        rr.SeriesLines(
+            colors=[VIOLATION_RGB, REPLAN_RGB],
+            names=[
+                f"closest pair within {v_min:g} m vertically (m)",
+                "closest pair at any altitude (m)",
+            ],
+        ),
+        static=True,
+    )
+    rec.send_columns(
+        SEPARATION_SERIES,
+        indexes=[rr.TimeColumn(TIMELINE, duration=series.t_s)],
+        columns=rr.Scalars.columns(scalars=values),
+    )
+    t_ends = np.array([series.t_s[0], series.t_s[-1]]) if series.t_s.size else np.zeros(2)
+    rec.log(
+        SEPARATION_LIMIT,
+        rr.SeriesLines(colors=[SAM_RANGE_RGB], names=["separation minimum (m)"], widths=[1.0]),
+        static=True,
+    )
+    rec.send_columns(
+        SEPARATION_LIMIT,
+        indexes=[rr.TimeColumn(TIMELINE, duration=t_ends)],
+        columns=rr.Scalars.columns(scalars=np.full((2, 1), h_min)),
+    )
+    tracks = flown_tracks(traces)
+    near = closest(tracks, vertical_m=v_min) or closest(tracks)
+    if near is not None:
+        lost = near.horizontal_m <= h_min and near.vertical_m < v_min
+        rgb = VIOLATION_RGB if lost else REPLAN_RGB
+        label = f"closest approach: {describe(near)}"
+        ends = np.array([near.a_m, near.b_m], dtype=np.float64)
+        rec.log(
+            "map/enu/separation/closest",
+            rr.LineStrips2D(
+                [ends], colors=[rgb], radii=rr.Radius.ui_points(1.5), draw_order=ORDER_MARK
+            ),
+            rr.Points2D(
+                ends,
+                colors=[rgb],
+                labels=[label, ""],
+                radii=rr.Radius.ui_points(5.0),
+                draw_order=[ORDER_MARK + 1],
+            ),
+            static=True,
+        )
+        rec.log(
+            "geo/separation/closest",
+            rr.GeoPoints(lat_lon=geo.lat_lon(ends), colors=[rgb], radii=rr.Radius.ui_points(6)),
+            static=True,
+        )
+    return True
+
+
 def _event_level(ev: Event) -> str:
     if ev.kind == "end" and not ev.detail.startswith("arrived"):
+        return _ERROR
+    if ev.kind == LOSS_EVENT:
         return _ERROR
     if ev.kind == "replan_failed":  # the vehicle keeps a plan that crosses the new site
         return _ERROR
@@ -178,7 +254,7 @@ def log_text(
             dur = float(tr.t_s[b - 1] - tr.t_s[a])
             msg = f"inside a SAM range for {dur:.1f} s, {depth:.0f} m deep at worst"
             out.append((float(tr.t_s[a]), _ERROR, msg))
-    mission = rows.setdefault("mission", [])
+    mission = rows.setdefault(MISSION_ID, [])
     mission += [(e.t_s, _event_level(e), f"{e.kind}: {e.detail}".rstrip(": ")) for e in events]
     if verdict is not None:
         for c in verdict.checks:
@@ -187,7 +263,7 @@ def log_text(
             text = f"check {c.check} {word}: {c.value:.4g} (limit {c.limit:.4g}) {c.unit}"
             if c.detail:
                 text += f" — {c.detail}"
-            key = c.vehicle if c.vehicle in rows else "mission"
+            key = c.vehicle if c.vehicle in rows else MISSION_ID
             rows[key].append((c.t_s if c.t_s is not None else t_end, level, text))
         verdict_level = _INFO if verdict.passed else _ERROR
         word = "passed" if verdict.passed else "FAILED"

@@ -114,9 +114,15 @@ def map_zoom(extent: Extent, lat_deg: float, view_px: float = 420.0) -> float:
 
 
 def make_blueprint(
-    vehicle_ids: Sequence[str], extent: Extent, *, lat_deg: float = 0.0, t_end_s: float = 0.0
+    vehicle_ids: Sequence[str],
+    extent: Extent,
+    *,
+    lat_deg: float = 0.0,
+    t_end_s: float = 0.0,
+    separation: bool = False,
 ) -> rrb.Blueprint:
-    """The review layout: local map and geographic map left, plots and text log right."""
+    """The review layout: local map and geographic map left, plots and text log right (with
+    ``separation``, a first tab for the mission: the separation between vehicles)."""
     pad = 0.05 * extent.size_m
     # Visual bounds are in the view's space, where y = −north (see the module docstring).
     bounds = rrb.VisualBounds2D(
@@ -134,7 +140,7 @@ def make_blueprint(
             end=rrb.TimeRangeBoundary.absolute(seconds=max(t_end_s, 1.0)),
         )
     )
-    tabs = [
+    tabs: list[rrb.Container | rrb.View] = [
         rrb.Grid(
             *[
                 rrb.TimeSeriesView(
@@ -159,6 +165,18 @@ def make_blueprint(
         )
         for vid in vehicle_ids
     ]
+    if separation:
+        tabs.insert(
+            0,
+            rrb.TimeSeriesView(
+                name="mission: separation (m): closest pair within the vertical minimum, any "
+                "pair; limit",
+                origin="/series/mission",
+                contents=["$origin/separation", "$origin/limits/separation"],
+                plot_legend=rrb.PlotLegend(visible=True),
+                axis_x=whole_flight,
+            ),
+        )
     right: list[rrb.Container | rrb.View] = []
     if tabs:
         right.append(rrb.Tabs(*tabs, name="Time series"))

@@ -19,6 +19,10 @@ Entity layout (every time-varying entity is on the one ``sim_time`` timeline, se
 - ``series/<id>/samples``: every plotted quantity of a vehicle as the columns of one scalar entity
   (``rerun_layout.PLOTS`` order; each plot shows its own columns), one row per sample;
   ``series/<id>/limits/{turn_rate,bank,clearance}`` the limit lines.
+- ``series/mission/separation`` (several vehicles): the closest horizontal distance per second
+  of flight, of the pairs within the vertical minimum and of any pair, against its limit
+  ``series/mission/limits/separation``; ``map/enu/separation/closest`` (and ``geo/…``) marks the
+  closest approach the ``separation`` check judged: the two vehicles and the line between them.
 - ``log/<id>`` and ``log/mission``: text log of events and check results.
 - Recording properties ``scenario``, ``versions``, ``run``, ``verdict``.
 
@@ -39,6 +43,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import rerun as rr
 
+from ..checks.separation import describe, losses
 from ..errors import InfeasibleError
 from ..frame import LocalFrame
 from ..geometry import Vec2, circle_points, path_points
@@ -58,9 +63,11 @@ from ..scenario.model import Scenario
 from ..trace import Event, Trace
 from ..verdict import Verdict
 from .annotations import (
+    LOSS_EVENT,
     Limits,
     limits_for,
     log_properties,
+    log_separation,
     log_text,
     log_violations,
     plain,
@@ -158,10 +165,17 @@ def build_recording(
         _log_trace(rec, tr, colours[tr.vehicle_id], geo, limits.get(tr.vehicle_id), extent)
     _log_replans(rec, traces, replans, colours, geo)
     log_violations(rec, traces, verdict)
-    log_text(rec, traces, verdict, events)
+    separated = log_separation(rec, scenario, traces, geo)
+    lost = tuple(
+        Event(en.t_start_s, LOSS_EVENT, f"{describe(en.closest)} until t={en.t_end_s:.1f} s")
+        for en in (losses(traces, scenario.mission) if separated else ())
+    )
+    log_text(rec, traces, verdict, (*events, *lost))
     vids = [tr.vehicle_id for tr in traces]
     t_end = max((float(tr.t_s[-1]) for tr in traces if tr.n_samples), default=0.0)
-    bp = make_blueprint(vids, extent, lat_deg=scenario.origin.lat_deg, t_end_s=t_end)
+    bp = make_blueprint(
+        vids, extent, lat_deg=scenario.origin.lat_deg, t_end_s=t_end, separation=separated
+    )
     rec.send_blueprint(bp)
     return rec
 
