@@ -47,6 +47,7 @@ bench: venv
 	$(BIN)/python benchmarks/bench_log.py
 	$(BIN)/python benchmarks/bench_view.py
 	$(BIN)/python benchmarks/bench_batch.py
+	$(BIN)/python benchmarks/bench_separation.py
 	$(BIN)/python benchmarks/bench_startup.py
 
 clean:

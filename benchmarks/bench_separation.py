@@ -9,8 +9,9 @@ flown one within a stated bound.
 1. ``--speed``: the bench_log 6-vehicle 30-minute mission is flown and logged once; ``review``
    in process (``read_run`` + ``check_run``) and the separation check alone are timed on it
    (best of several). Then synthetic exact traces of 6, 10 and 20 vehicles × 30 minutes at
-   20 Hz on converging lanes (every pair within a few km of each other at some point), on one
-   clock and on staggered clocks (the union-grid path), time the check alone.
+   20 Hz — converging lanes (every pair within metres of another at some moment) and a formation
+   (lanes 4 km apart flown exactly alike: nothing prunes, the worst case) — on one clock and on
+   staggered clocks (each pair's samples merged), time the check alone.
 2. ``--quality``: every multi-vehicle scenario of ``scenarios/`` (and fail-separation with
    deconfliction on) is flown in calm air and in light turbulence in a 10 m/s wind from 0°, 90°,
    180° and 270° (``--seeds`` seeds each); per run the verdict of ``separation``, per pair the
@@ -33,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flightcheck.checks.separation import check_separation, flown_tracks
+from flightcheck.checks.separation import check_separation, flown_tracks, separation_series
 from flightcheck.checks.suite import check_run
 from flightcheck.encounters import Track, closest
 from flightcheck.errors import InputError
@@ -79,6 +80,20 @@ def synthetic(n: int, *, minutes: float = 30.0, hz: float = 20.0, stagger: bool 
     return out
 
 
+def formation(n: int, *, minutes: float = 30.0, hz: float = 20.0, stagger: bool = False
+              ) -> list[Trace]:  # fmt: skip
+    """n vehicles in lanes 4 km apart flying exactly alike: the distance never changes, so no
+    bin can be pruned for the neighbouring pairs (the worst case of the branch and bound)."""
+    out = []
+    for k in range(n):
+        t = np.arange(0.0, minutes * 60.0, 1.0 / hz) + (k * 0.013 if stagger else 0.0)
+        cols = {c: 0.0 * t for c in Trace.column_names()}
+        y = 4000.0 * k + 100.0 * np.sin(t / 50.0)
+        cols.update(t_s=t, east_m=55.0 * t, north_m=y, alt_m=1000.0 + 0.0 * t)
+        out.append(Trace(vehicle_id=f"v{k}", **cols))
+    return out
+
+
 def speed(tmp: Path) -> None:
     path = tmp / "bench-6x30min.toml"
     path.write_text(big_scenario_toml())
@@ -100,17 +115,21 @@ def speed(tmp: Path) -> None:
         f"  review in process {t_review * 1e3:.0f} ms ({n} samples); separation check "
         f"{t_sep * 1e3:.1f} ms = {100 * t_sep / t_review:.1f} % of review (target ≤ 5 %)"
     )
+    t_series = best_of(lambda: separation_series(run_log.traces, sc.mission), 5)
+    print(f"  separation series for the log (1 Hz, exact per second): {t_series * 1e3:.1f} ms")
     mission = Mission()
-    for n_veh in (6, 10, 20):
-        for stagger in (False, True):
-            traces = synthetic(n_veh, stagger=stagger)
-            t_check = best_of(lambda traces=traces: check_separation(traces, mission), 5)
-            row = check_separation(traces, mission)
-            clock = "staggered clocks" if stagger else "one clock"
-            print(
-                f"  synthetic {n_veh:>2} vehicles × 30 min, {clock:<16}: check "
-                f"{t_check * 1e3:6.1f} ms ({n_veh * (n_veh - 1) // 2} pairs; {row.value:.0f} m)"
-            )
+    for kind, make in (("converging", synthetic), ("formation", formation)):
+        for n_veh in (6, 10, 20):
+            for stagger in (False, True):
+                traces = make(n_veh, stagger=stagger)
+                t_check = best_of(lambda traces=traces: check_separation(traces, mission), 3)
+                row = check_separation(traces, mission)
+                clock = "staggered clocks" if stagger else "one clock"
+                print(
+                    f"  {kind:<10} {n_veh:>2} vehicles × 30 min, {clock:<16}: check "
+                    f"{t_check * 1e3:7.1f} ms ({n_veh * (n_veh - 1) // 2} pairs; "
+                    f"{row.value:.0f} m)"
+                )
 
 
 def _variant(sc_text: str, name: str, extra: str) -> Scenario:

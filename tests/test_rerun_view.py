@@ -220,7 +220,7 @@ def test_blueprint_is_embedded(rrd: Rrd, run: tuple[Any, Any, Any, Any]) -> None
     assert len(rrd.blueprints) == 1
     n = len(run[2])
     views = sorted(rrd.blueprint_views)
-    assert views.count("TimeSeries") == len(PLOTS) * n
+    assert views.count("TimeSeries") == len(PLOTS) * n + (n > 1)  # + the mission's separation
     assert views.count("2D") == 1 and views.count("Map") == 1 and views.count("TextLog") == 1
 
 

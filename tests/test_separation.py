@@ -97,15 +97,18 @@ def test_closest_approach_of_two_straight_tracks_is_the_closed_form(
     assert math.dist(got.a_m, got.b_m) == pytest.approx(got.horizontal_m, abs=1e-6)
 
 
-@settings(max_examples=30, deadline=None, derandomize=True)
-@given(seed=st.integers(0, 10_000), v_min=st.floats(5.0, 80.0))
-def test_check_agrees_with_a_brute_force_fine_grid(seed: int, v_min: float) -> None:
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), v_min=st.floats(5.0, 80.0), mixed=st.booleans())
+def test_check_agrees_with_a_brute_force_fine_grid(seed: int, v_min: float, mixed: bool) -> None:
     # three wandering vehicles (piecewise-linear, climbing and descending through each other's
-    # altitudes) sampled at 1 Hz; a 2 ms grid brute-forces the same minimum
+    # altitudes) sampled at 1 Hz on one clock, or each on its own; a 2 ms grid brute-forces
+    # the same minimum
     rng = np.random.default_rng(seed)
-    t = np.arange(0.0, 60.0 + 1e-9, 1.0)
     tracks = []
     for k in range(3):
+        t = np.arange(0.0, 60.0 + 1e-9, 1.0)
+        if mixed:
+            t = np.arange(rng.uniform(0.0, 0.5), 60.0, rng.uniform(0.6, 1.7))
         e = np.cumsum(rng.normal(0.0, 40.0, t.shape)) + rng.uniform(-300, 300)
         n = np.cumsum(rng.normal(0.0, 40.0, t.shape)) + rng.uniform(-300, 300)
         alt = 1000.0 + np.cumsum(rng.normal(0.0, 6.0, t.shape))
@@ -117,9 +120,15 @@ def test_check_agrees_with_a_brute_force_fine_grid(seed: int, v_min: float) -> N
     for i in range(3):
         for j in range(i + 1, 3):
             a, b = tracks[i], tracks[j]
-            de = np.interp(fine, t, b.east_m) - np.interp(fine, t, a.east_m)
-            dn = np.interp(fine, t, b.north_m) - np.interp(fine, t, a.north_m)
-            dz = np.interp(fine, t, b.alt_lo_m) - np.interp(fine, t, a.alt_lo_m)
+            both = (fine >= max(a.t_s[0], b.t_s[0])) & (fine <= min(a.t_s[-1], b.t_s[-1]))
+            f = fine[both]
+
+            def at(tr: Track, col: np.ndarray, f: np.ndarray = f) -> np.ndarray:
+                return np.interp(f, tr.t_s, col)
+
+            de = at(b, b.east_m) - at(a, a.east_m)
+            dn = at(b, b.north_m) - at(a, a.north_m)
+            dz = at(b, b.alt_lo_m) - at(a, a.alt_lo_m)
             h = np.hypot(de, dn)
             best_any = min(best_any, float(h.min()))
             close = np.abs(dz) < v_min
@@ -141,7 +150,7 @@ def test_check_agrees_with_a_brute_force_fine_grid(seed: int, v_min: float) -> N
     assert best_h - got.horizontal_m <= speed * dt + 1e-9
     lost = encounters(tracks, horizontal_m=got.horizontal_m + 25.0, vertical_m=v_min)
     assert min(en.closest.horizontal_m for en in lost) == pytest.approx(got.horizontal_m)
-    bm = block_minima(tracks, block=7, vertical_m=v_min)
+    bm = block_minima(tracks, period_s=0.7, vertical_m=v_min)
     assert float(np.min(bm.horizontal_m)) == pytest.approx(got.horizontal_m)
 
 

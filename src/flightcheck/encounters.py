@@ -7,19 +7,21 @@ in while it climbs to its layer). Two vehicles are *vertically close* when the g
 bands is below a vertical minimum, and they *lose separation* when, while vertically close,
 their horizontal distance is below a horizontal minimum.
 
-Everything here is exact for piecewise-linear tracks. The tracks are put on one time grid (the
-union of their sample times: a piecewise-linear function sampled at a superset of its own
-samples is the same function), so between two grid points both vehicles of a pair move on
-straight lines at constant velocity, and their relative position is ``d(τ) = d0 + τ·Δ``,
-τ ∈ [0, 1]. The vertical band gaps are linear in τ too, so the times at which the pair is
-vertically close are one interval of τ, and the closest horizontal approach inside it is the
-clipped minimiser of the quadratic ``|d0 + τ·Δ|²``: no sampling, nothing missed between samples.
+Everything here is exact for piecewise-linear tracks. For a pair, the union of their two sets of
+sample times cuts time into pieces in each of which both vehicles move on straight lines at
+constant velocity (a piecewise-linear track sampled at a superset of its own samples is the same
+track), so their relative position is ``d(τ) = d0 + τ·Δ``, τ ∈ [0, 1]. The band gaps are linear
+in τ too, so the moments at which the pair is vertically close are one interval of τ, and the
+closest horizontal approach inside it is the clipped minimiser of the quadratic ``|d0 + τ·Δ|²``:
+no sampling, nothing missed between samples, whatever clock each track has.
 
-It is fast because it is vectorised and pruned: the grid intervals are grouped in blocks, each
-vehicle's bounding box (east, north, altitude) is taken per block, and a (pair, block) is
-evaluated exactly only when the boxes allow it (the box distance is a lower bound of the
-distance inside the block). ``closest`` is a branch and bound on those bounds; ``encounters``
-and ``block_minima`` evaluate only the blocks that can hold what they look for.
+It is fast because it is vectorised and pruned: time is cut in bins, each vehicle's bounding box
+(east, north, altitude) is taken per bin from its own samples (those inside and the two that
+bracket the bin: the track there lies in their hull), and a (pair, bin) is evaluated exactly
+only when the boxes allow it (the box distance is a lower bound of the distance in the bin).
+Memory is linear in the samples. ``closest`` is a branch and bound on those bounds;
+``encounters`` and ``block_minima`` evaluate only the bins that can hold what they look for.
+``TrackSet`` bins the tracks once for several questions.
 
 Pure numpy: the planner predicts conflicts with it and the ``separation`` check judges flights
 with it.
@@ -30,7 +32,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -39,7 +40,7 @@ from .geometry import Vec2
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
-BLOCK = 32  # grid intervals per block for the pruning bounds (closest, encounters)
+BLOCK = 32  # samples per time bin (typical) for the pruning bounds of closest and encounters
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,134 +99,47 @@ class Encounter:
 
 @dataclass(frozen=True)
 class BlockMinima:
-    """Per block of the grid (``t_s``: its start), the closest approach inside it, if any."""
+    """Per bin of time (``t_s``: its start), the closest approach inside it, if any."""
 
-    t_s: FloatArray  # block start times
-    horizontal_m: FloatArray  # +inf where no pair qualifies in the block
+    t_s: FloatArray  # bin start times
+    horizontal_m: FloatArray  # +inf where no pair qualifies in the bin
     vertical_m: FloatArray
     pair_a: tuple[str, ...]  # "" where none
     pair_b: tuple[str, ...]
 
 
-@dataclass(frozen=True, eq=False)
-class _Grid:
-    """Every track on one time grid, as (vehicles × times) arrays, NaN where a track is absent."""
-
-    names: tuple[str, ...]
-    t: FloatArray
-    e: FloatArray
-    n: FloatArray
-    lo: FloatArray
-    hi: FloatArray
-    pa: IntArray  # the pairs (a < b), as vehicle rows
-    pb: IntArray
-
-    @property
-    def n_intervals(self) -> int:
-        return max(int(self.t.shape[0]) - 1, 0)
-
-
-def _grid(tracks: Sequence[Track]) -> _Grid:
-    names = tuple(tr.name for tr in tracks)
-    usable = [tr for tr in tracks if tr.t_s.shape[0] > 0]
-    cols = ("east_m", "north_m", "alt_lo_m", "alt_hi_m")
-    pa, pb = np.triu_indices(len(tracks), 1)
-    if not usable:
-        empty = np.zeros((len(tracks), 0))
-        return _Grid(names, np.zeros(0), empty, empty, empty, empty, pa, pb)
-    ref = max(usable, key=lambda tr: tr.t_s.shape[0]).t_s
-    offsets: list[int] = []
-    for tr in tracks:  # the usual case: every track's times are a run of the longest one's
-        k0 = int(np.searchsorted(ref, tr.t_s[0])) if tr.t_s.shape[0] else 0
-        k1 = k0 + tr.t_s.shape[0]
-        if k1 > ref.shape[0] or not np.array_equal(ref[k0:k1], tr.t_s):
-            break
-        offsets.append(k0)
-    arrays: dict[str, FloatArray] = {}
-    if len(offsets) == len(tracks):
-        t = ref
-        for c in cols:
-            a = np.full((len(tracks), t.shape[0]), np.nan)
-            for row, (tr, k0) in enumerate(zip(tracks, offsets, strict=True)):
-                a[row, k0 : k0 + tr.t_s.shape[0]] = getattr(tr, c)
-            arrays[c] = a
-    else:  # different clocks: the union of the sample times, each track interpolated onto it
-        t = np.unique(np.concatenate([tr.t_s for tr in usable]))
-        for c in cols:
-            a = np.full((len(tracks), t.shape[0]), np.nan)
-            for row, tr in enumerate(tracks):
-                if tr.t_s.shape[0]:
-                    a[row] = np.interp(t, tr.t_s, getattr(tr, c), left=np.nan, right=np.nan)
-            arrays[c] = a
-    return _Grid(
-        names,
-        t,
-        arrays["east_m"],
-        arrays["north_m"],
-        arrays["alt_lo_m"],
-        arrays["alt_hi_m"],
-        pa,
-        pb,
-    )
+_COLS = ("east_m", "north_m", "alt_lo_m", "alt_hi_m")
 
 
 @dataclass(frozen=True, eq=False)
-class _Bounds:
-    """Lower bounds of the horizontal distance and of the vertical gap, per (pair, block)."""
+class _Bins:
+    """Time bins, and per (pair, bin) lower bounds of the horizontal distance and band gap."""
 
-    starts: IntArray  # first grid interval of each block
-    size: int
-    horizontal_m: FloatArray  # (pairs, blocks); +inf where a vehicle is absent
+    edges: FloatArray  # nb + 1
+    edge_index: IntArray | None  # on a shared clock, the samples the edges are
+    horizontal_m: FloatArray  # (pairs, bins); +inf where a vehicle of the pair is absent
     vertical_m: FloatArray
 
 
-def _bounds(g: _Grid, size: int) -> _Bounds:
-    m = g.n_intervals
-    starts = np.arange(0, m, size, dtype=np.intp)
-    if m == 0 or g.pa.shape[0] == 0:
-        shape = (g.pa.shape[0], starts.shape[0])
-        return _Bounds(starts, size, np.full(shape, np.inf), np.full(shape, np.inf))
+@dataclass(frozen=True, eq=False)
+class _Pieces:
+    """Straight pieces of flight of pairs: per row, a pair and a time span in which both move
+    at constant velocity, with both vehicles' columns at its two ends (``a0``… (4, rows))."""
 
-    def box(x: FloatArray, ufunc: Any) -> FloatArray:
-        # a block's points are its intervals' ends: [start, next start] inclusive
-        out: FloatArray = ufunc.reduceat(x[:, :m], starts, axis=1)
-        nxt = np.append(starts[1:], m)
-        return np.asarray(ufunc(out, x[:, nxt]), dtype=np.float64)
-
-    with np.errstate(invalid="ignore"):
-        e0, e1 = box(g.e, np.fmin), box(g.e, np.fmax)
-        n0, n1 = box(g.n, np.fmin), box(g.n, np.fmax)
-        lo, hi = box(g.lo, np.fmin), box(g.hi, np.fmax)
-        a, b = g.pa, g.pb
-        ge = np.maximum(np.maximum(e0[b] - e1[a], e0[a] - e1[b]), 0.0)
-        gn = np.maximum(np.maximum(n0[b] - n1[a], n0[a] - n1[b]), 0.0)
-        gv = np.maximum(np.maximum(lo[b] - hi[a], lo[a] - hi[b]), 0.0)
-        h = np.hypot(ge, gn)
-    return _Bounds(
-        starts, size, np.where(np.isnan(h), np.inf, h), np.where(np.isnan(gv), np.inf, gv)
-    )
-
-
-def _intervals(
-    bounds: _Bounds, m: int, pairs: IntArray, blocks: IntArray
-) -> tuple[IntArray, IntArray]:
-    """The (pair, grid interval) rows of the given (pair, block)s, in (pair, interval) order."""
-    lo = bounds.starts[blocks]
-    n = np.minimum(lo + bounds.size, m) - lo
-    rep = np.repeat(np.arange(pairs.shape[0]), n)
-    k = lo[rep] + (np.arange(rep.shape[0]) - np.repeat(np.cumsum(n) - n, n))
-    p = pairs[rep]
-    order = np.lexsort((k, p))
-    return p[order], k[order]
+    p: IntArray
+    t0: FloatArray
+    t1: FloatArray
+    a0: FloatArray
+    a1: FloatArray
+    b0: FloatArray
+    b1: FloatArray
 
 
 @dataclass(frozen=True, eq=False)
 class _Exact:
-    """The exact answer on each (pair, interval) row: where in τ the pair qualifies (``ok``,
-    window ``[wa, wb]``) and its closest horizontal approach inside that window."""
+    """The exact answer on each piece: where in τ the pair qualifies (``ok``, window
+    ``[wa, wb]``) and its closest horizontal approach inside that window."""
 
-    p: IntArray
-    k: IntArray
     ok: npt.NDArray[np.bool_]
     wa: FloatArray
     wb: FloatArray
@@ -234,21 +148,18 @@ class _Exact:
     vertical_m: FloatArray
 
 
-def _exact(
-    g: _Grid, p: IntArray, k: IntArray, vertical_m: float, horizontal_m: float | None
-) -> _Exact:
-    """Closest approach on each (pair, interval) while the band gap is below ``vertical_m``
-    (and, with ``horizontal_m``, only inside the time the pair is closer than it)."""
-    a, b = g.pa[p], g.pb[p]
-    k1 = k + 1
-    e0, e1 = g.e[b, k] - g.e[a, k], g.e[b, k1] - g.e[a, k1]
-    n0, n1 = g.n[b, k] - g.n[a, k], g.n[b, k1] - g.n[a, k1]
-    u0, u1 = g.lo[b, k] - g.hi[a, k], g.lo[b, k1] - g.hi[a, k1]  # b above a by this gap
-    w0, w1 = g.lo[a, k] - g.hi[b, k], g.lo[a, k1] - g.hi[b, k1]  # a above b by this gap
-    ok = np.isfinite(e0 + e1 + n0 + n1 + u0 + u1 + w0 + w1)
-    wa = np.zeros(p.shape[0])
-    wb = np.ones(p.shape[0])
-    with np.errstate(invalid="ignore", divide="ignore"):
+def _exact(pc: _Pieces, vertical_m: float, horizontal_m: float | None) -> _Exact:
+    """Closest approach on each piece while the band gap is below ``vertical_m`` (and, with
+    ``horizontal_m``, only inside the time the pair is closer than it)."""
+    a0, a1, b0, b1 = pc.a0, pc.a1, pc.b0, pc.b1
+    e0, e1 = b0[0] - a0[0], b1[0] - a1[0]
+    n0, n1 = b0[1] - a0[1], b1[1] - a1[1]
+    u0, u1 = b0[2] - a0[3], b1[2] - a1[3]  # b above a by this gap
+    w0, w1 = a0[2] - b0[3], a1[2] - b1[3]  # a above b by this gap
+    ok = np.isfinite(e0 + e1 + n0 + n1 + u0 + u1 + w0 + w1) & (pc.t1 > pc.t0)
+    wa = np.zeros(pc.p.shape[0])
+    wb = np.ones(pc.p.shape[0])
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         for x0, x1 in ((u0, u1), (w0, w1)):  # gap(τ) = x0 + τ·(x1 − x0) < vertical_m
             dx = x1 - x0
             r = (vertical_m - x0) / dx
@@ -265,29 +176,291 @@ def _exact(
             q = -(qb + np.copysign(root, qb))
             r1 = np.where(q != 0, c / q, 0.0)
             r2 = np.where(qa > 0, q / qa, 0.0)
-            lo_r, hi_r = np.minimum(r1, r2), np.maximum(r1, r2)
             moving = qa > 0
             ok &= np.where(moving, disc > 0, c < 0)
-            wa = np.where(moving, np.maximum(wa, lo_r), wa)
-            wb = np.where(moving, np.minimum(wb, hi_r), wb)
+            wa = np.where(moving, np.maximum(wa, np.minimum(r1, r2)), wa)
+            wb = np.where(moving, np.minimum(wb, np.maximum(r1, r2)), wb)
         ok &= wa < wb  # both conditions hold on an open set of τ: empty unless wa < wb
         tau = np.clip(np.where(qa > 0, -qb / qa, 0.0), wa, wb)
         h = np.hypot(e0 + tau * de, n0 + tau * dn)
         v = np.maximum(np.maximum(u0 + tau * (u1 - u0), w0 + tau * (w1 - w0)), 0.0)
-    return _Exact(p, k, ok, wa, wb, tau, h, v)
+    return _Exact(ok, wa, wb, tau, h, v)
 
 
-def _approach(g: _Grid, p: int, k: int, tau: float, horizontal: float, vertical: float) -> Approach:
-    a, b = int(g.pa[p]), int(g.pb[p])
-    t = float(g.t[k] + tau * (g.t[k + 1] - g.t[k]))
+def _shared_clock(tracks: Sequence[Track]) -> tuple[FloatArray | None, FloatArray | None]:
+    """When every track's times are a run of one clock (the usual case: every vehicle of a run
+    is sampled alike), that clock and the tracks' columns on it, (vehicles, 4, times), NaN where
+    a track is absent; else (None, None)."""
+    live = [tr for tr in tracks if tr.t_s.shape[0]]
+    if not live:
+        return None, None
+    ref = max(live, key=lambda tr: tr.t_s.shape[0]).t_s
+    offsets = []
+    for tr in tracks:
+        n = tr.t_s.shape[0]
+        k0 = int(np.searchsorted(ref, tr.t_s[0])) if n else 0
+        if k0 + n > ref.shape[0] or not np.array_equal(ref[k0 : k0 + n], tr.t_s):
+            return None, None
+        offsets.append(k0)
+    grid = np.full((len(tracks), 4, ref.shape[0]), np.nan)
+    for row, (tr, k0) in enumerate(zip(tracks, offsets, strict=True)):
+        for c, name in enumerate(_COLS):
+            grid[row, c, k0 : k0 + tr.t_s.shape[0]] = getattr(tr, name)
+    return ref, grid
 
-    def at(row: int) -> Vec2:
-        return (
-            float(g.e[row, k] + tau * (g.e[row, k + 1] - g.e[row, k])),
-            float(g.n[row, k] + tau * (g.n[row, k + 1] - g.n[row, k])),
+
+def _ranges(lo: IntArray, hi: IntArray) -> tuple[IntArray, IntArray]:
+    """Row of each element and the elements of the ranges [lo, hi), concatenated."""
+    n = np.maximum(hi - lo, 0)
+    row = np.repeat(np.arange(lo.shape[0]), n)
+    return row, lo[row] + (np.arange(row.shape[0]) - np.repeat(np.cumsum(n) - n, n))
+
+
+class TrackSet:
+    """Tracks binned once, for several questions (``closest``, ``encounters``,
+    ``block_minima``: each function below is one of them on a fresh set)."""
+
+    def __init__(self, tracks: Sequence[Track]) -> None:
+        self.tracks = tuple(tracks)
+        live = [tr for tr in self.tracks if tr.t_s.shape[0] >= 2]
+        self.pa, self.pb = np.triu_indices(len(self.tracks), 1)
+        self.t_min = min((float(tr.t_s[0]) for tr in live), default=0.0)
+        self.t_max = max((float(tr.t_s[-1]) for tr in live), default=0.0)
+        self.live = len(live) >= 2
+        lengths = sorted(tr.t_s.shape[0] for tr in live) or [0]
+        self._bins_default = max(1, round(lengths[len(lengths) // 2] / BLOCK))
+        # every track's sample times end to end (a vehicle's samples in a bin are a slice)
+        self._off = np.cumsum([0] + [tr.t_s.shape[0] for tr in self.tracks])
+        self._t_all = np.concatenate([tr.t_s for tr in self.tracks] or [np.zeros(0)])
+        self._bins: dict[tuple[float, int], _Bins] = {}
+        self._clock, self._grid = _shared_clock(self.tracks)
+
+    def _binned(self, edges: FloatArray) -> _Bins:
+        """Bins with these edges (on a shared clock, moved to the nearest samples)."""
+        edge_index = None
+        if self._clock is not None:
+            edge_index = np.unique(
+                np.clip(np.searchsorted(self._clock, edges), 0, self._clock.shape[0] - 1)
+            )
+            edges = self._clock[edge_index]
+        key = (float(edges[0]), edges.shape[0])
+        if key in self._bins:
+            return self._bins[key]
+        nb = edges.shape[0] - 1
+        boxes = np.full((len(self.tracks), 8, nb), np.nan)  # e, n min/max; lo min, hi max
+        for row, tr in enumerate(self.tracks):
+            n = tr.t_s.shape[0]
+            if n < 2:
+                continue
+            s = np.searchsorted(tr.t_s, edges, side="left")
+            core = np.clip(s[:-1], 0, n - 1)
+            before, after = np.clip(s[:-1] - 1, 0, n - 1), np.clip(s[1:], 0, n - 1)
+            present = (tr.t_s[0] < edges[1:]) & (tr.t_s[-1] > edges[:-1])
+            for c, (col, uf) in enumerate(
+                ((tr.east_m, np.fmin), (tr.east_m, np.fmax), (tr.north_m, np.fmin),
+                 (tr.north_m, np.fmax), (tr.alt_lo_m, np.fmin), (tr.alt_hi_m, np.fmax))
+            ):  # fmt: skip
+                x = uf(uf.reduceat(col, core), uf(col[before], col[after]))
+                boxes[row, c] = np.where(present, x, np.nan)
+        b = boxes
+        a_, b_ = self.pa, self.pb
+        with np.errstate(invalid="ignore"):
+            ge = np.maximum(np.maximum(b[b_, 0] - b[a_, 1], b[a_, 0] - b[b_, 1]), 0.0)
+            gn = np.maximum(np.maximum(b[b_, 2] - b[a_, 3], b[a_, 2] - b[b_, 3]), 0.0)
+            gv = np.maximum(np.maximum(b[b_, 4] - b[a_, 5], b[a_, 4] - b[b_, 5]), 0.0)
+            h = np.hypot(ge, gn)
+        out = _Bins(
+            edges, edge_index, np.where(np.isnan(h), np.inf, h), np.where(np.isnan(gv), np.inf, gv)
+        )
+        self._bins[key] = out
+        return out
+
+    def _default_edges(self) -> FloatArray:
+        return np.linspace(self.t_min, self.t_max, self._bins_default + 1)
+
+    def _pieces(self, bins: _Bins, pairs: IntArray, idx: IntArray) -> _Pieces:
+        """The straight pieces of flight of the given (pair, bin)s, in (pair, time) order."""
+        order = np.lexsort((idx, pairs))
+        pairs, idx = pairs[order], idx[order]
+        a, b = self.pa[pairs], self.pb[pairs]
+        if bins.edge_index is not None and self._grid is not None:  # one clock: its samples
+            ei = bins.edge_index
+            r, k = _ranges(ei[idx], ei[idx + 1])
+            grid = self._grid
+            t = self._clock
+            assert t is not None
+            return _Pieces(pairs[r], t[k], t[k + 1], grid[a[r], :, k].T, grid[a[r], :, k + 1].T,
+                           grid[b[r], :, k].T, grid[b[r], :, k + 1].T)  # fmt: skip
+        lo, hi = bins.edges[idx], bins.edges[idx + 1]
+        t_all = self._t_all
+        times = [lo, hi]
+        rows = [np.arange(pairs.shape[0])] * 2
+        for v in (a, b):  # each vehicle's own samples inside the bin
+            first = np.empty(pairs.shape[0], dtype=np.intp)
+            last = np.empty(pairs.shape[0], dtype=np.intp)
+            for row, tr in enumerate(self.tracks):
+                m = v == row
+                if m.any():
+                    first[m] = np.searchsorted(tr.t_s, lo[m], side="right") + self._off[row]
+                    last[m] = np.searchsorted(tr.t_s, hi[m], side="left") + self._off[row]
+            r, k = _ranges(first, last)
+            times.append(t_all[k])
+            rows.append(r)
+        t = np.concatenate(times)
+        g = np.concatenate(rows)
+        o = np.lexsort((t, g))
+        t, g = t[o], g[o]
+        keep = np.concatenate(([True], (g[1:] != g[:-1]) | (t[1:] != t[:-1])))
+        t, g = t[keep], g[keep]
+        cols = np.full((2, 4, t.shape[0]), np.nan)
+        for side, v in enumerate((a, b)):
+            vg = v[g]
+            for row, tr in enumerate(self.tracks):
+                m = vg == row
+                if m.any() and tr.t_s.shape[0]:
+                    for c, name in enumerate(_COLS):
+                        cols[side, c, m] = np.interp(
+                            t[m], tr.t_s, getattr(tr, name), left=np.nan, right=np.nan
+                        )
+        j = np.flatnonzero(g[1:] == g[:-1])  # consecutive times of one (pair, bin)
+        return _Pieces(pairs[g[j]], t[j], t[j + 1], cols[0][:, j], cols[0][:, j + 1],
+                       cols[1][:, j], cols[1][:, j + 1])  # fmt: skip
+
+    def _approach(self, pc: _Pieces, ex: _Exact, i: int) -> Approach:
+        tau = float(ex.tau[i])
+
+        def at(c0: FloatArray, c1: FloatArray) -> Vec2:
+            return (
+                float(c0[0, i] + tau * (c1[0, i] - c0[0, i])),
+                float(c0[1, i] + tau * (c1[1, i] - c0[1, i])),
+            )
+
+        p = int(pc.p[i])
+        return Approach(
+            self.tracks[int(self.pa[p])].name,
+            self.tracks[int(self.pb[p])].name,
+            float(pc.t0[i] + tau * (pc.t1[i] - pc.t0[i])),
+            float(ex.horizontal_m[i]),
+            float(ex.vertical_m[i]),
+            at(pc.a0, pc.a1),
+            at(pc.b0, pc.b1),
         )
 
-    return Approach(g.names[a], g.names[b], t, float(horizontal), float(vertical), at(a), at(b))
+    def closest(self, *, vertical_m: float = math.inf) -> Approach | None:
+        """See ``closest``."""
+        if not self.live:
+            return None
+        bins = self._binned(self._default_edges())
+        # a distance some pair has at a bin edge bounds the answer: no bin above it can win
+        bound = float(np.min(self._upper_bounds(bins.edges, vertical_m), initial=math.inf))
+        reach = (
+            bins.horizontal_m <= bound if math.isfinite(bound) else np.isfinite(bins.horizontal_m)
+        )
+        cp, cb = np.nonzero((bins.vertical_m < vertical_m) & reach)
+        lbs = bins.horizontal_m[cp, cb]
+        order = np.lexsort((cb, cp, lbs))
+        best = math.inf
+        found: tuple[tuple[int, float], Approach] | None = None
+        pos, batch = 0, 8
+        while pos < order.shape[0] and lbs[order[pos]] < best:
+            take = order[pos : pos + batch]
+            take = take[lbs[take] < best]
+            pos += batch
+            batch *= 2
+            pc = self._pieces(bins, cp[take], cb[take])
+            ex = _exact(pc, vertical_m, None)
+            h = np.where(ex.ok, ex.horizontal_m, np.inf)
+            if not np.isfinite(h).any():
+                continue
+            i = int(np.argmin(h))  # pieces are in (pair, time) order: ties to the first
+            key = (int(pc.p[i]), float(pc.t0[i]))
+            if h[i] < best or (h[i] == best and found is not None and key < found[0]):
+                best = float(h[i])
+                found = (key, self._approach(pc, ex, i))
+        return None if found is None else found[1]
+
+    def encounters(
+        self, *, horizontal_m: float, vertical_m: float = math.inf
+    ) -> tuple[Encounter, ...]:
+        """See ``encounters``."""
+        if not self.live:
+            return ()
+        bins = self._binned(self._default_edges())
+        cp, cb = np.nonzero((bins.horizontal_m < horizontal_m) & (bins.vertical_m < vertical_m))
+        if cp.shape[0] == 0:
+            return ()
+        pc = self._pieces(bins, cp, cb)
+        ex = _exact(pc, vertical_m, horizontal_m)
+        sel = np.flatnonzero(ex.ok)
+        if sel.shape[0] == 0:
+            return ()
+        p, t0, t1 = pc.p[sel], pc.t0[sel], pc.t1[sel]
+        wa, wb = ex.wa[sel], ex.wb[sel]
+        # a window goes on into the next piece when it reaches their shared moment
+        goes_on = (p[1:] == p[:-1]) & (t0[1:] == t1[:-1]) & (wb[:-1] == 1.0) & (wa[1:] == 0.0)
+        first = np.flatnonzero(np.concatenate(([True], ~goes_on)))
+        last = np.append(first[1:] - 1, sel.shape[0] - 1)
+        h = ex.horizontal_m[sel]
+        out = []
+        for s, e in zip(first.tolist(), last.tolist(), strict=True):
+            i = s + int(np.argmin(h[s : e + 1]))
+            t_start = float(t0[s] + wa[s] * (t1[s] - t0[s]))
+            t_end = float(t0[e] + wb[e] * (t1[e] - t0[e]))
+            out.append(Encounter(t_start, t_end, self._approach(pc, ex, int(sel[i]))))
+        out.sort(key=lambda en: (en.t_start_s, en.closest.a, en.closest.b))
+        return tuple(out)
+
+    def block_minima(
+        self, *, period_s: float, vertical_m: Sequence[float] = (math.inf,)
+    ) -> tuple[BlockMinima, ...]:
+        """See ``block_minima``; one series per vertical minimum, from one set of pieces."""
+        nb = max(1, math.ceil((self.t_max - self.t_min) / period_s - 1e-9))
+        edges = self.t_min + period_s * np.arange(nb + 1, dtype=np.float64)
+        bins = self._binned(edges) if self.live else None
+        if bins is not None:  # on a shared clock the edges are samples: maybe fewer bins
+            edges = bins.edges
+            nb = edges.shape[0] - 1
+        if bins is None or nb == 0:
+            none = BlockMinima(edges[:-1], np.full(nb, np.inf), np.full(nb, np.nan),
+                               ("",) * nb, ("",) * nb)  # fmt: skip
+            return tuple(none for _ in vertical_m)
+        wanted = np.zeros(bins.horizontal_m.shape, dtype=bool)
+        for v in vertical_m:
+            ub = self._upper_bounds(edges, v)
+            wanted |= (bins.horizontal_m <= ub[None, :]) & (bins.vertical_m < v)
+        pc = self._pieces(bins, *np.nonzero(wanted))
+        blk = np.clip(np.searchsorted(edges, pc.t0, side="right") - 1, 0, nb - 1)
+        out = []
+        for v in vertical_m:
+            ex = _exact(pc, v, None)
+            h = np.where(ex.ok, ex.horizontal_m, np.inf)
+            order = np.lexsort((pc.t0, pc.p, h, blk))  # per bin: smallest, first pair and time
+            head = order[np.concatenate(([True], blk[order][1:] != blk[order][:-1]))]
+            head = head[np.isfinite(h[head])]
+            out_h, out_v = np.full(nb, np.inf), np.full(nb, np.nan)
+            out_h[blk[head]], out_v[blk[head]] = h[head], ex.vertical_m[head]
+            names = [t.name for t in self.tracks]
+            na, nb_ = [""] * nb, [""] * nb
+            for bi, p in zip(blk[head].tolist(), pc.p[head].tolist(), strict=True):
+                na[bi], nb_[bi] = names[int(self.pa[p])], names[int(self.pb[p])]
+            out.append(BlockMinima(edges[:-1], out_h, out_v, tuple(na), tuple(nb_)))
+        return tuple(out)
+
+    def _upper_bounds(self, edges: FloatArray, vertical_m: float) -> FloatArray:
+        """Per bin, a distance some pair (vertically close) has at one of the bin's edges."""
+        cols = np.full((len(self.tracks), 4, edges.shape[0]), np.nan)
+        for row, tr in enumerate(self.tracks):
+            if tr.t_s.shape[0] >= 2:
+                for c, name in enumerate(_COLS):
+                    cols[row, c] = np.interp(edges, tr.t_s, getattr(tr, name), np.nan, np.nan)
+        a, b = self.pa, self.pb
+        h = np.hypot(cols[b, 0] - cols[a, 0], cols[b, 1] - cols[a, 1])
+        gap = np.maximum(np.maximum(cols[b, 2] - cols[a, 3], cols[a, 2] - cols[b, 3]), 0.0)
+        with np.errstate(invalid="ignore"):
+            h = np.where(np.isfinite(h) & (gap < vertical_m), h, np.inf)
+        at_edges = h.min(axis=0) if h.shape[0] else np.full(edges.shape[0], np.inf)
+        out: FloatArray = np.minimum(at_edges[:-1], at_edges[1:])
+        return out
 
 
 def closest(tracks: Sequence[Track], *, vertical_m: float = math.inf) -> Approach | None:
@@ -296,37 +469,7 @@ def closest(tracks: Sequence[Track], *, vertical_m: float = math.inf) -> Approac
 
     Exact (see the module docstring); ties go to the earlier pair and time.
     """
-    g = _grid(tracks)
-    m = g.n_intervals
-    if m == 0 or g.pa.shape[0] == 0:
-        return None
-    bounds = _bounds(g, BLOCK)
-    cand_p, cand_b = np.nonzero((bounds.vertical_m < vertical_m) & np.isfinite(bounds.horizontal_m))
-    lbs = bounds.horizontal_m[cand_p, cand_b]
-    order = np.argsort(lbs, kind="stable")
-    best = math.inf
-    found: tuple[int, int, float, float, float] | None = None
-    pos, batch = 0, 8
-    while pos < order.shape[0] and lbs[order[pos]] < best:
-        take = order[pos : pos + batch]
-        take = take[lbs[take] < best]
-        pos += batch
-        batch *= 2
-        p, k = _intervals(bounds, m, cand_p[take], cand_b[take])
-        ex = _exact(g, p, k, vertical_m, None)
-        if not ex.ok.any():
-            continue
-        h = np.where(ex.ok, ex.horizontal_m, np.inf)
-        i = int(np.argmin(h))
-        better = h[i] < best or (
-            h[i] == best and found is not None and (int(p[i]), int(k[i])) < found[:2]
-        )
-        if better:
-            best = float(h[i])
-            found = (int(p[i]), int(k[i]), float(ex.tau[i]), best, float(ex.vertical_m[i]))
-    if found is None:
-        return None
-    return _approach(g, *found)
+    return TrackSet(tracks).closest(vertical_m=vertical_m)
 
 
 def encounters(
@@ -334,83 +477,14 @@ def encounters(
 ) -> tuple[Encounter, ...]:
     """Every window in which a pair is closer than ``horizontal_m`` horizontally while their
     vertical gap is below ``vertical_m``, with its closest moment; by start time, then pair."""
-    g = _grid(tracks)
-    m = g.n_intervals
-    if m == 0 or g.pa.shape[0] == 0:
-        return ()
-    bounds = _bounds(g, BLOCK)
-    cp, cb = np.nonzero((bounds.horizontal_m < horizontal_m) & (bounds.vertical_m < vertical_m))
-    if cp.shape[0] == 0:
-        return ()
-    p, k = _intervals(bounds, m, cp, cb)
-    ex = _exact(g, p, k, vertical_m, horizontal_m)
-    sel = np.flatnonzero(ex.ok)
-    if sel.shape[0] == 0:
-        return ()
-    p, k, wa, wb = ex.p[sel], ex.k[sel], ex.wa[sel], ex.wb[sel]
-    # a window goes on into the next interval when it reaches the shared grid point
-    goes_on = (p[1:] == p[:-1]) & (k[1:] == k[:-1] + 1) & (wb[:-1] == 1.0) & (wa[1:] == 0.0)
-    first = np.concatenate(([True], ~goes_on))
-    group = np.cumsum(first) - 1
-    last = np.concatenate((np.flatnonzero(first)[1:] - 1, [sel.shape[0] - 1]))
-    h = ex.horizontal_m[sel]
-    best = np.lexsort((np.arange(h.shape[0]), h, group))
-    best = best[np.concatenate(([True], group[best][1:] != group[best][:-1]))]
-    out = []
-    for gi, s in enumerate(np.flatnonzero(first)):
-        i = int(best[gi])
-        e = int(last[gi])
-        t_start = float(g.t[k[s]] + wa[s] * (g.t[k[s] + 1] - g.t[k[s]]))
-        t_end = float(g.t[k[e]] + wb[e] * (g.t[k[e] + 1] - g.t[k[e]]))
-        j = sel[i]
-        near = _approach(
-            g, int(p[i]), int(k[i]), float(ex.tau[j]), float(h[i]), float(ex.vertical_m[j])
-        )
-        out.append(Encounter(t_start, t_end, near))
-    out.sort(key=lambda en: (en.t_start_s, en.closest.a, en.closest.b))
-    return tuple(out)
+    return TrackSet(tracks).encounters(horizontal_m=horizontal_m, vertical_m=vertical_m)
 
 
 def block_minima(
-    tracks: Sequence[Track], *, block: int, vertical_m: float = math.inf
+    tracks: Sequence[Track], *, period_s: float, vertical_m: float = math.inf
 ) -> BlockMinima:
-    """Per block of ``block`` grid intervals, the closest horizontal approach of any pair
-    (while vertically closer than ``vertical_m``) inside it, exact: the series a log or a plot
-    shows of "the closest pair over time"."""
-    g = _grid(tracks)
-    m = g.n_intervals
-    bounds = _bounds(g, block)
-    nb = bounds.starts.shape[0]
-    out_h = np.full(nb, np.inf)
-    out_v = np.full(nb, np.nan)
-    names_a = [""] * nb
-    names_b = [""] * nb
-    if m == 0 or g.pa.shape[0] == 0:
-        return BlockMinima(g.t[bounds.starts], out_h, out_v, tuple(names_a), tuple(names_b))
-    # an upper bound per block: the best pair at the block's first and last points
-    ends = np.append(bounds.starts[1:], m)
-    ub = np.full(nb, np.inf)
-    for pts in (bounds.starts, ends):
-        a, b = g.pa[:, None], g.pb[:, None]
-        h = np.hypot(g.e[b, pts] - g.e[a, pts], g.n[b, pts] - g.n[a, pts])
-        gap = np.maximum(np.maximum(g.lo[b, pts] - g.hi[a, pts], g.lo[a, pts] - g.hi[b, pts]), 0.0)
-        with np.errstate(invalid="ignore"):
-            h = np.where(np.isfinite(h) & (gap < vertical_m), h, np.inf)
-        ub = np.minimum(ub, h.min(axis=0))
-    cp, cb = np.nonzero((bounds.horizontal_m <= ub[None, :]) & (bounds.vertical_m < vertical_m))
-    if cp.shape[0]:
-        p, k = _intervals(bounds, m, cp, cb)
-        ex = _exact(g, p, k, vertical_m, None)
-        h = np.where(ex.ok, ex.horizontal_m, np.inf)
-        blk = k // block
-        order = np.lexsort((k, p, h, blk))  # per block: smallest, then first pair and time
-        head = order[np.concatenate(([True], blk[order][1:] != blk[order][:-1]))]
-        for i in head.tolist():
-            if not math.isfinite(h[i]):
-                continue
-            bi = int(blk[i])
-            out_h[bi] = h[i]
-            out_v[bi] = ex.vertical_m[i]
-            names_a[bi] = g.names[int(g.pa[p[i]])]
-            names_b[bi] = g.names[int(g.pb[p[i]])]
-    return BlockMinima(g.t[bounds.starts], out_h, out_v, tuple(names_a), tuple(names_b))
+    """Per ``period_s`` of time from the first sample (on one clock: the nearest samples), the
+    closest horizontal approach of any pair (while vertically closer than ``vertical_m``)
+    inside it, exact: the series a log or a plot shows of "the closest pair over time"."""
+    (out,) = TrackSet(tracks).block_minima(period_s=period_s, vertical_m=(vertical_m,))
+    return out

@@ -23,9 +23,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
-from ..encounters import Approach, BlockMinima, Encounter, Track, block_minima, closest, encounters
+from ..encounters import Approach, BlockMinima, Encounter, Track, TrackSet, encounters
 from ..scenario.model import Mission
 from ..trace import FloatArray, Trace
 from ..verdict import CheckResult
@@ -71,9 +69,10 @@ def check_separation(traces: Sequence[Trace], mission: Mission) -> CheckResult:
         return CheckResult(
             None, "separation", True, math.nan, h_min, "m", None, "fewer than two vehicles flew"
         )
-    near = closest(tracks, vertical_m=v_min)
+    field = TrackSet(tracks)
+    near = field.closest(vertical_m=v_min)
     if near is None:
-        anyway = closest(tracks)
+        anyway = field.closest()
         if anyway is None:  # no two vehicles were ever in the air at the same time
             return CheckResult(
                 None, "separation", True, math.inf, h_min, "m", None, "never two in the air"
@@ -88,7 +87,7 @@ def check_separation(traces: Sequence[Trace], mission: Mission) -> CheckResult:
     passed = near.horizontal_m > h_min
     detail = f"closest within {v_min:g} m vertically: {describe(near)}"
     if not passed:
-        lost = losses(traces, mission)
+        lost = field.encounters(horizontal_m=h_min, vertical_m=v_min)
         pairs = sorted({en.closest.pair for en in lost})
         total = math.fsum(en.duration_s for en in lost)
         detail = (
@@ -116,11 +115,10 @@ def separation_series(traces: Sequence[Trace], mission: Mission) -> SeparationSe
     tracks = flown_tracks(traces)
     if len(tracks) < 2:
         return None
-    dts = [np.median(np.diff(tr.t_s)) for tr in tracks if tr.t_s.shape[0] > 1]
-    dt = float(min(dts)) if dts else SERIES_PERIOD_S
-    block = max(1, round(SERIES_PERIOD_S / dt)) if dt > 0 else 1
-    near = block_minima(tracks, block=block, vertical_m=mission.min_vertical_separation_m)
-    anyp = block_minima(tracks, block=block)
+    v_min = mission.min_vertical_separation_m
+    near, anyp = TrackSet(tracks).block_minima(
+        period_s=SERIES_PERIOD_S, vertical_m=(v_min, math.inf)
+    )
     return SeparationSeries(
         near.t_s, near, anyp, mission.min_separation_m, mission.min_vertical_separation_m
     )

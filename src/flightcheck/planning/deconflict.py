@@ -40,12 +40,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-from ..encounters import Encounter, Track, encounters
+from ..encounters import Encounter, Track, TrackSet
 from ..errors import InfeasibleError
 from ..plan import AltitudeProfile, VehiclePlan
 from ..scenario.model import Scenario
-from .timing import SteadyWind
-from .trajectory import band_at, planned_track
+from .trajectory import TimedPath, at_altitude, band_at, timed_path
 from .vehicles import PlanningVehicle, steady_wind
 
 PROTECT_FACTOR = 2.0  # near: within 2 × the horizontal minimum (300 m by default)
@@ -67,6 +66,7 @@ class Deconflicted:
 @dataclass(frozen=True)
 class _Flyer:
     plan: VehiclePlan
+    path: TimedPath  # the plan in time (the same at any altitude)
     start_alt_m: float
     climb_mps: float
     settle_s: float  # the altitude hold's settling after its command reaches the layer
@@ -80,8 +80,8 @@ class _Flyer:
     def band(self, cruise_alt_m: float, t_s: float) -> tuple[float, float]:
         return band_at(t_s, self.profile(cruise_alt_m), settle_s=self.settle_s)
 
-    def track(self, cruise_alt_m: float, wind: SteadyWind) -> Track:
-        return planned_track(self.plan, wind, self.profile(cruise_alt_m), settle_s=self.settle_s)
+    def track(self, cruise_alt_m: float) -> Track:
+        return at_altitude(self.path, self.profile(cruise_alt_m), settle_s=self.settle_s)
 
 
 def _gap(a: tuple[float, float], b: tuple[float, float]) -> float:
@@ -107,6 +107,7 @@ def predict(
         af, start = pv.airframe, pv.vehicle.altitude_m
         by_id[vp.vehicle_id] = _Flyer(
             plan=vp,
+            path=timed_path(vp, wind),
             start_alt_m=start,
             climb_mps=CLIMB_FRACTION * af.max_climb_mps,
             settle_s=SETTLE_TIME_CONSTANTS / af.alt_kp,
@@ -114,25 +115,25 @@ def predict(
             alt_max_m=af.trim_alt_max_m - ground,
         )
 
-    def tracks(alts: dict[str, float]) -> list[Track]:
-        return [f.track(alts[vid], wind) for vid, f in by_id.items()]
-
-    flat = tracks({vid: f.start_alt_m for vid, f in by_id.items()})
-    paper = encounters(flat, horizontal_m=h_min, vertical_m=v_min)
+    starts = {vid: f.start_alt_m for vid, f in by_id.items()}
+    flat = TrackSet([f.track(starts[vid]) for vid, f in by_id.items()])
+    paper = flat.encounters(horizontal_m=h_min, vertical_m=v_min)
     if not mission.deconflict or len(by_id) < 2:
         kept = tuple(replace(f.plan, altitude=f.profile(f.start_alt_m)) for f in by_id.values())
         return Deconflicted(kept, paper, ())
-    near = encounters(flat, horizontal_m=PROTECT_FACTOR * h_min)
+    near = flat.encounters(horizontal_m=PROTECT_FACTOR * h_min)
     alts = _layers(scenario, by_id, near, h_min, v_min, step)
-    layered = tracks(alts)
-    left = encounters(layered, horizontal_m=h_min, vertical_m=v_min)
+    layered = flat
+    if alts != starts:
+        layered = TrackSet([f.track(alts[vid]) for vid, f in by_id.items()])
+    left = layered.encounters(horizontal_m=h_min, vertical_m=v_min)
     if left:  # the window bounds above make this impossible; never fly it if it happens
         en = left[0]
         raise InfeasibleError(
             f"{_pair(scenario, en.closest.a, en.closest.b)}: a loss of separation is left "
             f"after deconfliction at {_where(en)}"
         )
-    margin = encounters(layered, horizontal_m=PROTECT_FACTOR * h_min, vertical_m=step * (1 - _TOL))
+    margin = layered.encounters(horizontal_m=PROTECT_FACTOR * h_min, vertical_m=step * (1 - _TOL))
     out = [
         replace(
             f.plan,
@@ -189,7 +190,7 @@ def _layers(
             blocking = [
                 ue for ue, g, fl in zip(others, stay, floors, strict=True) if g < fl * (1 - _TOL)
             ]
-            raise _infeasible(scenario, vid, f, blocking, candidates, step)
+            raise _infeasible(scenario, vid, f, blocking, candidates, step, PROTECT_FACTOR * h_min)
         alts[vid] = best
         placed.add(vid)
     return alts
@@ -213,15 +214,17 @@ def _infeasible(
     blocking: Sequence[tuple[str, Encounter]],
     candidates: Sequence[float],
     step: float,
+    near_m: float,
 ) -> InfeasibleError:
     """The one line for a conflict no layer resolves, naming the pair that meets first."""
     u, en = min(blocking, key=lambda ue: ue[1].t_start_s)
     a, b = sorted((u, vid), key=_index(scenario).__getitem__)
     if len(candidates) > 1:
+        level = step / f.climb_mps + f.settle_s
         why = (
-            f"the nearest layer ({step:g} m away) takes {step / f.climb_mps:.0f} s to reach at "
-            f"{f.climb_mps:g} m/s, and they are within {PROTECT_FACTOR:g}× the minimum of each "
-            f"other from t = {en.t_start_s:.1f} s"
+            f"the nearest layer ({step:g} m away, at {f.climb_mps:g} m/s) is held from "
+            f"t = {level:.0f} s, and they are within {near_m:g} m of each other from "
+            f"t = {en.t_start_s:.1f} s"
         )
     else:
         why = (

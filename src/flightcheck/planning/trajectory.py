@@ -24,6 +24,7 @@ that, conservatively: a vehicle in it meets no one it should be separated from.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import ellipeinc
@@ -64,16 +65,19 @@ def _line_time(line: Line, speed: float, wind: SteadyWind) -> float:
     return line.length_m / gs
 
 
-def planned_track(
-    vp: VehiclePlan,
-    wind: SteadyWind,
-    altitude: AltitudeProfile,
-    *,
-    settle_s: float,
-    t0_s: float = 0.0,
-) -> Track:
-    """The plan of one vehicle as a 4-D track from ``t0_s`` to its arrival, in the altitude
-    band of ``band_at``."""
+@dataclass(frozen=True, eq=False)
+class TimedPath:
+    """A plan's path sampled at its joints and along its arcs, each sample with its time."""
+
+    vehicle_id: str
+    t_s: FloatArray
+    east_m: FloatArray
+    north_m: FloatArray
+    t0_s: float
+
+
+def timed_path(vp: VehiclePlan, wind: SteadyWind, *, t0_s: float = 0.0) -> TimedPath:
+    """Where the vehicle is planned to be when, from ``t0_s`` to its arrival."""
     ts: list[FloatArray] = [np.array([t0_s])]
     pts: list[np.ndarray] = [np.array([vp.start_m], dtype=np.float64)]
     t = t0_s
@@ -88,18 +92,39 @@ def planned_track(
         ts.append(t + dt[1:])
         pts.append(p[1:])
         t = float(t + dt[-1])
-    time = np.concatenate(ts)
     xy = np.vstack(pts)
+    return TimedPath(vp.vehicle_id, np.concatenate(ts), xy[:, 0].copy(), xy[:, 1].copy(), t0_s)
+
+
+def planned_track(
+    vp: VehiclePlan,
+    wind: SteadyWind,
+    altitude: AltitudeProfile,
+    *,
+    settle_s: float,
+    t0_s: float = 0.0,
+) -> Track:
+    """The plan of one vehicle as a 4-D track from ``t0_s`` to its arrival, in the altitude
+    band of ``band_at``."""
+    return at_altitude(timed_path(vp, wind, t0_s=t0_s), altitude, settle_s=settle_s)
+
+
+def at_altitude(path: TimedPath, altitude: AltitudeProfile, *, settle_s: float) -> Track:
+    """The timed path as a 4-D track in the altitude band of ``band_at``."""
+    time, east, north = path.t_s, path.east_m, path.north_m
     if altitude.cruise_m != altitude.start_m:  # joints where the band starts and stops narrowing
-        wide = t0_s + altitude.reach_s + settle_s
+        wide = path.t0_s + altitude.reach_s + settle_s
         for tk in (wide, wide + NARROW_S):
             if time[0] < tk < time[-1] and tk not in time:
                 k = int(np.searchsorted(time, tk))
-                e, n = np.interp(tk, time, xy[:, 0]), np.interp(tk, time, xy[:, 1])
-                time = np.insert(time, k, tk)
-                xy = np.insert(xy, k, [e, n], axis=0)
-    lo, hi = _bands(time, altitude, settle_s, t0_s)
-    return Track(vp.vehicle_id, time, xy[:, 0].copy(), xy[:, 1].copy(), lo, hi)
+                e, n = np.interp(tk, time, east), np.interp(tk, time, north)
+                time, east, north = (
+                    np.insert(time, k, tk),
+                    np.insert(east, k, e),
+                    np.insert(north, k, n),
+                )
+    lo, hi = _bands(time, altitude, settle_s, path.t0_s)
+    return Track(path.vehicle_id, time, east, north, lo, hi)
 
 
 def _bands(
