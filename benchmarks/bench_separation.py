@@ -82,13 +82,15 @@ def synthetic(n: int, *, minutes: float = 30.0, hz: float = 20.0, stagger: bool 
 
 def formation(n: int, *, minutes: float = 30.0, hz: float = 20.0, stagger: bool = False
               ) -> list[Trace]:  # fmt: skip
-    """n vehicles in lanes 4 km apart flying exactly alike: the distance never changes, so no
-    bin can be pruned for the neighbouring pairs (the worst case of the branch and bound)."""
+    """n vehicles in lanes 4 km apart flying alike (tracking noise of 0.3 m): the distance
+    hardly changes, so no bin can be pruned for the neighbouring pairs (the worst case of the
+    branch and bound)."""
     out = []
+    rng = np.random.default_rng(n)
     for k in range(n):
         t = np.arange(0.0, minutes * 60.0, 1.0 / hz) + (k * 0.013 if stagger else 0.0)
         cols = {c: 0.0 * t for c in Trace.column_names()}
-        y = 4000.0 * k + 100.0 * np.sin(t / 50.0)
+        y = 4000.0 * k + 100.0 * np.sin(t / 50.0) + rng.normal(0.0, 0.3, t.shape)
         cols.update(t_s=t, east_m=55.0 * t, north_m=y, alt_m=1000.0 + 0.0 * t)
         out.append(Trace(vehicle_id=f"v{k}", **cols))
     return out

@@ -189,8 +189,8 @@ def _exact(pc: _Pieces, vertical_m: float, horizontal_m: float | None) -> _Exact
 
 def _shared_clock(tracks: Sequence[Track]) -> tuple[FloatArray | None, FloatArray | None]:
     """When every track's times are a run of one clock (the usual case: every vehicle of a run
-    is sampled alike), that clock and the tracks' columns on it, (vehicles, 4, times), NaN where
-    a track is absent; else (None, None)."""
+    is sampled alike), that clock and the tracks' columns on it, (4, vehicles × times) with
+    vehicle v's samples at [v·T, (v + 1)·T), NaN where a track is absent; else (None, None)."""
     live = [tr for tr in tracks if tr.t_s.shape[0]]
     if not live:
         return None, None
@@ -202,10 +202,12 @@ def _shared_clock(tracks: Sequence[Track]) -> tuple[FloatArray | None, FloatArra
         if k0 + n > ref.shape[0] or not np.array_equal(ref[k0 : k0 + n], tr.t_s):
             return None, None
         offsets.append(k0)
-    grid = np.full((len(tracks), 4, ref.shape[0]), np.nan)
+    size = ref.shape[0]
+    grid = np.full((4, len(tracks) * size), np.nan)
     for row, (tr, k0) in enumerate(zip(tracks, offsets, strict=True)):
         for c, name in enumerate(_COLS):
-            grid[row, c, k0 : k0 + tr.t_s.shape[0]] = getattr(tr, name)
+            start = row * size + k0
+            grid[c, start : start + tr.t_s.shape[0]] = getattr(tr, name)
     return ref, grid
 
 
@@ -232,7 +234,7 @@ class TrackSet:
         # every track's sample times end to end (a vehicle's samples in a bin are a slice)
         self._off = np.cumsum([0] + [tr.t_s.shape[0] for tr in self.tracks])
         self._t_all = np.concatenate([tr.t_s for tr in self.tracks] or [np.zeros(0)])
-        self._bins: dict[tuple[float, int], _Bins] = {}
+        self._bins: dict[tuple[float, float, int], _Bins] = {}
         self._clock, self._grid = _shared_clock(self.tracks)
 
     def _binned(self, edges: FloatArray) -> _Bins:
@@ -243,7 +245,7 @@ class TrackSet:
                 np.clip(np.searchsorted(self._clock, edges), 0, self._clock.shape[0] - 1)
             )
             edges = self._clock[edge_index]
-        key = (float(edges[0]), edges.shape[0])
+        key = (float(edges[0]), float(edges[-1]), edges.shape[0])
         if key in self._bins:
             return self._bins[key]
         nb = edges.shape[0] - 1
@@ -278,19 +280,31 @@ class TrackSet:
     def _default_edges(self) -> FloatArray:
         return np.linspace(self.t_min, self.t_max, self._bins_default + 1)
 
-    def _pieces(self, bins: _Bins, pairs: IntArray, idx: IntArray) -> _Pieces:
-        """The straight pieces of flight of the given (pair, bin)s, in (pair, time) order."""
+    def _pieces(
+        self, bins: _Bins, pairs: IntArray, idx: IntArray, below_m: float = math.inf
+    ) -> _Pieces:
+        """The straight pieces of flight of the given (pair, bin)s, in (pair, time) order; with
+        ``below_m``, on one clock, only those that may come closer than it (a piece from d0 to
+        d1 never comes closer than (|d0| + |d1| − |d1 − d0|) / 2, from its samples alone)."""
         order = np.lexsort((idx, pairs))
         pairs, idx = pairs[order], idx[order]
         a, b = self.pa[pairs], self.pb[pairs]
         if bins.edge_index is not None and self._grid is not None:  # one clock: its samples
             ei = bins.edge_index
             r, k = _ranges(ei[idx], ei[idx + 1])
-            grid = self._grid
-            t = self._clock
+            grid, t = self._grid, self._clock
             assert t is not None
-            return _Pieces(pairs[r], t[k], t[k + 1], grid[a[r], :, k].T, grid[a[r], :, k + 1].T,
-                           grid[b[r], :, k].T, grid[b[r], :, k + 1].T)  # fmt: skip
+            ia, ib = a[r] * t.shape[0] + k, b[r] * t.shape[0] + k  # sample k of a and of b
+            if math.isfinite(below_m):
+                e, n = grid[0], grid[1]
+                de0, dn0 = e[ib] - e[ia], n[ib] - n[ia]
+                de1, dn1 = e[ib + 1] - e[ia + 1], n[ib + 1] - n[ia + 1]
+                with np.errstate(invalid="ignore"):
+                    lb = np.hypot(de0, dn0) + np.hypot(de1, dn1) - np.hypot(de1 - de0, dn1 - dn0)
+                    keep = ~(0.5 * lb > below_m)  # NaN (a gap) is left to the exact test
+                r, k, ia, ib = r[keep], k[keep], ia[keep], ib[keep]
+            return _Pieces(pairs[r], t[k], t[k + 1], grid[:, ia], grid[:, ia + 1],
+                           grid[:, ib], grid[:, ib + 1])  # fmt: skip
         lo, hi = bins.edges[idx], bins.edges[idx + 1]
         t_all = self._t_all
         times = [lo, hi]
@@ -367,7 +381,7 @@ class TrackSet:
             take = take[lbs[take] < best]
             pos += batch
             batch *= 2
-            pc = self._pieces(bins, cp[take], cb[take])
+            pc = self._pieces(bins, cp[take], cb[take], below_m=min(best, bound))
             ex = _exact(pc, vertical_m, None)
             h = np.where(ex.ok, ex.horizontal_m, np.inf)
             if not np.isfinite(h).any():
@@ -428,7 +442,8 @@ class TrackSet:
         for v in vertical_m:
             ub = self._upper_bounds(edges, v)
             wanted |= (bins.horizontal_m <= ub[None, :]) & (bins.vertical_m < v)
-        pc = self._pieces(bins, *np.nonzero(wanted))
+        cp, cb = np.nonzero(wanted)
+        pc = self._pieces(bins, cp, cb)
         blk = np.clip(np.searchsorted(edges, pc.t0, side="right") - 1, 0, nb - 1)
         out = []
         for v in vertical_m:
@@ -448,11 +463,17 @@ class TrackSet:
 
     def _upper_bounds(self, edges: FloatArray, vertical_m: float) -> FloatArray:
         """Per bin, a distance some pair (vertically close) has at one of the bin's edges."""
-        cols = np.full((len(self.tracks), 4, edges.shape[0]), np.nan)
-        for row, tr in enumerate(self.tracks):
-            if tr.t_s.shape[0] >= 2:
-                for c, name in enumerate(_COLS):
-                    cols[row, c] = np.interp(edges, tr.t_s, getattr(tr, name), np.nan, np.nan)
+        if self._grid is not None and self._clock is not None:  # the edges are samples
+            at = np.searchsorted(self._clock, edges)
+            size = self._clock.shape[0]
+            flat = np.arange(len(self.tracks))[:, None] * size + at[None, :]
+            cols = np.moveaxis(self._grid[:, flat], 0, 1)  # (vehicles, 4, edges)
+        else:
+            cols = np.full((len(self.tracks), 4, edges.shape[0]), np.nan)
+            for row, tr in enumerate(self.tracks):
+                if tr.t_s.shape[0] >= 2:
+                    for c, name in enumerate(_COLS):
+                        cols[row, c] = np.interp(edges, tr.t_s, getattr(tr, name), np.nan, np.nan)
         a, b = self.pa, self.pb
         h = np.hypot(cols[b, 0] - cols[a, 0], cols[b, 1] - cols[a, 1])
         gap = np.maximum(np.maximum(cols[b, 2] - cols[a, 3], cols[a, 2] - cols[b, 3]), 0.0)
