@@ -117,6 +117,7 @@ def test_check_agrees_with_a_brute_force_fine_grid(seed: int, v_min: float, mixe
     dt = fine[1] - fine[0]
     best_h, best_any = math.inf, math.inf
     speed = 0.0
+    any_pair = np.full(fine.shape, np.inf)  # the closest pair at each fine moment
     for i in range(3):
         for j in range(i + 1, 3):
             a, b = tracks[i], tracks[j]
@@ -131,6 +132,7 @@ def test_check_agrees_with_a_brute_force_fine_grid(seed: int, v_min: float, mixe
             dz = at(b, b.alt_lo_m) - at(a, a.alt_lo_m)
             h = np.hypot(de, dn)
             best_any = min(best_any, float(h.min()))
+            any_pair[both] = np.minimum(any_pair[both], h)
             close = np.abs(dz) < v_min
             if close.any():
                 best_h = min(best_h, float(h[close].min()))
@@ -139,6 +141,14 @@ def test_check_agrees_with_a_brute_force_fine_grid(seed: int, v_min: float, mixe
     assert got_any is not None
     assert got_any.horizontal_m <= best_any + 1e-9  # exact: never above any sampled moment
     assert best_any - got_any.horizontal_m <= speed * dt  # and within one fine step of it
+    # the series: in every bin, the exact minimum of that bin
+    series = block_minima(tracks, period_s=2.5)
+    ends = np.append(series.t_s[1:], max(tr.t_s[-1] for tr in tracks))
+    for t0, t1, h_bin in zip(series.t_s, ends, series.horizontal_m, strict=True):
+        inside = (fine >= t0) & (fine <= t1) & np.isfinite(any_pair)
+        if inside.sum() > 1:
+            brute = float(any_pair[inside].min())
+            assert h_bin <= brute + 1e-9 and brute - h_bin <= speed * dt + 1e-9
     got = closest(tracks, vertical_m=v_min)
     if math.isinf(best_h):
         # the grid saw no vertically close moment: the exact answer may find a sliver of one

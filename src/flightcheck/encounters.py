@@ -281,11 +281,16 @@ class TrackSet:
         return np.linspace(self.t_min, self.t_max, self._bins_default + 1)
 
     def _pieces(
-        self, bins: _Bins, pairs: IntArray, idx: IntArray, below_m: float = math.inf
+        self,
+        bins: _Bins,
+        pairs: IntArray,
+        idx: IntArray,
+        below_m: float | FloatArray = math.inf,
     ) -> _Pieces:
         """The straight pieces of flight of the given (pair, bin)s, in (pair, time) order; with
-        ``below_m``, on one clock, only those that may come closer than it (a piece from d0 to
-        d1 never comes closer than (|d0| + |d1| − |d1 − d0|) / 2, from its samples alone)."""
+        ``below_m`` (one distance, or one per (pair, bin)), on one clock, only those that may
+        come closer than it (a piece from d0 to d1 never comes closer than
+        (|d0| + |d1| − |d1 − d0|) / 2, from its samples alone)."""
         order = np.lexsort((idx, pairs))
         pairs, idx = pairs[order], idx[order]
         a, b = self.pa[pairs], self.pb[pairs]
@@ -295,7 +300,9 @@ class TrackSet:
             grid, t = self._grid, self._clock
             assert t is not None
             ia, ib = a[r] * t.shape[0] + k, b[r] * t.shape[0] + k  # sample k of a and of b
-            if math.isfinite(below_m):
+            below = np.broadcast_to(np.asarray(below_m, dtype=np.float64), order.shape)[order]
+            if np.isfinite(below).any():
+                below_m = below[r]
                 e, n = grid[0], grid[1]
                 de0, dn0 = e[ib] - e[ia], n[ib] - n[ia]
                 de1, dn1 = e[ib + 1] - e[ia + 1], n[ib + 1] - n[ia + 1]
@@ -439,11 +446,13 @@ class TrackSet:
                                ("",) * nb, ("",) * nb)  # fmt: skip
             return tuple(none for _ in vertical_m)
         wanted = np.zeros(bins.horizontal_m.shape, dtype=bool)
+        reach = np.zeros(nb)  # per bin, the largest distance any of the series can still want
         for v in vertical_m:
             ub = self._upper_bounds(edges, v)
             wanted |= (bins.horizontal_m <= ub[None, :]) & (bins.vertical_m < v)
+            reach = np.maximum(reach, ub)
         cp, cb = np.nonzero(wanted)
-        pc = self._pieces(bins, cp, cb)
+        pc = self._pieces(bins, cp, cb, below_m=reach[cb])
         blk = np.clip(np.searchsorted(edges, pc.t0, side="right") - 1, 0, nb - 1)
         out = []
         for v in vertical_m:
