@@ -15,13 +15,19 @@ in τ too, so the moments at which the pair is vertically close are one interval
 closest horizontal approach inside it is the clipped minimiser of the quadratic ``|d0 + τ·Δ|²``:
 no sampling, nothing missed between samples, whatever clock each track has.
 
-It is fast because it is vectorised and pruned: time is cut in bins, each vehicle's bounding box
-(east, north, altitude) is taken per bin from its own samples (those inside and the two that
+Tracks that share a clock (every vehicle of a run) are evaluated on it directly, and so are
+tracks on different clocks whose union grid is small (a plan's); longer ones on different
+clocks (logs of other origins) merge each candidate pair's samples on the fly, so memory stays
+linear in the samples.
+
+It is fast because it is vectorised and pruned: time is cut in bins, each vehicle's bounding
+box (east, north, altitude) is taken per bin from its own samples (those inside and the two that
 bracket the bin: the track there lies in their hull), and a (pair, bin) is evaluated exactly
-only when the boxes allow it (the box distance is a lower bound of the distance in the bin).
-Memory is linear in the samples. ``closest`` is a branch and bound on those bounds;
-``encounters`` and ``block_minima`` evaluate only the bins that can hold what they look for.
-``TrackSet`` bins the tracks once for several questions.
+only when the boxes allow it (the box distance is a lower bound of the distance in the bin);
+on one clock a piece is also skipped when its samples alone show it cannot come closer than
+what is sought (formation flight, where no box prunes). ``closest`` is a branch and bound on
+those bounds; ``encounters`` and ``block_minima`` evaluate only the bins that can hold what they
+look for. ``TrackSet`` bins the tracks once for several questions.
 
 Pure numpy: the planner predicts conflicts with it and the ``separation`` check judges flights
 with it.
@@ -41,6 +47,8 @@ from .geometry import Vec2
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 BLOCK = 32  # samples per time bin (typical) for the pruning bounds of closest and encounters
+UNION_CELLS = 1_500_000  # tracks on different clocks share their union grid up to this size
+_SLACK = 1e-9  # relative (and metres) slack of a pruning bound against rounding
 
 
 @dataclass(frozen=True, eq=False)
@@ -188,26 +196,39 @@ def _exact(pc: _Pieces, vertical_m: float, horizontal_m: float | None) -> _Exact
 
 
 def _shared_clock(tracks: Sequence[Track]) -> tuple[FloatArray | None, FloatArray | None]:
-    """When every track's times are a run of one clock (the usual case: every vehicle of a run
-    is sampled alike), that clock and the tracks' columns on it, (4, vehicles × times) with
-    vehicle v's samples at [v·T, (v + 1)·T), NaN where a track is absent; else (None, None)."""
+    """One clock for every track and the tracks' columns on it, (4, vehicles × times) with
+    vehicle v's samples at [v·T, (v + 1)·T), NaN where a track is absent: the clock the tracks
+    share (the usual case: every vehicle of a run is sampled alike), or else the union of their
+    sample times (exact: a track resampled at a superset of its own samples is the same track)
+    when that grid stays under ``UNION_CELLS``; (None, None) otherwise."""
     live = [tr for tr in tracks if tr.t_s.shape[0]]
     if not live:
         return None, None
     ref = max(live, key=lambda tr: tr.t_s.shape[0]).t_s
-    offsets = []
+    found: list[int] = []
     for tr in tracks:
         n = tr.t_s.shape[0]
         k0 = int(np.searchsorted(ref, tr.t_s[0])) if n else 0
         if k0 + n > ref.shape[0] or not np.array_equal(ref[k0 : k0 + n], tr.t_s):
+            break
+        found.append(k0)
+    offsets = found if len(found) == len(tracks) else None
+    if offsets is None:
+        if len(tracks) * sum(tr.t_s.shape[0] for tr in live) > UNION_CELLS:
             return None, None
-        offsets.append(k0)
+        ref = np.unique(np.concatenate([tr.t_s for tr in live]))
     size = ref.shape[0]
     grid = np.full((4, len(tracks) * size), np.nan)
-    for row, (tr, k0) in enumerate(zip(tracks, offsets, strict=True)):
+    for row, tr in enumerate(tracks):
+        n = tr.t_s.shape[0]
         for c, name in enumerate(_COLS):
-            start = row * size + k0
-            grid[c, start : start + tr.t_s.shape[0]] = getattr(tr, name)
+            if offsets is not None:
+                start = row * size + offsets[row]
+                grid[c, start : start + n] = getattr(tr, name)
+            elif n:
+                grid[c, row * size : (row + 1) * size] = np.interp(
+                    ref, tr.t_s, getattr(tr, name), left=np.nan, right=np.nan
+                )
     return ref, grid
 
 
@@ -308,7 +329,8 @@ class TrackSet:
                 de1, dn1 = e[ib + 1] - e[ia + 1], n[ib + 1] - n[ia + 1]
                 with np.errstate(invalid="ignore"):
                     lb = np.hypot(de0, dn0) + np.hypot(de1, dn1) - np.hypot(de1 - de0, dn1 - dn0)
-                    keep = ~(0.5 * lb > below_m)  # NaN (a gap) is left to the exact test
+                    # (a bound met at a sample is met again here: leave rounding some slack)
+                    keep = ~(0.5 * lb > below_m * (1 + _SLACK) + _SLACK)  # NaN: the exact test
                 r, k, ia, ib = r[keep], k[keep], ia[keep], ib[keep]
             return _Pieces(pairs[r], t[k], t[k + 1], grid[:, ia], grid[:, ia + 1],
                            grid[:, ib], grid[:, ib + 1])  # fmt: skip
@@ -375,7 +397,9 @@ class TrackSet:
         # a distance some pair has at a bin edge bounds the answer: no bin above it can win
         bound = float(np.min(self._upper_bounds(bins.edges, vertical_m), initial=math.inf))
         reach = (
-            bins.horizontal_m <= bound if math.isfinite(bound) else np.isfinite(bins.horizontal_m)
+            bins.horizontal_m <= bound * (1 + _SLACK) + _SLACK
+            if math.isfinite(bound)
+            else np.isfinite(bins.horizontal_m)
         )
         cp, cb = np.nonzero((bins.vertical_m < vertical_m) & reach)
         lbs = bins.horizontal_m[cp, cb]
@@ -449,7 +473,9 @@ class TrackSet:
         reach = np.zeros(nb)  # per bin, the largest distance any of the series can still want
         for v in vertical_m:
             ub = self._upper_bounds(edges, v)
-            wanted |= (bins.horizontal_m <= ub[None, :]) & (bins.vertical_m < v)
+            wanted |= (bins.horizontal_m <= ub[None, :] * (1 + _SLACK) + _SLACK) & (
+                bins.vertical_m < v
+            )
             reach = np.maximum(reach, ub)
         cp, cb = np.nonzero(wanted)
         pc = self._pieces(bins, cp, cb, below_m=reach[cb])

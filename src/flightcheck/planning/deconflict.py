@@ -98,6 +98,12 @@ def predict(
 ) -> Deconflicted:
     """Each plan with its altitude, and the mission's conflicts, deconflicted if asked."""
     mission = scenario.mission
+    if len(plans) < 2:  # no pairs: nothing to predict
+        alone = tuple(
+            replace(vp, altitude=AltitudeProfile(pv.vehicle.altitude_m, pv.vehicle.altitude_m))
+            for pv, vp in zip(flyers, plans, strict=True)
+        )
+        return Deconflicted(alone, (), ())
     h_min, v_min = mission.min_separation_m, mission.min_vertical_separation_m
     step = LAYER_FACTOR * v_min
     wind = steady_wind(scenario)
@@ -118,7 +124,7 @@ def predict(
     starts = {vid: f.start_alt_m for vid, f in by_id.items()}
     flat = TrackSet([f.track(starts[vid]) for vid, f in by_id.items()])
     paper = flat.encounters(horizontal_m=h_min, vertical_m=v_min)
-    if not mission.deconflict or len(by_id) < 2:
+    if not mission.deconflict:
         kept = tuple(replace(f.plan, altitude=f.profile(f.start_alt_m)) for f in by_id.values())
         return Deconflicted(kept, paper, ())
     near = flat.encounters(horizontal_m=PROTECT_FACTOR * h_min)
