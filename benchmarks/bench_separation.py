@@ -36,7 +36,7 @@ import numpy as np
 
 from flightcheck.checks.separation import check_separation, flown_tracks, separation_series
 from flightcheck.checks.suite import check_run
-from flightcheck.encounters import Track, closest
+from flightcheck.encounters import Track, closest, pair_minima
 from flightcheck.errors import InputError
 from flightcheck.log.reader import read_run
 from flightcheck.plan import MissionPlan
@@ -145,13 +145,7 @@ def _planned_minima(sc: Scenario) -> tuple[dict[frozenset[str], float], MissionP
     for vp in plan.vehicles:
         assert vp.altitude is not None
         tracks.append(planned_track(vp, wind, vp.altitude, settle_s=0.0))
-    out = {}
-    for i, a in enumerate(tracks):
-        for b in tracks[i + 1 :]:
-            c = closest([a, b])
-            if c is not None:
-                out[frozenset((a.name, b.name))] = c.horizontal_m
-    return out, plan
+    return pair_minima(tracks), plan
 
 
 def quality(seeds: int) -> None:

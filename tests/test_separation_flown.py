@@ -17,7 +17,7 @@ from _runs import flown
 from conftest import SCENARIO_FILES, SCENARIO_IDS, SCENARIOS_DIR
 from flightcheck.checks.separation import flown_tracks
 from flightcheck.checks.suite import check_run
-from flightcheck.encounters import Track, closest
+from flightcheck.encounters import pair_minima
 from flightcheck.flight.fleet import fly_mission
 from flightcheck.log.scan import scan
 from flightcheck.log.schema import SEPARATION_TOPIC, SEPARATION_TYPE, as_logged, decode_separation
@@ -53,16 +53,6 @@ def separation(checks: Any) -> CheckResult:
     (row,) = [c for c in checks if c.check == "separation"]
     assert row.vehicle is None
     return row
-
-
-def pair_minima(tracks: list[Track]) -> dict[frozenset[str], float]:
-    out = {}
-    for i, a in enumerate(tracks):
-        for b in tracks[i + 1 :]:
-            c = closest([a, b])
-            if c is not None:
-                out[frozenset((a.name, b.name))] = c.horizontal_m
-    return out
 
 
 def assert_prediction_holds(

@@ -544,3 +544,15 @@ def block_minima(
     inside it, exact: the series a log or a plot shows of "the closest pair over time"."""
     (out,) = TrackSet(tracks).block_minima(period_s=period_s, vertical_m=(vertical_m,))
     return out
+
+
+def pair_minima(tracks: Sequence[Track]) -> dict[frozenset[str], float]:
+    """The closest horizontal approach of every pair that is ever in the air together (any
+    altitude), by the pair's names: what a plan predicts per pair, to hold against a flight."""
+    out = {}
+    for i, a in enumerate(tracks):
+        for b in tracks[i + 1 :]:
+            near = closest([a, b])
+            if near is not None:
+                out[frozenset((a.name, b.name))] = near.horizontal_m
+    return out
