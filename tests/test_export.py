@@ -84,7 +84,7 @@ def test_export_round_trips_and_keeps_out_of_every_sam_range(
         speed = [it for it in items if it["command"] == 178]
         assert len(speed) == 1 and speed[0]["params"][1] == pytest.approx(vp.speed_mps)
         nav = [it for it in items if it["command"] in (16, 18, 19)]
-        alt = scenario.vehicle(vp.vehicle_id).altitude_m
+        alt = vp.altitude.cruise_m if vp.altitude else scenario.vehicle(vp.vehicle_id).altitude_m
         assert all(it["frame"] == 3 and it["params"][6] == alt for it in nav)  # rel. home
 
         # pymavlink's own reader: home + every item, the same numbers as the .plan

@@ -215,7 +215,12 @@ rendezvous = true
     assert by_id["uav2"].north_m.mean() == pytest.approx(-2000.0, abs=0.01)
     assert review.verdict.passed
     mission = [c for c in review.verdict.checks if c.vehicle is None]
-    assert [(c.check, c.applicable) for c in mission] == [("rendezvous", False)]
+    assert [(c.check, c.applicable) for c in mission] == [
+        ("rendezvous", False),
+        ("separation", True),
+    ]
+    # 2 km apart across track; uav2 starts 5 s later on its clock, so 5 s × 50 m/s behind
+    assert mission[1].passed and mission[1].value == pytest.approx(math.hypot(2000.0, 250.0))
     assert set(review.verdict.not_applicable) == {"envelope", "rendezvous", "tracking"}
 
 

@@ -1,7 +1,10 @@
 """The verdict of a run: ``CheckResult`` rows, the ``Verdict`` that gathers them, their JSON.
 
-One record per check and vehicle (``vehicle=None`` for a mission-level check); ``passed`` is
-exactly ``value <= limit`` (``> limit`` for clearances), the limit being the threshold applied.
+One record per check and vehicle (``vehicle=None`` for a mission-level check, null in the JSON,
+named ``MISSION_ID`` wherever a row is shown: tables, log events, Rerun; the loader keeps the
+name from vehicles); ``passed`` is exactly ``value <= limit`` (``> limit`` for clearances and
+separation; a separation row that only informs passes whatever its value, see
+``checks.separation``), the limit being the threshold applied.
 A check the data cannot support (a foreign log without attitude has no bank to judge) is a
 **not applicable** record (``applicable=False``, made by ``not_applicable``): never passed
 (``passed`` is False, value and limit NaN, the detail says why), and left out of ``passed`` and
@@ -31,7 +34,9 @@ CHECK_NAMES = (
     "arrival",
     "envelope",
     "rendezvous",
+    "separation",
 )
+MISSION_ID = "mission"  # the name of a mission-level row (``vehicle=None``) where it is shown
 
 
 @dataclass(frozen=True)
@@ -52,6 +57,11 @@ class CheckResult:
         if not self.applicable:
             return STATUS_NA
         return "pass" if self.passed else "fail"
+
+    @property
+    def subject(self) -> str:
+        """Who the row is about, as shown: the vehicle id, or ``MISSION_ID``."""
+        return self.vehicle if self.vehicle is not None else MISSION_ID
 
 
 STATUS_NA = "n/a"
@@ -86,6 +96,7 @@ class Verdict:
         return tuple(sorted({c.check for c in self.checks if not c.applicable}))
 
     def for_vehicle(self, vehicle: str | None) -> tuple[CheckResult, ...]:
+        """The rows of one vehicle (``None``: the mission's)."""
         return tuple(c for c in self.checks if c.vehicle == vehicle)
 
 

@@ -17,8 +17,9 @@ file formats (``qgc``) only write these rows. The mission is:
    which is where the circle touches the leg again.
 
 Altitudes are relative to home (``MAV_FRAME_GLOBAL_RELATIVE_ALT``): every item at the vehicle's
-``altitude_m``, the scenario's height above the origin; home is the start on the ground, at the
-origin's altitude (the scenario's flat terrain). Positions are the local points' latitude and
+planned cruise altitude (its deconfliction layer, else the scenario's ``altitude_m``, a height
+above the origin; the autopilot climbs to it at its own rate); home is the start on the ground,
+at the origin's altitude (the scenario's flat terrain). Positions are the local points' latitude and
 longitude (``frame.LocalFrame``). No take-off or landing: the mission starts in the air at the
 start, as the simulated flight does.
 """
@@ -97,7 +98,7 @@ class VehicleMission:
     home_amsl_m: float
     cruise_mps: float
     items: tuple[MissionItem, ...]
-    alt_rel_m: float  # the height above home of every item (the scenario's altitude_m)
+    alt_rel_m: float  # the height above home of every item (the planned cruise altitude)
 
 
 def is_loiter(seg: Segment) -> bool:
@@ -150,7 +151,7 @@ def vehicle_mission(
     route = _route(vplan, step, zones, steady_wind(scenario))
     points = [p.arc.center_m if isinstance(p, _Loiter) else p for p in route]
     latlon = frame.lat_lon(np.array(points, dtype=np.float64))
-    alt = vehicle.altitude_m
+    alt = vplan.altitude.cruise_m if vplan.altitude is not None else vehicle.altitude_m
     items = [
         MissionItem(MAV_CMD_DO_CHANGE_SPEED, MAV_FRAME_MISSION, 0.0, vplan.speed_mps, -1.0, 0.0,
                     0.0, 0.0, 0.0)
