@@ -219,8 +219,10 @@ rendezvous = true
         ("rendezvous", False),
         ("separation", True),
     ]
-    # 2 km apart across track; uav2 starts 5 s later on its clock, so 5 s × 50 m/s behind
-    assert mission[1].passed and mission[1].value == pytest.approx(math.hypot(2000.0, 250.0))
+    # 2 km apart across track; uav2 starts 5 s later on its clock, so 5 s × 50 m/s behind (the
+    # tlog's positions are whole 1e-7 degrees: about a centimetre)
+    separation = mission[1].value
+    assert mission[1].passed and separation == pytest.approx(math.hypot(2000.0, 250.0), abs=0.05)
     assert set(review.verdict.not_applicable) == {"envelope", "rendezvous", "tracking"}
 
 
