@@ -78,6 +78,27 @@ def test_exact_line_far_radar_and_on_axis():
     assert math.isinf(got[0])
 
 
+@pytest.mark.parametrize("h_m", [2.2e-313, 1e-200, 1e-120, 0.0])
+def test_a_leg_a_hair_off_a_radar_passes_over_it(h_m: float) -> None:
+    """A leg passing so close that h² underflows (hypothesis found h = 2.2e-313) is over the
+    radar: infinite exposure, never NaN; from the other side too."""
+    for y in (h_m, -h_m):
+        got = radar_exposure_lines(
+            np.array([[-1.0, y]]), np.array([[5.0, y]]), np.zeros((1, 2)), [1000.0], model="exact"
+        )
+        assert math.isinf(got[0]) and got[0] > 0
+    # 1e-90 m off: huge but finite, ∫ R⁴/(s² + h²)² ds over both sides of the foot point, the
+    # leg ≫ h: π·R⁴/(2h³)
+    got = radar_exposure_lines(
+        np.array([[-1.0, 1e-90]]),
+        np.array([[5.0, 1e-90]]),
+        np.zeros((1, 2)),
+        [1000.0],
+        model="exact",
+    )
+    assert got[0] == pytest.approx(math.pi * 1000.0**4 / (2 * 1e-270), rel=1e-9)
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     coord,

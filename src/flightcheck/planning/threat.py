@@ -19,6 +19,9 @@ from ..scenario.model import ThreatModel
 
 _SERIES_T = 0.1  # below this h/x the tail integral uses its series (no cancellation)
 _NEAR_K = 0.01  # below this (D − r)/(D + r) an arc's exposure uses the series in tan(φ/2)
+# A leg passing closer than this to a radar passes over it: its exposure π/(4h³)·R⁴ is beyond any
+# float anyway, and h² would underflow to 0 (0/0 in the primitive) below about 1e-160.
+_ON_RADAR_M = 1e-100
 
 
 def _tail(x: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -30,6 +33,7 @@ def _tail(x: np.ndarray, h: np.ndarray) -> np.ndarray:
     """
     x = np.asarray(x, float)
     h = np.asarray(h, float)
+    h = np.where(h < _ON_RADAR_M, 0.0, h)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         far = (h <= x) & (x > 0)  # t ≤ 1
         t = np.where(far, h / np.where(far, x, 1.0), 1.0)
