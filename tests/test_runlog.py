@@ -8,7 +8,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -191,32 +190,51 @@ def test_cut_log_reviews_as_truncated(
     assert sum("truncated" in ln for ln in out.splitlines()) == 1
 
 
+# The run under test finishes a chunk, says so on stdout and waits to be killed: the kill comes
+# after a flush the test has seen, however fast or slow the machine (no poll, no guess).
+_KILL_AFTER_FLUSH = """
+import sys, time
+from flightcheck.log import writer
+finish = writer.RunLogWriter.flush
+def flush(self):
+    finish(self)
+    if self.n_state_samples:
+        print("flushed", self.n_state_samples, flush=True)
+        time.sleep(3600)
+writer.RunLogWriter.flush = flush
+from flightcheck.cli import main
+main(["fly", sys.argv[1], "-o", sys.argv[2]])
+"""
+
+
 def test_killed_writer_leaves_a_reviewable_log(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     log_path = tmp_path / "killed.mcap"
-    code = (
-        f"from flightcheck.cli import main; main(['fly', {str(LONG)!r}, '-o', {str(log_path)!r}])"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _KILL_AFTER_FLUSH, str(LONG), str(log_path)],
+        stdout=subprocess.PIPE,
+        text=True,
     )
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 90.0
-        while time.monotonic() < deadline:  # until flown samples have been flushed to the file
-            time.sleep(0.1)
-            if proc.poll() is not None:
-                break
-            try:
-                if read_run(log_path).traces[0].n_samples > 0:
-                    break
-            except (LogError, FileNotFoundError):
-                continue  # not there yet, or only its first bytes
-        assert proc.poll() is None, "the run finished before it could be killed"
+        assert proc.stdout is not None
+        said = next((ln.split() for ln in proc.stdout if ln.startswith("flushed")), None)
+        assert said, f"the run ended without flushing a chunk (exit {proc.poll()})"
+        assert proc.poll() is None  # it is waiting in its flush
         os.kill(proc.pid, signal.SIGKILL)
     finally:
-        proc.wait(timeout=30)
+        proc.kill()
+        proc.wait(timeout=60)
+        if proc.stdout is not None:
+            proc.stdout.close()
     assert proc.returncode == -signal.SIGKILL
+    flushed = int(said[1])
     log = read_run(log_path)
-    assert log.truncated and log.verdict is None and log.traces[0].n_samples > 0
+    assert log.truncated and log.verdict is None
+    (tr,) = log.traces
+    assert tr.n_samples == flushed > 0  # exactly what was flushed before the kill
+    full = flown(LONG).traces[0]
+    np.testing.assert_array_equal(tr.east_m, full.east_m[:flushed])  # an exact prefix
     capsys.readouterr()
     assert main(["review", str(log_path)]) == 1
     assert "truncated" in capsys.readouterr().out

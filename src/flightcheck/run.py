@@ -53,13 +53,17 @@ def run_scenario(
     log_path: str | os.PathLike[str] | None = None,
     processes: int | None = None,
     progress: bool = False,
+    wall_clock: bool = False,
 ) -> RunResult:
-    """Plan, fly every vehicle, check; with ``log_path``, log it all to one MCAP file."""
+    """Plan, fly every vehicle, check; with ``log_path``, log it all to one MCAP file (with
+    ``wall_clock``, the wall-clock start, duration and host in it too: then not reproducible)."""
     plan = plan_mission(scenario)  # raises InfeasibleError before anything is written
     writer = None
     if log_path is not None:
         toml = scenario_bytes(scenario)
-        writer = RunLogWriter(log_path, scenario=scenario, scenario_toml=toml, plan=plan)
+        writer = RunLogWriter(
+            log_path, scenario=scenario, scenario_toml=toml, plan=plan, wall_clock=wall_clock
+        )
     try:
         traces = fly_mission(
             scenario,

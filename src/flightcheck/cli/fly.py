@@ -48,6 +48,12 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument(
         "--processes", type=int, metavar="N", help="worker processes (default: one per vehicle)"
     )
+    p.add_argument(
+        "--wall-clock",
+        action="store_true",
+        help="record the wall-clock start, duration and host name in the log (by default the "
+        "log holds nothing of the clock: the same scenario and seed give the same bytes)",
+    )
     p.set_defaults(func=run)
 
 
@@ -167,7 +173,11 @@ def run(args: argparse.Namespace) -> int:
     # plan → fly → check (→ MCAP log): the pipeline regress and sweep share (run.run_scenario)
     mcap = args.output if args.output and args.output.endswith(".mcap") else None
     result = run_scenario(
-        scenario, log_path=mcap, processes=args.processes, progress=sys.stderr.isatty()
+        scenario,
+        log_path=mcap,
+        processes=args.processes,
+        progress=sys.stderr.isatty(),
+        wall_clock=args.wall_clock,
     )
     plan, traces = result.plan, result.traces
     print(flight_table(scenario, plan, traces))

@@ -14,12 +14,20 @@ Channels (protobuf encoding):
 - ``/<vehicle>/plan`` ``foxglove.GeoJSON`` (+ ``/<vehicle>/plan/scene`` ``foxglove.SceneUpdate``)
   and ``/scenario/zones`` ``foxglove.GeoJSON`` (+ ``/scenario/zones/scene``), logged once at t=0.
 
-Metadata ``run`` (format, versions, scenario name and sha256, seeds, wall start time) first, and
-``verdict`` (the ``flightcheck.verdict/1`` JSON) last; attachments ``scenario.toml`` and
-``plan.json``, byte for byte. The writer finishes the current chunk and flushes the file about once
-a wall-clock second, so a killed run leaves a log short only of its last second; ``read_run``
-scans the file linearly (``runlog_scan``; it never trusts the summary), so it reads such a log and
-marks it ``truncated``.
+Metadata ``run`` (format, versions, scenario name and sha256, seeds) first, and ``verdict`` (the
+``flightcheck.verdict/1`` JSON) last; attachments ``scenario.toml`` and ``plan.json``, byte for
+byte. Nothing from the wall clock (dates, durations, host names) is in the file unless asked for
+(``wall_clock=True``, ``fly --wall-clock``: a ``wall`` record before the verdict).
+
+The same scenario and seed give the same bytes, however fast the machine and whether the vehicles
+fly in worker processes or in process: messages are released in log_time order by ``order.Merge``
+(each vehicle's held until every vehicle still flying has delivered past them) and chunks are cut
+by ``order.chunk_cuts`` (state samples or simulated time, never the clock), so each chunk is in
+log_time order, chunks do not overlap, and a vehicle's states, map fixes and events are
+interleaved in time. The end-of-run messages (check violations) are logged at the last message's
+log_time, their own time in their body. A killed run leaves every chunk finished before it;
+``read_run`` scans the file linearly (``runlog_scan``; it never trusts the summary), so it reads
+such a log and marks it ``truncated``.
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ import hashlib
 import json
 import math
 import os
+import socket
 import time
 from datetime import UTC, datetime
 from importlib import metadata as importlib_metadata
@@ -46,9 +55,10 @@ from ..frame import LocalFrame
 from ..palette import vehicle_rgb
 from ..plan import MissionPlan, plan_to_dict
 from ..scenario.model import Scenario
-from ..trace import TRACE_COLUMNS, End, Trace
+from ..trace import End, Trace
 from ..verdict import Verdict, verdict_to_dict
 from .maps import plan_geojson, plan_scene, zones_geojson, zones_scene
+from .order import FIX, STATE, Batch, ChunkState, Merge, chunk_cuts
 from .schema import (
     END_TYPE,
     EPOCH_NS,
@@ -61,6 +71,7 @@ from .schema import (
     encode_event,
     encode_states,
     schema_bytes,
+    state_size,
 )
 
 _NOT_FLOWN = Trace.__dataclass_fields__["end"].default  # the end of a chunk that is not the last
@@ -89,20 +100,22 @@ class RunLogWriter:
         scenario_toml: bytes,
         plan: MissionPlan,
         fix_hz: float = 2.0,
-        flush_interval_s: float = 1.0,
         compression: str = "zstd",
         compression_level: int = 0,
         message_indexes: bool = True,
+        wall_clock: bool = False,
     ) -> None:
         self.path = os.fspath(path)
+        # only asked for: the wall-clock start, duration and host, as a ``wall`` record at the end
+        self._wall_start = (time.time(), time.perf_counter()) if wall_clock else None
         self.scenario = scenario
         self.fix_period_s = 1.0 / fix_hz
-        self.flush_interval_s = flush_interval_s
         self.ctx = foxglove.Context()
         comp = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4}[compression]
         opts = MCAPWriteOptions(
             compression=comp,
             profile="",
+            chunk_size=None,  # chunks end where ``order.chunk_cuts`` says, nowhere else
             compression_threads=0,
             compression_level=compression_level,
             emit_message_indexes=message_indexes,
@@ -111,11 +124,13 @@ class RunLogWriter:
             self.path, allow_overwrite=True, context=self.ctx, writer_options=opts
         )
         self._closed = False
-        self._pending: dict[str, list[Trace]] = {}
+        self._rank = {v.id: i for i, v in enumerate(scenario.vehicles)}
+        self._merge = Merge(len(scenario.vehicles), state_size())
+        self._chunk = ChunkState()
         self._fix_slot: dict[str, float] = {}  # last fix period a LocationFix was logged in
-        self.n_state_samples = 0
+        self.n_state_samples = 0  # written to the file so far
+        self.n_chunks = 0  # MCAP chunks finished so far
         self.ended: set[str] = set()
-        wall = datetime.now(UTC)
         cards = json.dumps(
             {v.id: dataclasses.asdict(vehicle_airframe(scenario, v)) for v in scenario.vehicles}
         )
@@ -129,25 +144,23 @@ class RunLogWriter:
                 "scenario_sha256": hashlib.sha256(scenario_toml).hexdigest(),
                 "sim_seed": str(scenario.sim.seed),
                 "wind_seed": str(scenario.wind.seed),
-                "wall_start_utc": wall.isoformat(timespec="seconds"),
                 "epoch_ns": str(EPOCH_NS),
                 "vehicles": ",".join(v.id for v in scenario.vehicles),
                 "airframes": cards,
             },
         )
-        wall_ns = time.time_ns()
         plan_json = json.dumps(plan_to_dict(plan), indent=1).encode()
         for name, media, data in (
             (SCENARIO_ATTACHMENT, "application/toml", scenario_toml),
             (PLAN_ATTACHMENT, "application/json", plan_json),
         ):
             self.writer.attach(
-                log_time=EPOCH_NS, create_time=wall_ns, name=name, media_type=media, data=data
+                log_time=EPOCH_NS, create_time=EPOCH_NS, name=name, media_type=media, data=data
             )
         self._make_channels()
-        self._log_static(plan)
-        self.writer.flush()
-        self._last_flush = time.monotonic()
+        self.writer.flush()  # a log killed from here on has its run record and attachments
+        self._log_static(plan)  # the first chunk's first messages (t = 0)
+        self._chunk.start_ns = EPOCH_NS
 
     def _make_channels(self) -> None:
         ctx = self.ctx
@@ -173,6 +186,9 @@ class RunLogWriter:
             self.vend[v.id] = custom(f"/{v.id}/end", END_TYPE)
             self.plan_geo[v.id] = fch.GeoJsonChannel(f"/{v.id}/plan", context=ctx)
             self.plan_scene[v.id] = fch.SceneUpdateChannel(f"/{v.id}/plan/scene", context=ctx)
+        self._state_log = [self.state[v.id].log for v in self.scenario.vehicles]
+        self._fix_log = [self.fix[v.id].log for v in self.scenario.vehicles]
+        self._ids = [v.id for v in self.scenario.vehicles]
 
     def _log_static(self, plan: MissionPlan) -> None:
         frame = LocalFrame.at(self.scenario.origin)
@@ -188,103 +204,129 @@ class RunLogWriter:
             scene = plan_scene(vp, alt, vehicle_rgb(i), ts)
             self.plan_scene[vp.vehicle_id].log(scene, log_time=EPOCH_NS)
 
-    def _log_event(self, vid: str | None, t_s: float, text: str, level: Any) -> None:
-        self.events.log(
-            fm.Log(
-                timestamp=fm.Timestamp(*divmod(_ns(t_s), 10**9)),
-                level=level,
-                message=text,
-                name=vid or "mission",
-            ),
-            log_time=_ns(t_s),
+    @staticmethod
+    def _log_message(vid: str | None, t_s: float, text: str, level: Any) -> Any:
+        return fm.Log(
+            timestamp=fm.Timestamp(*divmod(_ns(t_s), 10**9)),
+            level=level,
+            message=text,
+            name=vid or "mission",
         )
 
     def write_chunk(self, vehicle_id: str, chunk: Trace) -> None:
         """Take a slice of a vehicle's trace (its new samples, events and, last, its end).
 
-        Samples are held until the next flush (about once a wall-clock second) and encoded
-        then, many at a time: what a killed process loses is the same unflushed second.
+        Samples are encoded at once (many at a time) and held with the events until every
+        vehicle still flying has delivered past them (``order.Merge``); then they are written
+        in log_time order, and each MCAP chunk finished where ``order.chunk_cuts`` says.
         """
+        v = self._rank[vehicle_id]
         if chunk.n_samples:
-            self._pending.setdefault(vehicle_id, []).append(chunk)
+            self._add_states(v, vehicle_id, chunk)
         for ev in chunk.events:
-            self.vevents[vehicle_id].log(encode_event(ev), log_time=_ns(ev.t_s))
+            self._merge.add(v, _ns(ev.t_s), self.vevents[vehicle_id].log, encode_event(ev))
             if ev.kind != "segment":
                 text = f"{ev.kind}: {ev.detail}" if ev.detail else ev.kind
-                self._log_event(vehicle_id, ev.t_s, text, fm.LogLevel.Info)
+                msg = self._log_message(vehicle_id, ev.t_s, text, fm.LogLevel.Info)
+                self._merge.add(v, _ns(ev.t_s), self.events.log, msg)
         if chunk.end != _NOT_FLOWN:
             self.end_vehicle(vehicle_id, chunk.end)
-        self.maybe_flush()
+        self._write(self._merge.release())
 
-    def _drain(self) -> None:
-        """Encode and log every held sample."""
-        pending, self._pending = self._pending, {}
-        for vehicle_id, chunks in pending.items():
-            cols: dict[str, Any] = {
-                c: np.concatenate([getattr(ch, c) for ch in chunks]) for c in TRACE_COLUMNS
-            }
-            self._log_states(vehicle_id, Trace(vehicle_id=vehicle_id, **cols))
-
-    def _log_states(self, vehicle_id: str, tr: Trace) -> None:
-        payloads, size = encode_states(tr)
-        log = self.state[vehicle_id].log
-        times = (EPOCH_NS + np.round(tr.t_s * 1e9).astype(np.int64)).tolist()
-        for k, lt in enumerate(times):
-            log(payloads[k * size : (k + 1) * size], log_time=lt)
+    def _add_states(self, v: int, vehicle_id: str, tr: Trace) -> None:
+        payloads, _ = encode_states(tr)
+        times = EPOCH_NS + np.round(tr.t_s * 1e9).astype(np.int64)
         # LocationFix at fix_hz: the first sample at or after each multiple of the fix period
         slot = np.floor(tr.t_s / self.fix_period_s)
         last = self._fix_slot.get(vehicle_id, -math.inf)
         first_in_slot = np.nonzero(
             slot > np.maximum.accumulate(np.concatenate(([last], slot[:-1])))
         )[0]
-        fix = self.fix[vehicle_id]
-        for k in first_in_slot.tolist():
-            lt = times[k]
-            fix.log(
-                fm.LocationFix(
-                    timestamp=fm.Timestamp(*divmod(lt, 10**9)),
-                    frame_id=vehicle_id,
-                    latitude=float(tr.lat_deg[k]),
-                    longitude=float(tr.lon_deg[k]),
-                    altitude=float(tr.alt_m[k]),
-                    heading=float(tr.heading_rad[k]),
-                ),
-                log_time=lt,
-            )
-        if tr.n_samples:
-            self._fix_slot[vehicle_id] = max(last, float(slot[-1]))
-        self.n_state_samples += tr.n_samples
+        rows = np.stack(
+            [tr.lat_deg, tr.lon_deg, tr.alt_m, tr.heading_rad], axis=1
+        )[first_in_slot]  # fmt: skip
+        self._merge.add_samples(v, times, payloads, first_in_slot, rows)
+        self._fix_slot[vehicle_id] = max(last, float(slot[-1]))
+
+    def _write(self, batch: Batch | None) -> None:
+        """Log a released batch in its order, finishing the MCAP chunk at each cut."""
+        if batch is None:
+            return
+        cuts = chunk_cuts(batch.log_ns, batch.kind == STATE, self._chunk)
+        lt, kind, veh = batch.log_ns.tolist(), batch.kind.tolist(), batch.vehicle.tolist()
+        ref, data, size = batch.ref.tolist(), batch.state_bytes, batch.state_size
+        fixes, other = batch.fix_rows.tolist(), batch.other
+        state_log, fix_log, ids = self._state_log, self._fix_log, self._ids
+        bounds = [c + 1 for c in cuts]
+        for i, (start, stop) in enumerate(zip([0, *bounds], [*bounds, len(lt)], strict=True)):
+            for k in range(start, stop):
+                t, r = lt[k], ref[k]
+                if kind[k] == STATE:
+                    state_log[veh[k]](data[r * size : (r + 1) * size], log_time=t)
+                elif kind[k] == FIX:
+                    lat, lon, alt, heading = fixes[r]
+                    fix = fm.LocationFix(
+                        timestamp=fm.Timestamp(*divmod(t, 10**9)),
+                        frame_id=ids[veh[k]],
+                        latitude=lat,
+                        longitude=lon,
+                        altitude=alt,
+                        heading=heading,
+                    )
+                    fix_log[veh[k]](fix, log_time=t)
+                else:
+                    sink, msg = other[r]
+                    sink(msg, log_time=t)
+            self.n_state_samples += kind[start:stop].count(STATE)
+            if i < len(bounds):
+                self.flush()
 
     def end_vehicle(self, vehicle_id: str, end: End) -> None:
         """Log the vehicle's end (once; later calls are ignored)."""
         if vehicle_id in self.ended:
             return
         self.ended.add(vehicle_id)
-        self.vend[vehicle_id].log(encode_end(end), log_time=_ns(end.t_s))
+        v = self._rank[vehicle_id]
+        self._merge.add(v, _ns(end.t_s), self.vend[vehicle_id].log, encode_end(end))
         level = fm.LogLevel.Info if end.ok else fm.LogLevel.Error
         text = f"end: {end.reason}" + (f" ({end.detail})" if end.detail else "")
-        self._log_event(vehicle_id, end.t_s, text, level)
+        msg = self._log_message(vehicle_id, end.t_s, text, level)
+        self._merge.add(v, _ns(end.t_s), self.events.log, msg)
+        self._merge.end(v)
 
-    def maybe_flush(self) -> None:
-        now = time.monotonic()
-        if now - self._last_flush >= self.flush_interval_s:
-            self.flush()
-            self._last_flush = now
+    @property
+    def late_messages(self) -> int:
+        """Messages that reached the writer after their log_time had been written (logged at
+        the last log_time written instead): 0 for a flight loop that keeps its promise."""
+        return self._merge.late
 
     def flush(self) -> None:
-        """Log every held sample, finish the MCAP chunk and flush the file."""
-        self._drain()
+        """Finish the MCAP chunk and flush the file (at each of ``order.chunk_cuts``)."""
         self.writer.flush()
+        self.n_chunks += 1
 
     def write_verdict(self, verdict: Verdict) -> None:
         """The check violations as ``/events`` and the ``verdict`` record, after all the data
-        (so a log cut anywhere before its end has no verdict)."""
-        self._drain()
+        (so a log cut anywhere before its end has no verdict). The violations are logged at the
+        last message's log_time (each says its own time in its ``timestamp``)."""
+        self._write(self._merge.release(everything=True))
+        at = max(self._merge.last_ns, EPOCH_NS)
         for c in verdict.checks:
             if not c.passed:
                 t = c.t_s if c.t_s is not None and math.isfinite(c.t_s) else 0.0
                 text = f"check {c.check} failed: {c.value:.4g} {c.unit} (limit {c.limit:.4g}); "
-                self._log_event(c.vehicle, t, text + c.detail, fm.LogLevel.Warning)
+                msg = self._log_message(c.vehicle, t, text + c.detail, fm.LogLevel.Warning)
+                self.events.log(msg, log_time=at)
+        if self._wall_start is not None:
+            start, t0 = self._wall_start
+            self.writer.write_metadata(
+                "wall",
+                {
+                    "start_utc": datetime.fromtimestamp(start, UTC).isoformat(timespec="seconds"),
+                    "duration_s": f"{time.perf_counter() - t0:.3f}",
+                    "host": socket.gethostname(),
+                },
+            )
         self.writer.write_metadata(
             "verdict", {"json": json.dumps(verdict_to_dict(verdict), allow_nan=False)}
         )
@@ -292,7 +334,7 @@ class RunLogWriter:
     def close(self) -> None:
         if not self._closed:
             self._closed = True
-            self._drain()
+            self._write(self._merge.release(everything=True))
             self.writer.close()
 
     def __enter__(self) -> RunLogWriter:
