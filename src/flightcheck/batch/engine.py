@@ -45,6 +45,7 @@ if TYPE_CHECKING:
     from distributed import Client
 
 DEFAULT_TIMEOUT_S = 900.0  # per-run wall-clock limit; a c172x flight runs ≥ 150× real time
+LOOPBACK = "127.0.0.1"  # where a local cluster listens unless told otherwise (``--bind``)
 STARTUP_TIMEOUT_S = 300.0  # for a run process to import flightcheck (not counted as run time)
 _HEADER = struct.Struct("!Q")  # length prefix of every pickle on the run-process pipe
 _STDERR_TAIL = 400  # characters of a crashed run's stderr kept in its reason
@@ -295,8 +296,11 @@ def _quiet_logs() -> None:
 
 
 @contextlib.contextmanager
-def dask_client(jobs: int | None = None, scheduler: str | None = None) -> Iterator[Client]:
-    """A Dask client: on ``scheduler`` (``tcp://HOST:PORT``) or on a fresh local cluster."""
+def dask_client(
+    jobs: int | None = None, scheduler: str | None = None, bind: str = LOOPBACK
+) -> Iterator[Client]:
+    """A Dask client: on ``scheduler`` (``tcp://HOST:PORT``) or on a fresh local cluster whose
+    scheduler, nannies and workers (and their HTTP routes) listen on ``bind`` only."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -323,13 +327,15 @@ def dask_client(jobs: int | None = None, scheduler: str | None = None) -> Iterat
         "distributed.scheduler.worker-saturation": 1.0,
     }
     with dask.config.set(config):
+        host = f"[{bind}]" if ":" in bind else bind
         cluster = LocalCluster(
             n_workers=n,
             threads_per_worker=1,
             processes=True,
-            # no dashboard, and its HTTP routes on a free port (8787 may be taken)
+            host=bind,
+            # no dashboard (it needs bokeh), and its HTTP routes on a free port of ``bind``
             dashboard_address=None,
-            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+            scheduler_kwargs={"dashboard": False, "dashboard_address": f"{host}:0"},
             silence_logs=logging.ERROR,
         )
         try:
@@ -351,18 +357,19 @@ def run_tasks(
     progress: bool = False,
     on_outcome: Callable[[Outcome], None] | None = None,
     client: Client | None = None,
+    bind: str = LOOPBACK,
 ) -> list[Outcome]:
     """Run every task on Dask; one ``Outcome`` per task, sorted by index.
 
     ``client`` reuses an open client (``dask_client``); otherwise one is made from ``jobs`` /
-    ``scheduler`` and closed at the end. ``on_outcome`` is called in completion order.
+    ``scheduler`` / ``bind`` and closed at the end. ``on_outcome`` is called in completion order.
     """
     if timeout_s <= 0 or not math.isfinite(timeout_s):
         raise UsageError(f"--timeout {timeout_s:g}: must be a positive number of seconds")
     if not tasks:
         return []
     if client is None:
-        with dask_client(jobs, scheduler) as own:
+        with dask_client(jobs, scheduler, bind) as own:
             return run_tasks(
                 tasks, timeout_s=timeout_s, progress=progress, on_outcome=on_outcome, client=own
             )

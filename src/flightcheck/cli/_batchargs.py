@@ -1,11 +1,13 @@
-"""Options regress and sweep share: where the runs go (``--jobs``, ``--scheduler``) and how long."""
+"""Options regress and sweep share: where the runs go (``--jobs``, ``--scheduler``, ``--bind``) and
+how long."""
 
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import math
 
-from ..batch.engine import DEFAULT_TIMEOUT_S
+from ..batch.engine import DEFAULT_TIMEOUT_S, LOOPBACK
 from ..errors import UsageError
 
 
@@ -21,6 +23,11 @@ def add_batch_options(p: argparse.ArgumentParser) -> None:
         metavar="ADDR",
         help="run on an existing Dask cluster (tcp://HOST:PORT) instead of a local one; its "
         "workers need flightcheck installed and --out on a shared file system",
+    )
+    p.add_argument(
+        "--bind",
+        metavar="ADDR",
+        help=f"address the local cluster listens on (default {LOOPBACK}, this machine only)",
     )
     p.add_argument(
         "--timeout",
@@ -40,3 +47,15 @@ def check_batch_options(args: argparse.Namespace) -> None:
         raise UsageError(f"--jobs {args.jobs}: must be at least 1")
     if args.jobs is not None and args.scheduler:
         raise UsageError("--jobs and --scheduler exclude each other (the cluster has its workers)")
+    if args.bind is not None and args.scheduler:
+        raise UsageError("--bind and --scheduler exclude each other (--bind: a local cluster)")
+    if args.bind is not None:
+        try:
+            ipaddress.ip_address(args.bind)
+        except ValueError:
+            raise UsageError(f"--bind {args.bind}: not an IP address (e.g. 127.0.0.1)") from None
+
+
+def bind_of(args: argparse.Namespace) -> str:
+    """Where the local cluster listens: ``--bind`` or loopback."""
+    return str(args.bind) if args.bind is not None else LOOPBACK

@@ -15,7 +15,7 @@ import sys
 import time
 
 from ..errors import UsageError
-from ._batchargs import add_batch_options, check_batch_options
+from ._batchargs import add_batch_options, bind_of, check_batch_options
 from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table
 
 
@@ -62,7 +62,12 @@ def run(args: argparse.Namespace) -> int:
     tasks = fly_tasks([e.scenario for _, e in loaded if e.scenario is not None], logs)
     t0 = time.perf_counter()
     outcomes = run_tasks(
-        tasks, jobs=args.jobs, scheduler=args.scheduler, timeout_s=args.timeout, progress=True
+        tasks,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        timeout_s=args.timeout,
+        progress=True,
+        bind=bind_of(args),
     )
     wall_s = time.perf_counter() - t0
     by_entry = {i: o for (i, _), o in zip(loaded, outcomes, strict=True)}

@@ -16,7 +16,7 @@ import os
 import time
 
 from ..errors import UsageError
-from ._batchargs import add_batch_options, check_batch_options
+from ._batchargs import add_batch_options, bind_of, check_batch_options
 from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table
 
 
@@ -81,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         timeout_s=args.timeout,
         progress=True,
+        bind=bind_of(args),
     )
     wall_s = time.perf_counter() - t0
     rows = sweep_rows(cases, outcomes)

@@ -2,9 +2,10 @@
 
 Each log becomes one recording (its own id, the run's layout embedded). By default the native
 viewer is spawned (one viewer, one recording per run); ``--save OUT.rrd`` writes a file instead
-(with several runs, one file each: ``OUT-<log stem>.rrd``); ``--serve`` serves the web viewer on
-localhost and prints its address; ``--screenshot OUT.png`` renders one run in a headless viewer.
-Without a display and without any of these, one line says so and the exit code is 2.
+(with several runs, one file each: ``OUT-<log stem>.rrd``); ``--serve`` serves the web viewer and
+its gRPC server and prints the address; ``--screenshot OUT.png`` renders one run in a headless
+viewer. Every server and viewer listens on 127.0.0.1 unless ``--bind ADDR`` says otherwise
+(``view.servers``). Without a display and without any of these, one line says so, exit 2.
 """
 
 from __future__ import annotations
@@ -12,10 +13,10 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import signal
 import sys
 import tempfile
 import time
-import urllib.parse
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,9 @@ def add_parser(sub: Any) -> None:
     out = p.add_mutually_exclusive_group()
     out.add_argument("--save", metavar="OUT.rrd", help="write a .rrd file instead of a viewer")
     out.add_argument(
-        "--serve", action="store_true", help="serve the web viewer on localhost, print its URL"
+        "--serve",
+        action="store_true",
+        help="serve the web viewer (and its gRPC server) on --bind, print its URL",
     )
     p.add_argument(
         "--screenshot",
@@ -41,7 +44,21 @@ def add_parser(sub: Any) -> None:
         help="render the first run in a headless viewer to a PNG (needs a Vulkan driver)",
     )
     p.add_argument(
-        "--port", type=int, default=9090, help="web viewer port for --serve (default 9090)"
+        "--port", type=int, default=9090, help="web viewer port for --serve (default 9090; 0: free)"
+    )
+    p.add_argument(
+        "--grpc-port",
+        type=int,
+        default=9876,
+        help="gRPC port of the recording's server (--serve) or of the viewer (default 9876; "
+        "0 with --serve: free)",
+    )
+    p.add_argument(
+        "--bind",
+        metavar="ADDR",
+        default="127.0.0.1",
+        help="address the servers and the viewer listen on (default 127.0.0.1, this machine "
+        "only; 0.0.0.0: every interface)",
     )
     p.set_defaults(func=run)
 
@@ -62,6 +79,12 @@ def save_paths(save: str, logs: list[str]) -> list[Path]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..view.servers import check_bind
+
+    bind = check_bind(args.bind)
+    for name, port in (("--port", args.port), ("--grpc-port", args.grpc_port)):
+        if not 0 <= port <= 65535:
+            raise UsageError(f"{name} {port}: must be a port number (0..65535)")
     if args.screenshot and (args.serve or len(args.logs) > 1):
         raise UsageError("--screenshot takes one run log and no --serve")
     if args.save and not args.save.endswith(".rrd"):
@@ -115,28 +138,32 @@ def run(args: argparse.Namespace) -> int:
             print(f"wrote {out}")
         return EXIT_OK
     if args.serve:
-        return _serve(recs, args.port)
+        return _serve(recs, bind, args.port, args.grpc_port)
     for rec in recs:
-        rerun_view.spawn_viewer(rec)
+        rerun_view.spawn_viewer(rec, bind=bind, port=args.grpc_port)
     return EXIT_OK
 
 
-def _serve(recs: list[Any], web_port: int) -> int:
-    import rerun as rr
+def _serve(recs: list[Any], bind: str, web_port: int, grpc_port: int) -> int:
+    from ..view.servers import serve
 
-    url = recs[0].serve_grpc()
-    for rec in recs[1:]:
-        rec.connect_grpc(url)
-    rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
-    address = f"http://localhost:{web_port}/?url={urllib.parse.quote(url, safe='')}"
-    print(f"serving the Rerun web viewer at {address}", flush=True)
-    print("press Ctrl-C to stop", flush=True)
-    with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C is how the user stops serving
-        _block()
+    served = serve(bind, web_port, grpc_port)
+    # a plain kill (SIGTERM) stops the server process too, as Ctrl-C does
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(EXIT_OK))
+    try:
+        for rec in recs:
+            rec.connect_grpc(served.grpc_url)
+            rec.flush()
+        print(f"serving the Rerun web viewer at {served.url}", flush=True)
+        print("press Ctrl-C to stop", flush=True)
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C is how the user stops serving
+            _block(served.process.proc)
+    finally:
+        served.process.stop()
     return EXIT_OK
 
 
-def _block() -> None:
-    """Keep the process (and with it the servers) alive until Ctrl-C."""
-    while True:
+def _block(proc: Any) -> None:
+    """Keep the process alive until Ctrl-C (or until the server process ends)."""
+    while proc.poll() is None:
         time.sleep(1.0)

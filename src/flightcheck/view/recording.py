@@ -255,11 +255,12 @@ def log_recording_id(path: str | Path) -> str:
     return str(uuid.uuid5(uuid.NAMESPACE_URL, f"{p.as_uri()}#{st.st_size}:{st.st_mtime_ns}"))
 
 
-def spawn_viewer(rec: rr.RecordingStream) -> None:
-    """Send the recording to the native viewer (started if none is listening) and flush."""
-    from .screenshot import rerun_executable
+def spawn_viewer(rec: rr.RecordingStream, *, bind: str = "127.0.0.1", port: int = 9876) -> None:
+    """Send the recording to the native viewer on ``port`` (started, listening on ``bind``, if
+    none is listening there) and flush."""
+    from .servers import native_viewer
 
-    rr.spawn(recording=rec, executable_path=rerun_executable(), hide_welcome_screen=True)
+    rec.connect_grpc(native_viewer(bind=bind, port=port))
     rec.flush()
 
 

@@ -15,8 +15,6 @@ import contextlib
 import glob
 import os
 import shutil
-import socket
-import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -27,6 +25,7 @@ from rerun.chunk import RrdReader
 from rerun.experimental import ViewerClient
 
 from ..errors import UsageError
+from .servers import ServeError, headless_viewer
 
 VULKAN_ICD_GLOBS = ("/usr/share/vulkan/icd.d/*.json", "/etc/vulkan/icd.d/*.json")
 TOAST_S = 10.0  # the viewer's start-up notices (toasts) fade within this time after start
@@ -36,26 +35,9 @@ class ScreenshotError(RuntimeError):
     """The viewer could not be started or did not load the recording in time."""
 
 
-def rerun_executable() -> str:
-    """The ``rerun`` viewer of this environment (beside the interpreter), else the one on PATH."""
-    beside = Path(sys.executable).with_name("rerun")
-    if beside.exists():
-        return str(beside)
-    found = shutil.which("rerun")
-    if found is None:
-        raise UsageError("no rerun viewer executable found (install rerun-sdk)")
-    return found
-
-
 def vulkan_available() -> bool:
     """A Vulkan driver is installed (the headless viewer renders with it)."""
     return any(glob.glob(g) for g in VULKAN_ICD_GLOBS)
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _progress(
@@ -101,14 +83,22 @@ def _render(rrd_path: Path, png_path: Path, *, rid: str, app: str, timeout_s: fl
         ch.entity_path for ch in RrdReader(rrd_path).store().stream() if ch.entity_path != "/"
     )
     try:
-        client = ViewerClient.spawn(
-            headless=True,
-            port=_free_port(),
-            hide_welcome_screen=True,
-            executable_path=rerun_executable(),
-        )
-    except RuntimeError as exc:
+        with headless_viewer() as url:
+            _shoot(ViewerClient.connect(url), rrd_path, png_path, rid, app, entities, t0, timeout_s)
+    except ServeError as exc:
         raise ScreenshotError(f"could not start a headless Rerun viewer: {exc}") from exc
+
+
+def _shoot(
+    client: ViewerClient,
+    rrd_path: Path,
+    png_path: Path,
+    rid: str,
+    app: str,
+    entities: frozenset[str],
+    t0: float,
+    timeout_s: float,
+) -> None:
     try:
         # The loader stream has the file's own ids, so no second (empty) recording appears.
         loader = rr.RecordingStream(app, recording_id=rid, send_properties=False)
@@ -131,11 +121,9 @@ def _render(rrd_path: Path, png_path: Path, *, rid: str, app: str, timeout_s: fl
         raise
     except Exception as exc:  # the viewer died (no graphics adapter) or stopped answering
         raise ScreenshotError(f"the headless viewer failed: {str(exc).splitlines()[0]}") from exc
-    finally:
-        client.quit()
 
 
-def screenshot(rrd_path: str | Path, png_path: str | Path, *, timeout_s: float = 60.0) -> None:
+def screenshot(rrd_path: str | Path, png_path: str | Path, *, timeout_s: float = 300.0) -> None:
     """Render ``rrd_path`` with its blueprint and save the whole viewer to ``png_path``."""
     rrd_path, png_path = Path(rrd_path).resolve(), Path(png_path).resolve()
     recordings = RrdReader(rrd_path).recordings()
