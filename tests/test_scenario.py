@@ -254,6 +254,38 @@ CASES = [
     ),
     ("duplicate-vehicle", edit('id = "u2"', 'id = "u1"'), "vehicle[1].id", 'duplicate id "u1"'),
     ("duplicate-target", edit('id = "t2"', 'id = "t1"'), "target[1].id", 'duplicate id "t1"'),
+    # ids name MCAP topics, Rerun entity paths and files: a safe set of characters only
+    ("id-path", edit('id = "u2"', 'id = "ü ✈ /../x"'), "vehicle[1].id", "'ü ✈ /../x' is not an id"),
+    ("id-slash", edit('id = "s1"', 'id = "a/b"'), "sam[0].id", "'a/b' is not an id"),
+    ("id-leading-dot", edit('id = "t2"', 'id = ".t2"'), "target[1].id", "'.t2' is not an id"),
+    ("id-space", edit('id = "r1"', 'id = "r 1"'), "radar[0].id", "'r 1' is not an id"),
+    ("id-too-long", edit('id = "p1"', f'id = "{"p" * 65}"'), "popup[0].id", "'ppppp"),
+    ("id-reference", edit('target = "t1"', 'target = "../t1"'), "vehicle[0].target", "'../t1'"),
+    (
+        "airframe-path",
+        edit('airframe = "c172x"', 'airframe = "../c172x"'),
+        "vehicle[0].airframe",
+        "'../c172x' is not an id",
+    ),
+    # degenerate geometry: nothing to fly, or two aircraft in one place
+    (
+        "target-at-start",
+        edit("[20000.0, 0.0]", "[0.0, 0.0]"),
+        "target[0].position_m",
+        '0 m from the start of vehicle "u1" (vehicle[0]), within the capture radius 150 m',
+    ),
+    (
+        "target-next-to-start",
+        edit("[20000.0, 5000.0]", "[100.0, 5050.0]"),
+        "target[1].position_m",
+        '112 m from the start of vehicle "u2" (vehicle[1])',
+    ),
+    (
+        "coincident-vehicles",
+        edit("position_m = [0.0, 5000.0]", "position_m = [0.0, 0.0]"),
+        "vehicle[1].position_m",
+        '0 m from the start of vehicle "u1" (vehicle[0]): two vehicles cannot start within 50 m',
+    ),
     (
         "dangling-target",
         edit('airframe = "c172x"\n\n[[target]]', 'airframe = "c172x"\ntarget = "t9"\n\n[[target]]'),
@@ -313,13 +345,13 @@ CASES = [
         "turn-step-zero",
         edit("turn_step_deg = 10.0", "turn_step_deg = 0"),
         "planner.turn_step_deg",
-        "must be within (0, 180]",
+        "must be within [0.1, 180]",
     ),
     (
         "turn-step-large",
         edit("turn_step_deg = 10.0", "turn_step_deg = 181"),
         "planner.turn_step_deg",
-        "must be within (0, 180]",
+        "must be within [0.1, 180]",
     ),
     (
         "threat-model",

@@ -9,6 +9,7 @@ import math
 
 from ..batch.engine import DEFAULT_TIMEOUT_S, LOOPBACK
 from ..errors import UsageError
+from ._common import add_memory_budget_option, apply_memory_budget
 
 
 def add_batch_options(p: argparse.ArgumentParser) -> None:
@@ -37,10 +38,12 @@ def add_batch_options(p: argparse.ArgumentParser) -> None:
         help=f"wall-clock limit per run; a run still going is killed and failed "
         f"(default {DEFAULT_TIMEOUT_S:g} s)",
     )
+    add_memory_budget_option(p)
 
 
 def check_batch_options(args: argparse.Namespace) -> None:
     """Refuse bad values before anything is started or written (UsageError: one line)."""
+    apply_memory_budget(args.memory_budget)  # (the local workers inherit it)
     if not (args.timeout > 0 and math.isfinite(args.timeout)):
         raise UsageError(f"--timeout {args.timeout:g}: must be a positive number of seconds")
     if args.jobs is not None and args.jobs < 1:

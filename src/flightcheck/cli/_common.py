@@ -20,6 +20,30 @@ EXIT_CHECK_FAILED = 1
 EXIT_BAD_INPUT = 2
 
 
+def add_memory_budget_option(p: Any) -> None:
+    p.add_argument(
+        "--memory-budget",
+        metavar="SIZE",
+        help="most memory one field's tangent graph may take, e.g. 2G, 512M, 50%% (default: "
+        "$FLIGHTCHECK_MEMORY_BUDGET, else a quarter of this machine's memory)",
+    )
+
+
+def apply_memory_budget(text: str | None) -> None:
+    """``--memory-budget``: checked, then set for the planner here and in every process this
+    one starts (the environment is inherited)."""
+    if text is None:
+        return
+    from ..errors import UsageError
+    from ..planning.budget import ENV, parse_size
+
+    try:
+        parse_size(text)
+    except ValueError as exc:
+        raise UsageError(f"--memory-budget {exc}") from None
+    os.environ[ENV] = text
+
+
 def report_error(exc: BaseException) -> None:
     """Print ``error: <one line>`` to stderr."""
     if isinstance(exc, FileNotFoundError) and exc.filename:

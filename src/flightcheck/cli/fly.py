@@ -22,7 +22,15 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from ..errors import UsageError
-from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table, verdict_table, write_json
+from ._common import (
+    EXIT_CHECK_FAILED,
+    EXIT_OK,
+    add_memory_budget_option,
+    apply_memory_budget,
+    format_table,
+    verdict_table,
+    write_json,
+)
 
 if TYPE_CHECKING:
     from ..plan import MissionPlan
@@ -54,6 +62,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         help="record the wall-clock start, duration and host name in the log (by default the "
         "log holds nothing of the clock: the same scenario and seed give the same bytes)",
     )
+    add_memory_budget_option(p)
     p.set_defaults(func=run)
 
 
@@ -156,6 +165,7 @@ def check_output(path: str | None) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    apply_memory_budget(args.memory_budget)
     check_output(args.output)
     if args.processes is not None and args.processes < 1:
         raise UsageError("--processes: must be ≥ 1")

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from ..errors import UsageError
-from ._common import EXIT_OK, format_table
+from ._common import EXIT_OK, add_memory_budget_option, apply_memory_budget, format_table
 
 if TYPE_CHECKING:
     from ..plan import MissionPlan
@@ -31,6 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file")
     p.add_argument("-o", "--output", metavar="PLAN_JSON", help="write the plan JSON here")
     p.add_argument("--png", metavar="PLAN_PNG", help="write the plan figure here")
+    add_memory_budget_option(p)
     p.set_defaults(func=run)
 
 
@@ -72,6 +73,7 @@ def plan_table(scenario: Scenario, plan: MissionPlan) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    apply_memory_budget(args.memory_budget)
     outputs = [p for p in (args.output, args.png) if p]
     for path in outputs:
         parent = os.path.dirname(os.path.abspath(path))

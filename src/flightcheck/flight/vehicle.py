@@ -151,8 +151,12 @@ def fly_vehicle_blocks(
     vp = plan.vehicle(vehicle_id)
     airframe = vehicle_airframe(scenario, vehicle)
     frame = LocalFrame.at(scenario.origin)
-    ic = initial_condition(scenario, vehicle, vp, frame, airframe)
     sim = scenario.sim
+    try:  # a plan the loop cannot start on (e.g. nothing of non-zero length) is a failed run
+        ic = initial_condition(scenario, vehicle, vp, frame, airframe)
+    except (ValueError, ArithmeticError, IndexError) as exc:
+        detail = f"vehicle {vehicle_id}: cannot start the flight: {type(exc).__name__}: {exc}"
+        return _not_started(vehicle_id, End(EndReason.ERROR, 0.0, detail), sink)
     try:
         fdm, props = trim(airframe, ic, sim.dt_s, scenario.wind.seed or sim.seed)
     except TrimError as exc:
@@ -161,12 +165,17 @@ def fly_vehicle_blocks(
             0.0,
             f"vehicle {vehicle_id}: trim failed at {ic.describe()}: {exc}",
         )
-        events = (Event(0.0, "end", end.detail),)
-        if sink is not None:
-            sink(np.zeros((len(TRACE_COLUMNS), 0)), events, end)
-        return empty_trace(vehicle_id, end, events)
+        return _not_started(vehicle_id, end, sink)
     loop = _FlightLoop(scenario, vp, vehicle, airframe, frame, fdm, props, sink, chunk_wall_s)
     return loop.run()
+
+
+def _not_started(vehicle_id: str, end: End, sink: BlockSink | None) -> Trace:
+    """The trace (and last chunk) of a flight that ended before its first step."""
+    events = (Event(0.0, "end", end.detail),)
+    if sink is not None:
+        sink(np.zeros((len(TRACE_COLUMNS), 0)), events, end)
+    return empty_trace(vehicle_id, end, events)
 
 
 class _FlightLoop:

@@ -26,10 +26,12 @@ from ..geometry import (
     Line,
     Vec2,
     consecutive_arcs,
-    directed_tangents,
     segments_clear,
 )
 from ..scenario.model import PlannerSettings, Radar
+from .budget import check_field
+from .budget import memory_budget_bytes as memory_budget
+from .field import clear_bitangents, live_circles, overlap_markers
 from .legs import LegCache, prepare_legs
 from .paths import MIN_PIECE_M, NoPathError, Path, Zone
 from .query import Query
@@ -77,7 +79,9 @@ class TangentGraph:
 
     ``min_turn_radius_m``: contact circles smaller than this are enlarged (concentric) to it and
     become the obstacle for their zone; a ``start_course_rad`` makes the path begin with a turn
-    of this radius (Dubins-style).
+    of this radius (Dubins-style). A field whose graph could take more than
+    ``memory_budget_bytes`` (default: ``budget.memory_budget_bytes()``) is refused before it is
+    built (``budget.FieldTooLarge``); ``bound_bytes`` is that bound for the graph accepted.
     """
 
     def __init__(
@@ -87,6 +91,7 @@ class TangentGraph:
         settings: PlannerSettings,
         *,
         min_turn_radius_m: float,
+        memory_budget_bytes: int | None = None,
     ) -> None:
         self.zones = tuple(zones)
         self.radars = tuple(radars)
@@ -101,80 +106,36 @@ class TangentGraph:
         self.radii = np.maximum(self.safe_radii, self.min_turn_radius_m)  # contact circles
         self.radar_pos = np.array([r.position_m for r in self.radars], float).reshape(-1, 2)
         self.radar_range = np.array([r.range_m for r in self.radars], float)
-        self.live_circles = self._live_circles()  # indices of circles not inside another
-        self.overlap_markers = self._overlap_markers()
+        self.live_circles = live_circles(self.centers, self.radii)  # not inside another
+        budget = memory_budget_bytes if memory_budget_bytes is not None else memory_budget()
+        check_field(n, len(self.live_circles), 0, budget)  # before the markers are made
+        self.overlap_markers = OverlapMarkers(
+            *overlap_markers(self.centers, self.radii, self.live_circles)
+        )
+        n_markers = len(self.overlap_markers.circle)
+        self.bound_bytes = check_field(n, len(self.live_circles), n_markers, budget)
         self.bitangents = self._bitangents()
         self.base_arcs = self._base_arcs()
         self.leg_cache = LegCache()  # start and goal legs of recent queries
 
     # --- field-level precomputation ---------------------------------------------------------
-    def _live_circles(self) -> np.ndarray:
-        """Indices of circles not contained in another one (of equal circles, the first)."""
-        c, r = self.centers, self.radii
-        n = len(r)
-        if n == 0:
-            return np.zeros(0, int)
-        d = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
-        tol = 1e-9 * max(1.0, float(np.max(r)))
-        inside = d + r[:, None] <= r[None, :] + tol  # inside[i, j]: circle i within circle j
-        np.fill_diagonal(inside, False)
-        idx = np.arange(n)
-        mutual = inside & inside.T
-        redundant = np.any(inside & ~(mutual & (idx[None, :] > idx[:, None])), axis=1)
-        return idx[~redundant]
-
-    def _overlap_markers(self) -> OverlapMarkers:
-        """One marker angle per (circle i, overlapping circle j): the direction of j's centre,
-        inside the part of i's boundary that lies in j. An arc between consecutive contact points
-        is blocked exactly when a marker lies between them (contact points are never inside)."""
-        live = self.live_circles
-        c, r = self.centers[live], self.radii[live]
-        d = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
-        over = (d < r[:, None] + r[None, :]) & (d > np.abs(r[:, None] - r[None, :]))
-        np.fill_diagonal(over, False)
-        i, j = np.nonzero(over)
-        ang = np.arctan2(c[j, 1] - c[i, 1], c[j, 0] - c[i, 0])
-        return OverlapMarkers(live[i], ang)
-
     def _bitangents(self) -> Bitangents:
-        live = self.live_circles
-        m = len(live)
-        ii_l, jj_l = np.triu_indices(m, 1)
-        ii, jj = live[ii_l], live[jj_l]
-        combos = np.array([(1, 1), (-1, -1), (1, -1), (-1, 1)], float)
-        i4, j4 = np.repeat(ii, 4), np.repeat(jj, 4)
-        s1 = np.tile(combos[:, 0], len(ii))
-        s2 = np.tile(combos[:, 1], len(ii))
-        t = directed_tangents(
-            self.centers[i4], self.radii[i4], s1, self.centers[j4], self.radii[j4], s2
-        )
-        ok = t.valid.copy()
-        if ok.any():
-            sel = np.nonzero(ok)[0]
-            near = None
-            if m > 16:  # prefilter: the circles nearest the middle of each pair's centres
-                from scipy.spatial import cKDTree
-
-                cl = self.centers[live]
-                pair_mid = 0.5 * (cl[ii_l] + cl[jj_l])
-                near = np.repeat(cKDTree(cl).query(pair_mid, k=6)[1], 4, axis=0)[sel]
-            ok[sel] = self.clear_segments(t.p1_m[sel], t.p2_m[sel], near)
-        sel = np.nonzero(ok)[0]
-        p1, p2 = t.p1_m[sel], t.p2_m[sel]
+        t = clear_bitangents(self.centers, self.radii, self.live_circles, self.clear_segments)
+        p1, p2 = t.p1_m, t.p2_m
         radar = radar_exposure_lines(
             p1, p2, self.radar_pos, self.radar_range, model=self.settings.threat_model
         )
         # each line both ways: reversing the travel flips the direction on both circles
         return Bitangents(
-            from_circle=np.concatenate([i4[sel], j4[sel]]),
-            from_turn=np.concatenate([s1[sel], -s2[sel]]),
-            from_angle_rad=np.concatenate([t.angle1_rad[sel], t.angle2_rad[sel]]),
-            to_circle=np.concatenate([j4[sel], i4[sel]]),
-            to_turn=np.concatenate([s2[sel], -s1[sel]]),
-            to_angle_rad=np.concatenate([t.angle2_rad[sel], t.angle1_rad[sel]]),
+            from_circle=np.concatenate([t.i4, t.j4]),
+            from_turn=np.concatenate([t.s1, -t.s2]),
+            from_angle_rad=np.concatenate([t.angle1_rad, t.angle2_rad]),
+            to_circle=np.concatenate([t.j4, t.i4]),
+            to_turn=np.concatenate([t.s2, -t.s1]),
+            to_angle_rad=np.concatenate([t.angle2_rad, t.angle1_rad]),
             start_m=np.concatenate([p1, p2]),
             end_m=np.concatenate([p2, p1]),
-            length_m=np.concatenate([t.length_m[sel], t.length_m[sel]]),
+            length_m=np.concatenate([t.length_m, t.length_m]),
             radar_exposure=np.concatenate([radar, radar]),
         )
 

@@ -40,6 +40,7 @@ from ..errors import InfeasibleError
 from ..geometry import Vec2
 from ..plan import MissionPlan, VehiclePlan
 from ..scenario.model import Sam, Scenario
+from .budget import FieldTooLarge, memory_budget_bytes
 from .graph import TangentGraph
 from .paths import NoPathError, Path, zones_for
 from .rendezvous import timed_plan
@@ -110,12 +111,19 @@ class _Graphs:
 
     def graph(self, turn_radius_m: float) -> TangentGraph:
         if turn_radius_m not in self._graphs:
-            self._graphs[turn_radius_m] = TangentGraph(
-                self.zones,
-                self.scenario.radars,
-                self.scenario.planner,
-                min_turn_radius_m=turn_radius_m,
-            )
+            # the graphs of one field share the memory budget
+            used = sum(g.bound_bytes for g in self._graphs.values())
+            try:
+                self._graphs[turn_radius_m] = TangentGraph(
+                    self.zones,
+                    self.scenario.radars,
+                    self.scenario.planner,
+                    min_turn_radius_m=turn_radius_m,
+                    memory_budget_bytes=memory_budget_bytes() - used,
+                )
+            except FieldTooLarge as exc:
+                where = self.scenario.source_path or self.scenario.name
+                raise FieldTooLarge(f"{where}: {exc}") from None
         return self._graphs[turn_radius_m]
 
     def prepare(self, wanted: Sequence[tuple[PlanningVehicle, Sequence[Vec2]]]) -> None:

@@ -7,10 +7,13 @@ power relative to the detection threshold, so the exposure is in metres flown "a
 (L/3)·Σ_j Σ_{L/6, L/2, 5L/6} (R_j/d)⁴; ``"exact"`` uses the closed-form integrals below.
 SAM threat (eq. 45–47) made dimensionless by the site's range R_s: ∫ (1 + d/R_s)⁻² ds over an arc
 around the site, with d ≤ D (D = the safe circle's diameter), else 0. See docs/model.md.
+Many pieces are taken a block at a time (each piece's value does not depend on the others), so
+the temporaries stay a few MB whatever the number of pieces and radars.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -18,6 +21,7 @@ import numpy as np
 from ..scenario.model import ThreatModel
 
 _SERIES_T = 0.1  # below this h/x the tail integral uses its series (no cancellation)
+_BLOCK = 1 << 16  # pieces × radars per block: each piece is computed alone, the memory bounded
 _NEAR_K = 0.01  # below this (D − r)/(D + r) an arc's exposure uses the series in tan(φ/2)
 
 
@@ -62,6 +66,11 @@ def _line_integral(a: np.ndarray, b: np.ndarray, h: np.ndarray) -> np.ndarray:
     return np.where(b > a, span, 0.0)
 
 
+def _blocks(m: int, k: int) -> list[tuple[int, int]]:
+    rows = max(1, _BLOCK // max(1, k))
+    return [(a, min(m, a + rows)) for a in range(0, m, rows)]
+
+
 def radar_exposure_lines(
     p: np.ndarray,
     q: np.ndarray,
@@ -81,6 +90,13 @@ def radar_exposure_lines(
     m = len(p)
     if m == 0 or len(rp) == 0:
         return np.zeros(m)
+    if m * len(rp) > _BLOCK:
+        return np.concatenate(
+            [
+                radar_exposure_lines(p[a:b], q[a:b], rp, radar_range, model=model)
+                for a, b in _blocks(m, len(rp))
+            ]
+        )
     v = q - p
     L = np.hypot(v[:, 0], v[:, 1])
     if model == "paper":
@@ -148,6 +164,32 @@ def radar_exposure_arcs(
     m = len(c)
     if m == 0 or len(rp) == 0:
         return np.zeros(m)
+    if model == "paper":  # the 3-point rule on every turning step: steps × radars per block
+        step = min(turn_step_rad, math.pi / 2)
+        n = np.maximum(1, np.ceil(sw / step - 1e-12)).astype(int)
+        cum = np.cumsum(n) * len(rp)
+        cuts = np.searchsorted(cum, np.arange(1, int(cum[-1]) // _BLOCK + 1) * _BLOCK)
+        bounds = sorted({0, m, *(int(x) for x in cuts if 0 < x < m)})
+        blocks = list(itertools.pairwise(bounds))
+    else:
+        blocks = _blocks(m, len(rp))
+    if len(blocks) > 1:
+        return np.concatenate(
+            [
+                radar_exposure_arcs(
+                    c[a:b],
+                    r[a:b],
+                    a0[a:b],
+                    sw[a:b],
+                    sg[a:b],
+                    rp,
+                    radar_range,
+                    model=model,
+                    turn_step_rad=turn_step_rad,
+                )
+                for a, b in blocks
+            ]
+        )
     if model == "paper":
         step = min(turn_step_rad, math.pi / 2)
         n = np.maximum(1, np.ceil(sw / step - 1e-12)).astype(int)

@@ -24,6 +24,7 @@ from ..geometry import Vec2
 from ..verdict import CHECK_NAMES
 from .model import (
     FOLLOW_MODES,
+    ID_RULE,
     MIN_TRACE_HZ,
     THREAT_MODELS,
     TURBULENCE_LEVELS,
@@ -42,7 +43,12 @@ from .model import (
     Turbulence,
     Vehicle,
     Wind,
+    is_safe_id,
 )
+
+# Two vehicles starting closer than this (in 3-D) would start in collision: refused.
+MIN_START_GAP_M = 50.0
+MIN_TURN_STEP_DEG = 0.1  # the paper's θmax per turning step is about 10°
 
 
 class ScenarioError(InputError):
@@ -170,6 +176,14 @@ class _Reader:
             raise self.err(key, "must not be empty")
         return s
 
+    def as_safe_id(self, value: Any, key: str) -> str:
+        """An id: it names topics, entity paths and files, so only ``ID_RULE`` characters."""
+        s = self.as_id(value, key)
+        if not is_safe_id(s):
+            shown = s if len(s) <= 40 else s[:37] + "..."
+            raise self.err(key, f"{shown!r} is not an id: {ID_RULE}")
+        return s
+
     def as_vec2(self, value: Any, key: str) -> Vec2:
         if not isinstance(value, list) or len(value) != 2:
             raise self.err(key, "must be [east, north]: two numbers")
@@ -232,6 +246,8 @@ class _Reader:
         points += [(f"target[{i}].position_m", t.position_m) for i, t in enumerate(targets)]
         for key, pos in points:
             self.outside_safe_circles(pos, key, sams, planner.safety_margin)
+        self.starts_apart(vehicles)
+        self.targets_away_from_starts(vehicles, targets, mission.capture_radius_m)
         return Scenario(
             name=name,
             description=description,
@@ -271,8 +287,8 @@ class _Reader:
         margin = self.get(d, w, "safety_margin", dflt.safety_margin, self.as_float)
         self.positive(margin, "planner.safety_margin", allow_zero=True)
         step = self.get(d, w, "turn_step_deg", dflt.turn_step_deg, self.as_float)
-        if not 0.0 < step <= 180.0:
-            raise self.err("planner.turn_step_deg", "must be within (0, 180]")
+        if not MIN_TURN_STEP_DEG <= step <= 180.0:  # (finer steps: millions of waypoints)
+            raise self.err("planner.turn_step_deg", f"must be within [{MIN_TURN_STEP_DEG:g}, 180]")
         model = self.get(d, w, "threat_model", dflt.threat_model, self.choice(THREAT_MODELS))
         return PlannerSettings(
             threat_weight=k,
@@ -285,7 +301,7 @@ class _Reader:
         self, d: dict[str, Any], w: str, extra: tuple[str, ...] = ()
     ) -> tuple[str, Vec2, float]:
         self.keys(d, w, _SITE_KEYS + extra)
-        sid = self.get(d, w, "id", _MISSING, self.as_id)
+        sid = self.get(d, w, "id", _MISSING, self.as_safe_id)
         pos = self.get(d, w, "position_m", _MISSING, self.as_vec2)
         rng = self.positive(self.get(d, w, "range_m", _MISSING, self.as_float), f"{w}.range_m")
         return sid, pos, rng
@@ -311,21 +327,21 @@ class _Reader:
         if trl is not None:
             self.positive(trl, f"{w}.turn_rate_limit_dps")
         return Vehicle(
-            id=self.get(d, w, "id", _MISSING, self.as_id),
+            id=self.get(d, w, "id", _MISSING, self.as_safe_id),
             position_m=self.get(d, w, "position_m", _MISSING, self.as_vec2),
             heading_deg=self.get(d, w, "heading_deg", None, self.as_float),
             altitude_m=self.positive(
                 self.get(d, w, "altitude_m", dflt.altitude_m, self.as_float), f"{w}.altitude_m"
             ),
-            airframe=self.get(d, w, "airframe", dflt.airframe, self.as_id),
-            target=self.get(d, w, "target", None, self.as_id),
+            airframe=self.get(d, w, "airframe", dflt.airframe, self.as_safe_id),
+            target=self.get(d, w, "target", None, self.as_safe_id),
             turn_rate_limit_dps=trl,
         )
 
     def target(self, d: dict[str, Any], w: str) -> Target:
         self.keys(d, w, ("id", "position_m"))
         return Target(
-            id=self.get(d, w, "id", _MISSING, self.as_id),
+            id=self.get(d, w, "id", _MISSING, self.as_safe_id),
             position_m=self.get(d, w, "position_m", _MISSING, self.as_vec2),
         )
 
@@ -465,6 +481,34 @@ class _Reader:
                 f"must be below the speed range of vehicle[{i}] ({card.name}: "
                 f"{card.min_speed_mps:g}..{card.max_speed_mps:g} m/s)",
             )
+
+    def starts_apart(self, vehicles: tuple[Vehicle, ...]) -> None:
+        """No two vehicles start in one place (closer than ``MIN_START_GAP_M`` in 3-D)."""
+        for j, b in enumerate(vehicles):
+            for i, a in enumerate(vehicles[:j]):
+                dx, dy = b.position_m[0] - a.position_m[0], b.position_m[1] - a.position_m[1]
+                d = math.sqrt(dx * dx + dy * dy + (b.altitude_m - a.altitude_m) ** 2)
+                if d < MIN_START_GAP_M:
+                    raise self.err(
+                        f"vehicle[{j}].position_m",
+                        f'{d:.0f} m from the start of vehicle "{a.id}" (vehicle[{i}]): two '
+                        f"vehicles cannot start within {MIN_START_GAP_M:g} m of each other",
+                    )
+
+    def targets_away_from_starts(
+        self, vehicles: tuple[Vehicle, ...], targets: tuple[Target, ...], capture_m: float
+    ) -> None:
+        """No target lies within the capture radius of a start: that flight would be over
+        before it began (and would prove nothing)."""
+        for j, t in enumerate(targets):
+            for i, v in enumerate(vehicles):
+                d = math.hypot(t.position_m[0] - v.position_m[0], t.position_m[1] - v.position_m[1])
+                if d < capture_m:
+                    raise self.err(
+                        f"target[{j}].position_m",
+                        f'{d:.0f} m from the start of vehicle "{v.id}" (vehicle[{i}]), within '
+                        f"the capture radius {capture_m:g} m: it would arrive without flying",
+                    )
 
     def outside_safe_circles(
         self, pos: Vec2, key: str, sams: tuple[Sam, ...], margin: float

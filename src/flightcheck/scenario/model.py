@@ -3,11 +3,12 @@
 Positions are ``[east, north]`` metres in the scenario's local frame around ``[origin]``;
 headings are degrees true (CW from north). ``load`` reads TOML into these records (strictly),
 ``dump`` writes them back. The literal option sets (threat models, follow modes, turbulence
-levels) are defined here once and checked by the loader.
+levels) and what an id may be (``is_safe_id``) are defined here once and checked by the loader.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -20,6 +21,14 @@ THREAT_MODELS: tuple[ThreatModel, ...] = ("paper", "exact")
 FOLLOW_MODES: tuple[FollowMode, ...] = ("arcs", "waypoints")
 TURBULENCE_LEVELS: tuple[Turbulence, ...] = ("none", "light", "moderate", "severe")
 MIN_TRACE_HZ = 20.0
+# Ids name MCAP topics, Rerun entity paths and files: letters, digits, "_", "-", "." (not first).
+ID_RULE = 'letters, digits, "_", "-" and "." (not first), at most 64 characters'
+_ID = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,63}")
+
+
+def is_safe_id(text: str) -> bool:
+    """``text`` may be an id (see ``ID_RULE``)."""
+    return _ID.fullmatch(text) is not None
 
 
 @dataclass(frozen=True)
