@@ -40,15 +40,17 @@ def test_results_come_back_in_task_order_whatever_finishes_first(client: object)
 def test_a_run_that_hangs_crashes_raises_or_kills_its_worker_fails_alone(client: object) -> None:
     tasks = [
         Task(0, task_ref(_batch_faults.square), 3.0),
-        Task(1, task_ref(_batch_faults.hang), 60.0),
+        Task(1, task_ref(_batch_faults.hang), 3600.0),  # never ends by itself: always a timeout
         Task(2, task_ref(_batch_faults.segfault), None),
         Task(3, task_ref(_batch_faults.fail), "boom"),
         Task(4, task_ref(_batch_faults.kill_worker), None),
         Task(5, task_ref(_batch_faults.square), 4.0),
     ]
-    out = run_tasks(tasks, client=client, timeout_s=3.0)  # type: ignore[arg-type]
+    # the limit only has to be far above what the other tasks take (milliseconds) on a loaded
+    # machine: it is how long the hanging one holds its worker
+    out = run_tasks(tasks, client=client, timeout_s=6.0)  # type: ignore[arg-type]
     assert out[0].value == 9.0 and out[5].value == 16.0
-    assert out[1].error.startswith("timeout") and "3 s" in out[1].error
+    assert out[1].error.startswith("timeout") and "6 s" in out[1].error
     assert "SIGSEGV" in out[2].error
     assert out[3].error == "ValueError: boom"
     assert "_batch_faults.py" in out[3].detail and "raise ValueError" in out[3].detail

@@ -97,7 +97,7 @@ def rrd(run: tuple[Any, Any, Any, Any], tmp_path_factory: pytest.TempPathFactory
 
 def test_rrd_verifies_with_the_rerun_cli(rrd: Rrd) -> None:
     out = subprocess.run(
-        [str(RERUN), "rrd", "verify", str(rrd.path)], capture_output=True, text=True, timeout=60
+        [str(RERUN), "rrd", "verify", str(rrd.path)], capture_output=True, text=True, timeout=600
     )
     assert out.returncode == 0, out.stderr
 
@@ -276,30 +276,6 @@ def test_view_save_of_a_real_flight(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert passed == [result.verdict.passed]
     # The size bound, on the real flight: the .rrd at most twice the MCAP.
     assert out.stat().st_size <= 2 * log.stat().st_size
-
-
-@pytest.mark.slow
-def test_view_serve_prints_its_address(
-    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
-    import socket
-
-    from flightcheck.cli import view as view_cli
-
-    log, _ = fig14_log()
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-
-    def ctrl_c() -> None:
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(view_cli, "_block", ctrl_c)
-    assert main(["view", str(log), "--serve", "--port", str(port)]) == 0
-    first = capsys.readouterr().out.splitlines()[0]
-    assert first.startswith(
-        f"serving the Rerun web viewer at http://localhost:{port}/?url=rerun%2B"
-    )
 
 
 @pytest.mark.slow

@@ -256,7 +256,7 @@ def external_cluster(tmp_path: Path) -> Iterator[str]:
         )  # fmt: skip
         from distributed import Client
 
-        deadline = time.monotonic() + 60.0
+        deadline = time.monotonic() + 300.0  # a readiness wait (a loaded machine starts slowly)
         while True:
             try:
                 with Client(addr, timeout=5) as c:

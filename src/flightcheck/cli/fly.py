@@ -1,8 +1,9 @@
 """``flightcheck fly SCENARIO [-o run.mcap|run.npz] [--json verdict.json] [--processes N]``.
 
 Plans, flies every vehicle in JSBSim and checks the run (``run.run_scenario``); exit 1 when a
-check fails. ``-o run.mcap`` writes the MCAP run log, ``--json`` the verdict, ``--rrd x.rrd`` a
-Rerun recording of the run (``view.recording``) at the end.
+check fails. ``-o run.mcap`` writes the MCAP run log (the same scenario and seed give the same
+bytes; ``--wall-clock`` adds the date, duration and host), ``--json`` the verdict, ``--rrd
+x.rrd`` a Rerun recording of the run (``view.recording``) at the end.
 
 Prints one row per vehicle (how it ended, arrival time against its ETA, the largest turn rate
 against the airframe's limit, the smallest clearance to a true SAM range). ``-o x.npz`` saves
