@@ -27,7 +27,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from _runs import flown
 from conftest import SCENARIOS_DIR
 from flightcheck.cli import main
-from flightcheck.log.order import ChunkState, Merge, chunk_cuts
+from flightcheck.log.order import FIX, STATE, ChunkState, Merge, chunk_cuts
 from flightcheck.log.scan import Scan, scan
 from flightcheck.log.schema import EPOCH_NS, STATE_TYPE, decode_states
 from flightcheck.log.writer import RunLogWriter
@@ -53,13 +53,20 @@ def _sha(path: str | Path) -> str:
 def test_merge_holds_a_vehicle_until_every_flying_one_is_past() -> None:
     m = Merge(2, state_size=1, hold_s=1.0)
     s = 10**9
-    m.add_samples(0, np.arange(0, 10 * s, s), b"a" * 10, np.zeros(0, int), np.zeros((0, 4)))
+    fix = np.array([[1.0, 2.0, 3.0, 4.0]])
+    for a, b in ((0, 3), (3, 4), (4, 10)):  # in pieces, a map fix at 1 s
+        at = np.array([1 - a]) if a <= 1 < b else np.zeros(0, int)
+        rows = fix if len(at) else np.zeros((0, 4))
+        m.add_samples(0, np.arange(a * s, b * s, s), b"a" * (b - a), at, rows)
     assert m.release() is None  # vehicle 1 has not delivered anything: nothing can go
     m.add_samples(1, np.arange(0, 4 * s, s), b"b" * 4, np.zeros(0, int), np.zeros((0, 4)))
     batch = m.release()  # both are past 2 s (3 s − the 1 s hold)
-    assert batch is not None and batch.log_ns.tolist() == [0, 0, s, s]
-    assert batch.vehicle.tolist() == [0, 1, 0, 1]
-    assert bytes(batch.state_bytes[r] for r in batch.ref.tolist()) == b"abab"
+    assert batch is not None and batch.log_ns.tolist() == [0, 0, s, s, s]
+    assert batch.vehicle.tolist() == [0, 1, 0, 0, 1]
+    assert batch.kind.tolist() == [STATE, STATE, STATE, FIX, STATE]  # state, then its fix
+    states = [r for r, k in zip(batch.ref.tolist(), batch.kind.tolist(), strict=True) if k == STATE]
+    assert bytes(batch.state_bytes[r] for r in states) == b"abab"
+    assert batch.fix_rows.tolist() == fix.tolist()
     m.add(1, 3 * s, "sink", "late-but-in-hold")  # within the hold: not late
     m.end(1)
     rest = m.release(everything=True)

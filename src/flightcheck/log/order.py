@@ -34,10 +34,9 @@ class _Held:
     state_bytes: list[bytes] = field(default_factory=list)
     fix_ns: list[np.ndarray] = field(default_factory=list)
     fix_rows: list[np.ndarray] = field(default_factory=list)  # (n, k) per fix
-    other: list[tuple[int, int, Any, Any]] = field(default_factory=list)  # (ns, seq, sink, msg)
+    other: list[tuple[int, Any, Any]] = field(default_factory=list)  # (ns, sink, message)
     reached_ns: int = -_NEVER  # log_time of its last sample delivered
     ended: bool = False
-    seq: int = 0
 
 
 class Batch(NamedTuple):
@@ -90,11 +89,15 @@ class Merge:
             h.fix_rows.append(fix_rows)
         h.reached_ns = max(h.reached_ns, int(log_ns[-1]))
 
+    def reach(self, v: int, log_ns: int) -> None:
+        """Vehicle ``v`` has delivered samples up to ``log_ns`` (their ``add_samples`` may come
+        later, before the next ``release``)."""
+        h = self.held[v]
+        h.reached_ns = max(h.reached_ns, log_ns)
+
     def add(self, v: int, log_ns: int, sink: Any, message: Any) -> None:
         """One other message (an event, an end) of vehicle ``v``; kept in the order added."""
-        h = self.held[v]
-        h.other.append((self._clamp(log_ns), h.seq, sink, message))
-        h.seq += 1
+        self.held[v].other.append((self._clamp(log_ns), sink, message))
 
     def end(self, v: int) -> None:
         """Vehicle ``v`` sends nothing more: it no longer holds the others back."""
@@ -117,39 +120,31 @@ class Merge:
         n_states = n_fixes = 0
         size = self.state_size
         for v, h in enumerate(self.held):
-            if h.state_ns:
-                ns = np.concatenate(h.state_ns)
-                data = b"".join(h.state_bytes)
-                k = int(np.searchsorted(ns, upto, side="left"))
-                parts_ns.append(ns[:k])
-                parts_kind.append(np.full(k, STATE, np.int8))
-                parts_v.append(np.full(k, v, np.int32))
-                parts_ref.append(n_states + np.arange(k))
-                state_parts.append(data[: k * size])
-                n_states += k
-                h.state_ns = [ns[k:]] if k < len(ns) else []
-                h.state_bytes = [data[k * size :]] if k < len(ns) else []
-            if h.fix_ns:
-                ns = np.concatenate(h.fix_ns)
-                rows = np.concatenate(h.fix_rows)
-                k = int(np.searchsorted(ns, upto, side="left"))
-                parts_ns.append(ns[:k])
-                parts_kind.append(np.full(k, FIX, np.int8))
-                parts_v.append(np.full(k, v, np.int32))
-                parts_ref.append(n_fixes + np.arange(k))
-                fix_parts.append(rows[:k])
-                n_fixes += k
-                h.fix_ns = [ns[k:]] if k < len(ns) else []
-                h.fix_rows = [rows[k:]] if k < len(ns) else []
-            if h.other:
+            ns, data = _take(h.state_ns, h.state_bytes, upto, size)
+            if len(ns):
+                parts_ns.append(ns)
+                parts_kind.append(np.full(len(ns), STATE, np.int8))
+                parts_v.append(np.full(len(ns), v, np.int32))
+                parts_ref.append(n_states + np.arange(len(ns)))
+                state_parts.append(data)
+                n_states += len(ns)
+            ns, rows = _take(h.fix_ns, h.fix_rows, upto, 0)
+            if len(ns):
+                parts_ns.append(ns)
+                parts_kind.append(np.full(len(ns), FIX, np.int8))
+                parts_v.append(np.full(len(ns), v, np.int32))
+                parts_ref.append(n_fixes + np.arange(len(ns)))
+                fix_parts.append(rows)
+                n_fixes += len(ns)
+            if any(m[0] < upto for m in h.other):
                 now = [m for m in h.other if m[0] < upto]
                 h.other = [m for m in h.other if m[0] >= upto]
                 parts_ns.append(np.array([m[0] for m in now], np.int64))
                 parts_kind.append(np.full(len(now), OTHER, np.int8))
                 parts_v.append(np.full(len(now), v, np.int32))
-                # the sequence number orders a vehicle's other messages at equal log_time
+                # in the order added: that orders a vehicle's other messages at equal log_time
                 parts_ref.append(len(other) + np.arange(len(now)))
-                other += [(m[2], m[3]) for m in now]
+                other += [(m[1], m[2]) for m in now]
         self.released_ns = upto
         if not parts_ns:
             return None
@@ -164,6 +159,29 @@ class Merge:
             log_ns[order], kind[order], veh[order], ref[order], b"".join(state_parts), size,
             fixes, other,
         )  # fmt: skip
+
+
+def _take(times: list[np.ndarray], data: list[Any], upto: int, size: int) -> tuple[np.ndarray, Any]:
+    """Remove and return the leading items with a time before ``upto`` from pieces in time order
+    (``times[k]`` with ``data[k]``: bytes of ``size`` per item, or an array of rows when
+    ``size`` is 0); only the pieces that go, and the one split, are touched."""
+    k = 0
+    while k < len(times) and (not len(times[k]) or int(times[k][-1]) < upto):
+        k += 1  # whole pieces
+    split = 0
+    if k < len(times):
+        split = int(np.searchsorted(times[k], upto, side="left"))
+    go_t, go_d = times[:k], data[:k]
+    if split:
+        cut = split * size if size else split
+        go_t, go_d = [*go_t, times[k][:split]], [*go_d, data[k][:cut]]
+        times[k], data[k] = times[k][split:], data[k][cut:]
+    del times[:k], data[:k]
+    if not go_t:
+        return np.zeros(0, np.int64), (b"" if size else None)
+    if size:
+        return np.concatenate(go_t), b"".join(go_d)
+    return np.concatenate(go_t), np.concatenate(go_d)
 
 
 @dataclass

@@ -55,7 +55,7 @@ from ..frame import LocalFrame
 from ..palette import vehicle_rgb
 from ..plan import MissionPlan, plan_to_dict
 from ..scenario.model import Scenario
-from ..trace import End, Trace
+from ..trace import TRACE_COLUMNS, End, Trace
 from ..verdict import Verdict, verdict_to_dict
 from .maps import plan_geojson, plan_scene, zones_geojson, zones_scene
 from .order import FIX, STATE, Batch, ChunkState, Merge, chunk_cuts
@@ -75,6 +75,7 @@ from .schema import (
 )
 
 _NOT_FLOWN = Trace.__dataclass_fields__["end"].default  # the end of a chunk that is not the last
+RELEASE_S = 30.0  # simulated seconds freed between two writes (fewer, larger batches: cheaper)
 
 
 def _ns(t_s: float) -> int:
@@ -126,6 +127,8 @@ class RunLogWriter:
         self._closed = False
         self._rank = {v.id: i for i, v in enumerate(scenario.vehicles)}
         self._merge = Merge(len(scenario.vehicles), state_size())
+        self._raw: list[list[Trace]] = [[] for _ in scenario.vehicles]  # samples not yet encoded
+        self._released_ns = -(2**63)
         self._chunk = ChunkState()
         self._fix_slot: dict[str, float] = {}  # last fix period a LocationFix was logged in
         self.n_state_samples = 0  # written to the file so far
@@ -216,13 +219,15 @@ class RunLogWriter:
     def write_chunk(self, vehicle_id: str, chunk: Trace) -> None:
         """Take a slice of a vehicle's trace (its new samples, events and, last, its end).
 
-        Samples are encoded at once (many at a time) and held with the events until every
-        vehicle still flying has delivered past them (``order.Merge``); then they are written
-        in log_time order, and each MCAP chunk finished where ``order.chunk_cuts`` says.
+        Samples are held with the events until every vehicle still flying has delivered past
+        them (``order.Merge``); every ``RELEASE_S`` of simulated time that frees, they are
+        encoded (many at a time) and written in log_time order, each MCAP chunk finished where
+        ``order.chunk_cuts`` says. (When they are written does not change what is written.)
         """
         v = self._rank[vehicle_id]
         if chunk.n_samples:
-            self._add_states(v, vehicle_id, chunk)
+            self._raw[v].append(chunk)
+            self._merge.reach(v, _ns(float(chunk.t_s[-1])))
         for ev in chunk.events:
             self._merge.add(v, _ns(ev.t_s), self.vevents[vehicle_id].log, encode_event(ev))
             if ev.kind != "segment":
@@ -231,7 +236,22 @@ class RunLogWriter:
                 self._merge.add(v, _ns(ev.t_s), self.events.log, msg)
         if chunk.end != _NOT_FLOWN:
             self.end_vehicle(vehicle_id, chunk.end)
-        self._write(self._merge.release())
+        self._release()
+
+    def _release(self, *, everything: bool = False) -> None:
+        """Encode the held samples and write what is ready, once ``RELEASE_S`` more is."""
+        ready = self._merge.ready_ns()
+        if not everything and ready - self._released_ns < RELEASE_S * 1e9:
+            return
+        for v, chunks in enumerate(self._raw):
+            if chunks:
+                cols: dict[str, Any] = {
+                    c: np.concatenate([getattr(ch, c) for ch in chunks]) for c in TRACE_COLUMNS
+                }
+                self._add_states(v, self._ids[v], Trace(vehicle_id=self._ids[v], **cols))
+                chunks.clear()
+        self._write(self._merge.release(everything=everything))
+        self._released_ns = ready
 
     def _add_states(self, v: int, vehicle_id: str, tr: Trace) -> None:
         payloads, _ = encode_states(tr)
@@ -259,21 +279,21 @@ class RunLogWriter:
         state_log, fix_log, ids = self._state_log, self._fix_log, self._ids
         bounds = [c + 1 for c in cuts]
         for i, (start, stop) in enumerate(zip([0, *bounds], [*bounds, len(lt)], strict=True)):
-            for k in range(start, stop):
-                t, r = lt[k], ref[k]
-                if kind[k] == STATE:
-                    state_log[veh[k]](data[r * size : (r + 1) * size], log_time=t)
-                elif kind[k] == FIX:
+            part = slice(start, stop)
+            for t, k, v, r in zip(lt[part], kind[part], veh[part], ref[part], strict=True):
+                if k == STATE:
+                    state_log[v](data[r * size : (r + 1) * size], log_time=t)
+                elif k == FIX:
                     lat, lon, alt, heading = fixes[r]
                     fix = fm.LocationFix(
                         timestamp=fm.Timestamp(*divmod(t, 10**9)),
-                        frame_id=ids[veh[k]],
+                        frame_id=ids[v],
                         latitude=lat,
                         longitude=lon,
                         altitude=alt,
                         heading=heading,
                     )
-                    fix_log[veh[k]](fix, log_time=t)
+                    fix_log[v](fix, log_time=t)
                 else:
                     sink, msg = other[r]
                     sink(msg, log_time=t)
@@ -309,7 +329,7 @@ class RunLogWriter:
         """The check violations as ``/events`` and the ``verdict`` record, after all the data
         (so a log cut anywhere before its end has no verdict). The violations are logged at the
         last message's log_time (each says its own time in its ``timestamp``)."""
-        self._write(self._merge.release(everything=True))
+        self._release(everything=True)
         at = max(self._merge.last_ns, EPOCH_NS)
         for c in verdict.checks:
             if not c.passed:
@@ -334,7 +354,7 @@ class RunLogWriter:
     def close(self) -> None:
         if not self._closed:
             self._closed = True
-            self._write(self._merge.release(everything=True))
+            self._release(everything=True)
             self.writer.close()
 
     def __enter__(self) -> RunLogWriter:
