@@ -155,6 +155,8 @@ def _serve(recs: list[Any], bind: str, web_port: int, grpc_port: int) -> int:
             rec.connect_grpc(served.grpc_url)
             rec.flush()
         print(f"serving the Rerun web viewer at {served.url}", flush=True)
+        if bind in ("0.0.0.0", "::"):
+            print(f"listening on {bind}: every network interface of this machine", flush=True)
         print("press Ctrl-C to stop", flush=True)
         with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C is how the user stops serving
             _block(served.process.proc)
