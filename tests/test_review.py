@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -72,6 +73,9 @@ def test_bad_input_writes_no_log(tmp_path: Path, capsys: pytest.CaptureFixture[s
         "broken.toml": text.replace("[origin]", "[origin"),  # not TOML
         "infeasible.toml": text + '\n[[sam]]\nid = "s9"\nposition_m = [20000.0, 5000.0]\n'
         "range_m = 2000.0\n",  # a SAM site on the target
+        "target-at-start.toml": re.sub(  # once a traceback and a half-written log
+            r"(\[\[target\]\]\nid = \"\w+\"\nposition_m = )\[[^]]*\]", r"\1[0.0, 0.0]", text
+        ),
     }
     for name, body in cases.items():
         scenario = tmp_path / name

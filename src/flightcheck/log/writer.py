@@ -189,7 +189,9 @@ class RunLogWriter:
             self.vend[v.id] = custom(f"/{v.id}/end", END_TYPE)
             self.plan_geo[v.id] = fch.GeoJsonChannel(f"/{v.id}/plan", context=ctx)
             self.plan_scene[v.id] = fch.SceneUpdateChannel(f"/{v.id}/plan/scene", context=ctx)
-        self._state_log = [self.state[v.id].log for v in self.scenario.vehicles]
+        # the states are most of the messages: logged on the SDK's typed base channel (bytes
+        # only), without the wrapper's per-call encoding checks
+        self._state_log = [self.state[v.id].base.log for v in self.scenario.vehicles]
         self._fix_log = [self.fix[v.id].log for v in self.scenario.vehicles]
         self._ids = [v.id for v in self.scenario.vehicles]
 
@@ -282,7 +284,7 @@ class RunLogWriter:
             part = slice(start, stop)
             for t, k, v, r in zip(lt[part], kind[part], veh[part], ref[part], strict=True):
                 if k == STATE:
-                    state_log[v](data[r * size : (r + 1) * size], log_time=t)
+                    state_log[v](data[r * size : (r + 1) * size], t)
                 elif k == FIX:
                     lat, lon, alt, heading = fixes[r]
                     fix = fm.LocationFix(
