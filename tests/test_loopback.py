@@ -49,6 +49,7 @@ def test_view_serve_listens_on_loopback_and_prints_the_real_url() -> None:
         assert line, f"view --serve ended (exit {proc.poll()}) without serving"
         url = urllib.parse.urlsplit(line.split()[-1])
         grpc = urllib.parse.urlsplit(urllib.parse.parse_qs(url.query)["url"][0])
+        tree = psutil.Process(proc.pid).children(recursive=True)
         held = listening(psutil.Process(proc.pid))
         assert held and {ip for ip, _ in held} == {"127.0.0.1"}, held
         assert (url.hostname, url.port) in held and (grpc.hostname, grpc.port) in held
@@ -59,6 +60,8 @@ def test_view_serve_listens_on_loopback_and_prints_the_real_url() -> None:
         if proc.stdout is not None:
             proc.stdout.close()
     assert proc.returncode == 0
+    _, alive = psutil.wait_procs(tree, timeout=60)  # the servers went with it
+    assert not alive, [p.cmdline() for p in alive]
 
 
 def test_a_bad_bind_address_is_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:

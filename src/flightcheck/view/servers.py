@@ -104,13 +104,16 @@ class RerunProcess:
     stderr: IO[bytes]
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
+        """End the process and everything it started (``rerun`` is a launcher that runs the
+        viewer binary as its child: the whole process group goes)."""
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.proc.pid, sig)
             try:
                 self.proc.wait(timeout=10)
+                break
             except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+                continue
         self.stderr.close()
 
     def last_error(self) -> str:
@@ -125,11 +128,11 @@ def start_rerun(
     bind: str,
     grpc_port: int,
     wait_ports: Sequence[int],
-    detach: bool = False,
     env: dict[str, str] | None = None,
 ) -> RerunProcess:
-    """Start ``rerun --bind BIND --port GRPC_PORT OPTIONS…`` and wait until every one of
-    ``wait_ports`` accepts connections; ``ServeError`` (one line) if it dies or never does."""
+    """Start ``rerun --bind BIND --port GRPC_PORT OPTIONS…`` in a process group of its own and
+    wait until every one of ``wait_ports`` accepts connections; ``ServeError`` (one line) if it
+    dies or never does."""
     cmd = [rerun_executable(), "--bind", bind, "--port", str(grpc_port), *options]
     err = tempfile.TemporaryFile()  # noqa: SIM115 - closed by RerunProcess.stop
     proc = subprocess.Popen(
@@ -137,7 +140,7 @@ def start_rerun(
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
         stderr=err,
-        start_new_session=detach,
+        start_new_session=True,  # a process group of its own, stopped as one (``stop``)
         env=None if env is None else {**os.environ, **env},
     )
     host = _connect_host(bind)
@@ -194,10 +197,9 @@ def native_viewer(*, bind: str = LOOPBACK, port: int = 9876) -> str:
         bind=bind,
         grpc_port=port,
         wait_ports=[port],
-        detach=True,
         env={"RERUN_APP_ONLY": "true"},
     )
-    rp.stderr.close()  # it lives on alone
+    rp.stderr.close()  # it lives on alone (its own process group: not stopped with us)
     return rp.grpc_url
 
 
