@@ -413,3 +413,54 @@ def test_plan_json_round_trips_and_old_plans_load() -> None:
     back = plan_from_dict(old)
     assert back.conflicts is None and back.resolved == ()
     assert all(vp.altitude is None and vp.deconfliction == "" for vp in back.vehicles)
+
+
+# --- the log's separation stream -------------------------------------------------------------
+
+
+def _stream_of(traces: list[Trace], cuts: list[list[int]]) -> tuple[list, list]:
+    """Feed ``traces`` to a ``SeparationStream`` in the chunks ``cuts`` say (per vehicle, the
+    sample indices where a chunk ends), interleaved vehicle by vehicle; what it gives in all."""
+    from flightcheck.log.separation_stream import SeparationStream
+
+    stream = SeparationStream([tr.vehicle_id for tr in traces], SEP)
+    seconds: list = []
+    starts: list = []
+    bounds = [[0, *c, tr.n_samples] for tr, c in zip(traces, cuts, strict=True)]
+    for step in range(max(len(b) for b in bounds) - 1):
+        for v, (tr, b) in enumerate(zip(traces, bounds, strict=True)):
+            if step + 1 < len(b):
+                s = slice(b[step], b[step + 1])
+                stream.add(v, tr.t_s[s], tr.east_m[s], tr.north_m[s], tr.alt_m[s])
+                if step + 2 == len(b):
+                    stream.end(v)
+            got = stream.advance()
+            seconds += got[0]
+            starts += got[1]
+    return seconds, starts
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_the_log_stream_is_exact_and_the_same_however_delivered(seed: int) -> None:
+    """Two vehicles meeting head-on at the same altitude and a third well above: the stream's
+    minimum over its seconds is the check's (exact between samples), its one loss starts where
+    the closed form says (|r| = 150 m), and any chunking of the samples gives the same stream."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 120.0, 0.05)
+    a = straight("a", t, (-3000.0, 0.0), (50.0, 0.0))
+    b = straight("b", t, (3000.0, 37.0), (-50.0, 0.0))
+    c = straight("c", t[:1500], (0.0, -100.0), (0.0, 10.0), alt=1100.0)  # ends early, above
+    traces = [a, b, c]
+    whole = _stream_of(traces, [[], [], []])
+    cuts = [sorted(rng.choice(np.arange(1, tr.n_samples), 5, replace=False).tolist())
+            for tr in traces]  # fmt: skip
+    assert _stream_of(traces, cuts) == whole
+    seconds, starts = whole
+    assert [s.t_s for s in seconds] == [float(k) for k in range(len(seconds))]
+    near = min(s.near_horizontal_m for s in seconds)
+    assert near == pytest.approx(check_separation(traces, SEP).value, abs=1e-9) == 37.0
+    (loss,) = starts  # a and b close at 100 m/s: |r| = 150 m when the along gap is √(150² − 37²)
+    assert (loss.a, loss.b) == ("a", "b")
+    assert loss.t_s == pytest.approx((6000.0 - math.sqrt(150.0**2 - 37.0**2)) / 100.0, abs=1e-9)
+    assert loss.horizontal_m == pytest.approx(150.0, abs=1e-6) and loss.vertical_m == 0.0

@@ -15,7 +15,6 @@ import os
 from dataclasses import dataclass
 
 from .airframe import vehicle_airframe
-from .checks.separation import losses, separation_series
 from .checks.suite import check_run
 from .errors import UsageError
 from .flight.fdm import check_model
@@ -57,15 +56,19 @@ def run_scenario(
     log_path: str | os.PathLike[str] | None = None,
     processes: int | None = None,
     progress: bool = False,
+    wall_clock: bool = False,
 ) -> RunResult:
-    """Plan, fly every vehicle, check; with ``log_path``, log it all to one MCAP file."""
+    """Plan, fly every vehicle, check; with ``log_path``, log it all to one MCAP file (with
+    ``wall_clock``, the wall-clock start, duration and host in it too: then not reproducible)."""
     plan = plan_mission(scenario)  # raises InfeasibleError before anything is written
     for vehicle in scenario.vehicles:  # a card's start-up names, against its model (exit 2)
         check_model(vehicle_airframe(scenario, vehicle))
     writer = None
     if log_path is not None:
         toml = scenario_bytes(scenario)
-        writer = RunLogWriter(log_path, scenario=scenario, scenario_toml=toml, plan=plan)
+        writer = RunLogWriter(
+            log_path, scenario=scenario, scenario_toml=toml, plan=plan, wall_clock=wall_clock
+        )
     try:
         traces = fly_mission(
             scenario,
@@ -79,9 +82,6 @@ def run_scenario(
         if writer is not None:
             for tr in logged:  # a vehicle whose last chunk did not carry its end
                 writer.end_vehicle(tr.vehicle_id, tr.end)
-            writer.write_separation(
-                separation_series(logged, scenario.mission), losses(logged, scenario.mission)
-            )
             writer.write_verdict(verdict)
     finally:
         if writer is not None:

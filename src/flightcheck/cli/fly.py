@@ -1,8 +1,9 @@
 """``flightcheck fly SCENARIO [-o run.mcap|run.npz] [--json verdict.json] [--processes N]``.
 
 Plans, flies every vehicle in JSBSim and checks the run (``run.run_scenario``); exit 1 when a
-check fails. ``-o run.mcap`` writes the MCAP run log, ``--json`` the verdict, ``--rrd x.rrd`` a
-Rerun recording of the run (``view.recording``) at the end.
+check fails. ``-o run.mcap`` writes the MCAP run log (the same scenario and seed give the same
+bytes; ``--wall-clock`` adds the date, duration and host), ``--json`` the verdict, ``--rrd
+x.rrd`` a Rerun recording of the run (``view.recording``) at the end.
 
 Prints one row per vehicle (how it ended, arrival time against its ETA, the largest turn rate
 against the airframe's limit, the smallest clearance to a true SAM range). ``-o x.npz`` saves
@@ -22,7 +23,15 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from ..errors import UsageError
-from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table, verdict_table, write_json
+from ._common import (
+    EXIT_CHECK_FAILED,
+    EXIT_OK,
+    add_memory_budget_option,
+    apply_memory_budget,
+    format_table,
+    verdict_table,
+    write_json,
+)
 
 if TYPE_CHECKING:
     from ..plan import MissionPlan
@@ -48,6 +57,13 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument(
         "--processes", type=int, metavar="N", help="worker processes (default: one per vehicle)"
     )
+    p.add_argument(
+        "--wall-clock",
+        action="store_true",
+        help="record the wall-clock start, duration and host name in the log (by default the "
+        "log holds nothing of the clock: the same scenario and seed give the same bytes)",
+    )
+    add_memory_budget_option(p)
     p.set_defaults(func=run)
 
 
@@ -150,6 +166,7 @@ def check_output(path: str | None) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    apply_memory_budget(args.memory_budget)
     check_output(args.output)
     if args.processes is not None and args.processes < 1:
         raise UsageError("--processes: must be ≥ 1")
@@ -167,7 +184,11 @@ def run(args: argparse.Namespace) -> int:
     # plan → fly → check (→ MCAP log): the pipeline regress and sweep share (run.run_scenario)
     mcap = args.output if args.output and args.output.endswith(".mcap") else None
     result = run_scenario(
-        scenario, log_path=mcap, processes=args.processes, progress=sys.stderr.isatty()
+        scenario,
+        log_path=mcap,
+        processes=args.processes,
+        progress=sys.stderr.isatty(),
+        wall_clock=args.wall_clock,
     )
     plan, traces = result.plan, result.traces
     print(flight_table(scenario, plan, traces))

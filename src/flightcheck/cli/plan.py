@@ -17,7 +17,13 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from ..errors import UsageError
-from ._common import EXIT_OK, format_table, write_all
+from ._common import (
+    EXIT_OK,
+    add_memory_budget_option,
+    apply_memory_budget,
+    format_table,
+    write_all,
+)
 
 if TYPE_CHECKING:
     from ..encounters import Encounter
@@ -35,6 +41,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file")
     p.add_argument("-o", "--output", metavar="PLAN_JSON", help="write the plan JSON here")
     p.add_argument("--png", metavar="PLAN_PNG", help="write the plan figure here")
+    add_memory_budget_option(p)
     p.set_defaults(func=run)
 
 
@@ -117,6 +124,7 @@ def separation_lines(scenario: Scenario, plan: MissionPlan) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    apply_memory_budget(args.memory_budget)
     outputs = [p for p in (args.output, args.png) if p]
     for path in outputs:
         parent = os.path.dirname(os.path.abspath(path))

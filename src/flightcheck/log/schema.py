@@ -19,13 +19,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-from ..checks.separation import SeparationSeries
 from ..trace import TRACE_COLUMNS, End, EndReason, Event, FloatArray, Trace
+
+if TYPE_CHECKING:
+    from .separation_stream import SecondMinimum
 
 RUN_FORMAT = "flightcheck.run/1"  # the ``run`` metadata record's format
 EPOCH_NS = 946_684_800 * 10**9  # 2000-01-01T00:00:00Z: log_time = EPOCH_NS + simulated time
@@ -132,7 +134,7 @@ def encode_states(trace: Trace) -> tuple[bytes, int]:
     arr = np.empty(trace.n_samples, dtype)
     for i, col in enumerate(TRACE_COLUMNS, start=1):
         arr[f"_tag{i}"] = np.void(tags[col])
-        arr[col] = _stored(col, getattr(trace, col))
+        arr[col] = stored(col, getattr(trace, col))
     return arr.tobytes(), dtype.itemsize
 
 
@@ -140,7 +142,7 @@ def mantissa_bits(col: str) -> int:
     return _FULL.get(col, 15)
 
 
-def _stored(col: str, values: FloatArray) -> np.ndarray:
+def stored(col: str, values: FloatArray) -> np.ndarray:
     """``values`` as the log stores them: the column's type, rounded to its mantissa bits."""
     double = col in DOUBLE_COLUMNS
     out = np.asarray(values, dtype=np.float64 if double else np.float32).copy()
@@ -190,7 +192,7 @@ def _decode_slow(payloads: Sequence[bytes]) -> dict[str, FloatArray]:
 
 def as_logged(trace: Trace) -> Trace:
     """``trace`` with every column rounded to the precision the log stores it at."""
-    cols = {c: _stored(c, getattr(trace, c)).astype(np.float64) for c in TRACE_COLUMNS}
+    cols = {c: stored(c, getattr(trace, c)).astype(np.float64) for c in TRACE_COLUMNS}
     return Trace(vehicle_id=trace.vehicle_id, **cols, events=trace.events, end=trace.end)
 
 
@@ -218,29 +220,20 @@ def decode_end(data: bytes) -> End:
     return End(reason=EndReason(m.reason), t_s=float(m.t_s), detail=str(m.detail))
 
 
-def encode_separation(series: SeparationSeries) -> list[tuple[float, bytes]]:
-    """One ``Separation`` message per second of the series: (time, payload)."""
-    cls = message_class(SEPARATION_TYPE)
-    near, anyp = series.near, series.any
-    out = []
-    for k, t in enumerate(series.t_s.tolist()):
-        msg = cls(
-            t_s=t,
-            min_separation_m=series.min_separation_m,
-            min_vertical_separation_m=series.min_vertical_separation_m,
-        )
-        if math.isfinite(near.horizontal_m[k]):
-            msg.near_a, msg.near_b = near.pair_a[k], near.pair_b[k]
-            msg.near_horizontal_m = float(near.horizontal_m[k])
-            msg.near_vertical_m = float(near.vertical_m[k])
-            msg.lost = bool(near.horizontal_m[k] <= series.min_separation_m)
-        else:
-            msg.lost = False
-        if math.isfinite(anyp.horizontal_m[k]):
-            msg.any_a, msg.any_b = anyp.pair_a[k], anyp.pair_b[k]
-            msg.any_horizontal_m = float(anyp.horizontal_m[k])
-            msg.any_vertical_m = float(anyp.vertical_m[k])
-        out.append((t, msg.SerializeToString()))
+def encode_second(sec: SecondMinimum, min_separation_m: float, min_vertical_m: float) -> bytes:
+    """One ``Separation`` message: a second of the mission's separation (``separation_stream``)."""
+    msg = message_class(SEPARATION_TYPE)(
+        t_s=sec.t_s, min_separation_m=min_separation_m, min_vertical_separation_m=min_vertical_m
+    )
+    msg.lost = False
+    if math.isfinite(sec.near_horizontal_m):
+        msg.near_a, msg.near_b = sec.near_a, sec.near_b
+        msg.near_horizontal_m, msg.near_vertical_m = sec.near_horizontal_m, sec.near_vertical_m
+        msg.lost = sec.near_horizontal_m <= min_separation_m
+    if math.isfinite(sec.any_horizontal_m):
+        msg.any_a, msg.any_b = sec.any_a, sec.any_b
+        msg.any_horizontal_m, msg.any_vertical_m = sec.any_horizontal_m, sec.any_vertical_m
+    out: bytes = msg.SerializeToString()
     return out
 
 
