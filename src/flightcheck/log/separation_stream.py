@@ -191,13 +191,13 @@ class SeparationStream:
         lost = near & (h_near <= self.h_min)
         for i in np.nonzero(lost & ~before)[0].tolist():
             tau = self._first_inside(x0[i], y0[i], dx[i], dy[i], lo_v[i], hi_v[i])
-            h = math.hypot(x0[i] + tau * dx[i], y0[i] + tau * dy[i])
-            v = abs(z0[i] + tau * dz[i])
+            h_at = math.hypot(x0[i] + tau * dx[i], y0[i] + tau * dy[i])
+            v_at = abs(z0[i] + tau * dz[i])
             pa_i = pa[i] + tau * (pa[i + 1] - pa[i])
             pb_i = pb[i] + tau * (pb[i + 1] - pb[i])
             mid = (0.5 * float(pa_i[0] + pb_i[0]), 0.5 * float(pa_i[1] + pb_i[1]))
             starts.append(LossStart(float(t0[i] + tau * dt[i]), self.ids[a], self.ids[b],
-                                    float(h), float(v), mid))  # fmt: skip
+                                    float(h_at), float(v_at), mid))  # fmt: skip
         if inside_end[-1]:
             self.in_loss.add((a, b))
         else:
