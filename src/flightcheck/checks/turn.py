@@ -1,14 +1,21 @@
 """Turn-rate and bank checks: how hard a vehicle turned against its airframe's limits.
 
-- ``turn_rate``: |heading rate| against the vehicle's limit (``[[vehicle]] turn_rate_limit_dps``
-  or the airframe card), and |ground-track turn rate| against the same limit carried over the
-  ground (× V_air/V_ground, which is what a coordinated turn at the limit gives in a steady wind;
-  equal to the limit in calm air). A card limit derived as g·tanφmax/V is evaluated **per sample at
-  the sample's true airspeed** (the autopilot clips the bank the same way), not at the planned
-  speed: a vehicle slowed by time-of-arrival control may turn faster at the same bank.
+- ``turn_rate``: the turn rate of the **flight path** — the horizontal velocity relative to the
+  steady air mass, V_a = V_g − w (the flown ground velocity less the scenario's steady wind) —
+  against the vehicle's limit (``[[vehicle]] turn_rate_limit_dps`` or the airframe card's),
+  or, for a card limit derived as g·tanφmax/V, against g·tanφmax/|V_a| at each sample (the
+  autopilot clips the bank the same way; a vehicle slowed by time-of-arrival control may turn
+  faster at the same bank). The rate is the course change of V_a across a centred window divided
+  by the window (the window's mean rate, exactly); the window is the airframe's roll-in time
+  φmax / roll-rate limit, at least ``SMOOTH_WINDOW_S`` (``turn_rate_window_s``). Only the velocity
+  vector counts: the nose's heading rate (yaw gusts, sideslip, the pitch rate in a bank) and the
+  ground-track rate (which a steady wind speeds up upwind and slows downwind) are reported in the
+  detail as information. docs/checks-and-log.md derives it.
 - ``bank``: |bank| against the airframe's maximum bank.
 
-Both on the ``SMOOTH_WINDOW_S`` average, against the limit + ``TOLERANCE``.
+Both against the limit + ``TOLERANCE``. Everything here needs only positions' derivatives — the
+ground-track course and speed — and the steady wind, so a log with nothing else (PX4, ArduPilot)
+is judged the same way.
 """
 
 from __future__ import annotations
@@ -18,16 +25,64 @@ import math
 import numpy as np
 
 from ..airframe import G_MPS2, Airframe
+from ..planning.timing import SteadyWind
 from ..scenario.model import Vehicle
-from ..trace import Trace
+from ..trace import FloatArray, Trace
 from ..verdict import CheckResult
 from .common import SMOOTH_WINDOW_S, TOLERANCE, place_of, smooth, time_above
 
 
-def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe) -> CheckResult:
+def air_velocity_mps(tr: Trace, wind: SteadyWind) -> tuple[FloatArray, FloatArray]:
+    """(east, north) of the horizontal velocity relative to the steady air: V_g − w."""
+    gs, course = tr.groundspeed_mps, tr.course_rad
+    return gs * np.sin(course) - wind.east_mps, gs * np.cos(course) - wind.north_mps
+
+
+def window_rate_rps(angle_rad: FloatArray, t: FloatArray, window_s: float) -> FloatArray:
+    """Mean rate of an angle over a centred window of ``window_s`` at each sample.
+
+    (θ(t + w/2) − θ(t − w/2)) / w between the samples nearest the window's ends (the unwrapped
+    angle; at the ends of the trace the window is cut short). A steady rate comes out exactly; a
+    rate oscillating at frequency f is attenuated by sinc(π·f·w).
+    """
+    n = angle_rad.shape[0]
+    if n < 2:
+        return np.zeros(n)
+    theta = np.unwrap(angle_rad)
+    half = 0.5 * window_s
+    lo = np.searchsorted(t, t - half - 1e-9, side="left")
+    hi = np.searchsorted(t, t + half + 1e-9, side="right") - 1
+    lo = np.minimum(lo, np.arange(n))
+    hi = np.maximum(hi, np.arange(n))
+    # a window holding one sample (a gap in the trace): the rate of the piece towards the next
+    one = hi == lo
+    hi = np.where(one & (hi < n - 1), hi + 1, hi)
+    lo = np.where(one & (lo == n - 1), lo - 1, lo)
+    dt = t[hi] - t[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate: FloatArray = np.where(dt > 0.0, (theta[hi] - theta[lo]) / dt, 0.0)
+    return rate
+
+
+def turn_rate_window_s(af: Airframe) -> float:
+    """The window the flight-path turn rate is judged over: the time the airframe needs to roll
+    into its maximum bank (φmax / roll-rate limit; 2 s for the c172x), at least
+    ``SMOOTH_WINDOW_S``.
+
+    No turn the guidance commands builds up faster than that (the bank, hence the lateral
+    acceleration, is slewed at the roll-rate limit), so a real violation is as long or longer
+    and the window's mean keeps it; what is shorter is the gusts' doing — a vertical gust in a
+    bank lifts the load factor, and with it n·g·sinφ/V, for about the short-period response.
+    """
+    return max(SMOOTH_WINDOW_S, af.max_bank_deg / af.roll_rate_limit_dps)
+
+
+def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWind) -> CheckResult:
     t = tr.t_s
-    va = np.maximum(tr.airspeed_mps, 1.0)
-    vg = np.maximum(tr.groundspeed_mps, 1.0)
+    window = turn_rate_window_s(af)
+    va_e, va_n = air_velocity_mps(tr, wind)
+    path = np.abs(window_rate_rps(np.arctan2(va_e, va_n), t, window))
+    va = smooth(np.maximum(np.hypot(va_e, va_n), 1.0), t, window)
     if vehicle.turn_rate_limit_dps is not None:
         lim = np.full(t.shape, math.radians(vehicle.turn_rate_limit_dps))
         how = f"[[vehicle]] limit {vehicle.turn_rate_limit_dps:.2f} deg/s"
@@ -35,40 +90,48 @@ def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe) -> CheckResult:
         lim = np.full(t.shape, math.radians(af.turn_rate_limit_dps_given))
         how = f"card limit {af.turn_rate_limit_dps_given:.2f} deg/s"
     else:
-        g_tan = G_MPS2 * math.tan(math.radians(af.max_bank_deg))
-        lim = g_tan / va
-        how = f"g·tan({af.max_bank_deg:g}°)/V at each sample's airspeed"
-    thr_h = lim * (1.0 + TOLERANCE)
-    thr_g = thr_h * va / vg
-    rh = np.abs(smooth(tr.heading_rate_rps, t, SMOOTH_WINDOW_S))
-    rg = np.abs(smooth(tr.turn_rate_rps, t, SMOOTH_WINDOW_S))
-    ratio = np.maximum(rh / thr_h, rg / thr_g)
+        lim = G_MPS2 * math.tan(math.radians(af.max_bank_deg)) / va
+        how = f"g·tan({af.max_bank_deg:g}°)/V at each sample's speed through the air"
+    thr = lim * (1.0 + TOLERANCE)
+    ratio = path / thr
     i = int(np.argmax(ratio))
-    ground = rg[i] / thr_g[i] > rh[i] / thr_h[i]
-    value, limit = (rg[i], thr_g[i]) if ground else (rh[i], thr_h[i])
     above = ratio > 1.0
     passed = not bool(above.any())
+    ground = np.abs(window_rate_rps(tr.course_rad, t, window))
+    heading = np.abs(smooth(tr.heading_rate_rps, t, window))
+    wind_text = (
+        "calm air"
+        if wind.calm
+        else f"steady wind {wind.speed_mps:g} m/s from "
+        f"{math.degrees(wind.to_course_rad + math.pi) % 360.0:.0f}°"
+    )
     detail = (
-        f"max heading rate {math.degrees(float(rh.max())):.2f} deg/s, max ground-track rate "
-        f"{math.degrees(float(rg.max())):.2f} deg/s; {how} + {TOLERANCE:.0%}"
+        f"max flight-path turn rate {math.degrees(_max(path)):.2f} deg/s over {window:g} s "
+        f"({wind_text}); "
+        f"for information: max ground-track rate {math.degrees(_max(ground)):.2f} deg/s, "
+        f"max heading rate {math.degrees(_max(heading)):.2f} deg/s "
+        f"({_max(heading / thr):.2f} of the limit); {how} + {TOLERANCE:.0%}"
     )
     if not passed:
         j = int(np.argmax(above))
         detail = (
             f"above limit for {time_above(t, above):.1f} s, first at t={t[j]:.1f} s "
-            f"{place_of(tr, j)}; worst is the {'ground-track' if ground else 'heading'} rate; "
-            + detail
+            f"{place_of(tr, j)}; " + detail
         )
     return CheckResult(
         tr.vehicle_id,
         "turn_rate",
         passed,
-        math.degrees(float(value)),
-        math.degrees(float(limit)),
+        math.degrees(float(path[i])),
+        math.degrees(float(thr[i])),
         "deg/s",
         float(t[i]),
         detail,
     )
+
+
+def _max(x: FloatArray) -> float:
+    return float(np.max(x)) if x.size else 0.0
 
 
 def check_bank(tr: Trace, af: Airframe) -> CheckResult:

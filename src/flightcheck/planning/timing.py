@@ -57,6 +57,16 @@ class SteadyWind:
     def calm(self) -> bool:
         return self.speed_mps == 0.0
 
+    @property
+    def east_mps(self) -> float:
+        """East component of the air's velocity."""
+        return self.speed_mps * math.sin(self.to_course_rad)
+
+    @property
+    def north_mps(self) -> float:
+        """North component of the air's velocity."""
+        return self.speed_mps * math.cos(self.to_course_rad)
+
 
 CALM = SteadyWind()
 
@@ -78,6 +88,36 @@ def groundspeed_mps(*, airspeed_mps: float, course_rad: float, wind: SteadyWind)
     phi = course_rad - wind.to_course_rad
     cross = wind.speed_mps * math.sin(phi)
     return math.sqrt(airspeed_mps**2 - cross**2) + wind.speed_mps * math.cos(phi)
+
+
+def air_course_rad(*, course_rad: float, airspeed_mps: float, wind: SteadyWind) -> float:
+    """Course of the air-relative velocity that holds the ground course ``course_rad`` (the crab).
+
+    The air velocity's component across the track cancels the wind's: V·sin(χₐ − χ) = −w⊥ with
+    w⊥ = w·sin(ψ_w − χ), so χₐ = χ + asin(w·sin(χ − ψ_w) / V). Without sideslip this is the
+    heading of the nose.
+    """
+    _check(airspeed_mps, wind)
+    cross = wind.speed_mps * math.sin(course_rad - wind.to_course_rad)
+    return course_rad + math.asin(cross / airspeed_mps)
+
+
+def air_turn_rate_rps(
+    *, course_rad: float, curvature_1pm: float, airspeed_mps: float, wind: SteadyWind
+) -> float:
+    """Turn rate of the air-relative velocity that bends the ground track at ``curvature_1pm``
+    (+ right) where it runs on ``course_rad``, at constant airspeed in the steady wind.
+
+    The wind is steady, so the ground velocity V_g = V_a + w changes only as V_a turns:
+    dV_g/dt = χ̇ₐ·(V_a turned 90°). The track's curvature is κ = (V_g × dV_g/dt) / |V_g|³
+    = χ̇ₐ·(V_g·V_a) / |V_g|³, hence χ̇ₐ = κ·|V_g|³ / (V_g·V_a); in calm air κ·V. The bank of that
+    coordinated turn is atan(χ̇ₐ·V / g).
+    """
+    chi_a = air_course_rad(course_rad=course_rad, airspeed_mps=airspeed_mps, wind=wind)
+    va_e, va_n = airspeed_mps * math.sin(chi_a), airspeed_mps * math.cos(chi_a)
+    vg_e, vg_n = va_e + wind.east_mps, va_n + wind.north_mps
+    vg = math.hypot(vg_e, vg_n)
+    return curvature_1pm * vg**3 / (vg_e * va_e + vg_n * va_n)
 
 
 def circle_time_s(*, radius_m: float, airspeed_mps: float, wind: SteadyWind) -> float:
