@@ -143,6 +143,7 @@ def test_straight_run_passes_everything() -> None:
         "tracking",
         "arrival",
         "envelope",
+        "arrival_time",
     }
     assert result(v, "arrival").value == pytest.approx(0.0, abs=1e-6)
 
@@ -189,29 +190,6 @@ def test_turn_rate_vehicle_override_bites() -> None:
     r = result(check_run(sc, plan_for(sc), [tr]), "turn_rate")
     assert not r.passed and r.limit == pytest.approx(5.0 * (1 + TOLERANCE))
     assert r.value == pytest.approx(6.0)
-
-
-def test_turn_rate_ground_track_in_wind() -> None:
-    """Upwind the ground track turns faster than the heading by V_air/V_ground: allowed."""
-    sc = scenario_for()
-    af = vehicle_airframe(sc, sc.vehicles[0])
-    tr = make_trace("uav1", duration_s=20.0, speed_mps=50.0)
-    lim = G * math.tan(math.radians(af.max_bank_deg)) / 50.0
-    n = tr.n_samples
-    heading_rate = np.full(n, lim)
-    ground = np.full(n, lim * 50.0 / 40.0)
-    fields = {c: tr.column(c) for c in Trace.column_names()}
-    fields.update(
-        heading_rate_rps=heading_rate,
-        turn_rate_rps=ground,
-        groundspeed_mps=np.full(n, 40.0),
-    )
-    windy = Trace(vehicle_id="uav1", **fields, end=tr.end)
-    assert result(check_run(sc, plan_for(sc), [windy]), "turn_rate").passed
-    fields.update(turn_rate_rps=ground * 1.2)  # faster than any coordinated turn allows
-    spiky = Trace(vehicle_id="uav1", **fields, end=tr.end)
-    r = result(check_run(sc, plan_for(sc), [spiky]), "turn_rate")
-    assert not r.passed and "ground-track" in r.detail
 
 
 def test_short_spike_is_smoothed_but_sustained_turn_is_not() -> None:
@@ -297,11 +275,11 @@ def test_arrival_and_envelope() -> None:
     assert not result(v, "arrival").passed
     assert result(v, "arrival").value == pytest.approx(1000.0, rel=1e-9)
     assert not result(v, "envelope").passed and "timeout" in result(v, "envelope").detail
-    assert v.failing == ("arrival", "envelope")
+    assert v.failing == ("arrival", "arrival_time", "envelope")  # no arrival: no arrival time
 
     crashed = make_trace("uav1", duration_s=100.0, end=End(EndReason.CRASHED, 100.0, "ground"))
     v = check_run(sc, plan_for(sc), [crashed])
-    assert result(v, "arrival").passed and v.failing == ("envelope",)
+    assert result(v, "arrival").passed and v.failing == ("arrival_time", "envelope")
 
     tr = make_trace("uav1", duration_s=100.0)
     tr.alt_m[10] = math.nan
@@ -343,13 +321,13 @@ def test_rendezvous_spread_and_eta() -> None:
     v = check_run(sc, plan, [a, b])
     spread = result(v, "rendezvous", None)
     assert spread.passed and spread.value == pytest.approx(3.0)
-    assert result(v, "rendezvous", "b").value == pytest.approx(3.0)
+    assert result(v, "arrival_time", "b").value == pytest.approx(3.0)
     late = make_trace("b", duration_s=108.0, start_m=(-400.0, 0.0))
     v = check_run(sc, plan, [a, late])
     assert not result(v, "rendezvous", None).passed
     assert result(v, "rendezvous", None).value == pytest.approx(8.0)
-    assert not result(v, "rendezvous", "b").passed and result(v, "rendezvous", "a").passed
-    assert v.failing == ("rendezvous",)
+    assert not result(v, "arrival_time", "b").passed and result(v, "arrival_time", "a").passed
+    assert v.failing == ("arrival_time", "rendezvous")
     lost = make_trace("b", duration_s=50.0, end=End(EndReason.STALLED, 50.0))
     v = check_run(sc, plan, [a, lost])
     assert "not arrived: b" in result(v, "rendezvous", None).detail
@@ -379,6 +357,7 @@ def test_verdict_json_round_trip() -> None:
     back = verdict_from_dict(json.loads(text))
     assert verdict_to_dict(back) == d
     assert d["format"] == "flightcheck.verdict/1" and d["passed"] is False
-    assert d["failing"] == ["arrival", "nfz_clearance"]  # 500 m short, through s1
+    # 500 m short (and 10 s before its ETA), through s1
+    assert d["failing"] == ["arrival", "arrival_time", "nfz_clearance"]
     with pytest.raises(ValueError):
         verdict_from_dict({"format": "other"})

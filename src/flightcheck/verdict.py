@@ -23,6 +23,7 @@ CHECK_NAMES = (
     "tracking",
     "arrival",
     "envelope",
+    "arrival_time",
     "rendezvous",
 )
 

@@ -3,9 +3,10 @@
 - ``arrival``: closest approach of the track to the target within the capture radius.
 - ``envelope``: the run ended ``arrived`` (not crashed, stalled, diverged, trim failure, error,
   timeout) with every column of the flown state (``STATE_COLUMNS``) finite.
-- ``rendezvous`` (rendezvous missions): the vehicle's arrival against its planned ETA, limit the
-  mission's ``arrival_tolerance_s``; and for the mission (``vehicle=None``) the spread of arrival
-  times against the same tolerance.
+- ``arrival_time`` (every mission): the vehicle's arrival against its planned ETA, limit the
+  mission's ``arrival_tolerance_s`` (every vehicle flies to its ETA, rendezvous or not).
+- ``rendezvous`` (rendezvous missions of more than one vehicle, ``vehicle=None``): the spread of
+  the arrival times against the same tolerance.
 """
 
 from __future__ import annotations
@@ -77,17 +78,17 @@ def check_envelope(tr: Trace, plan: MissionPlan) -> CheckResult:
     )
 
 
-def check_eta(tr: Trace, scenario: Scenario, plan: MissionPlan) -> CheckResult:
+def check_arrival_time(tr: Trace, scenario: Scenario, plan: MissionPlan) -> CheckResult:
     eta = plan.vehicle(tr.vehicle_id).eta_s
     tol = scenario.mission.arrival_tolerance_s
     if tr.end.reason is not EndReason.ARRIVED:
         return CheckResult(
-            tr.vehicle_id, "rendezvous", False, math.nan, tol, "s", None, "did not arrive"
+            tr.vehicle_id, "arrival_time", False, math.nan, tol, "s", None, "did not arrive"
         )
     dt = tr.end.t_s - eta
     return CheckResult(
         tr.vehicle_id,
-        "rendezvous",
+        "arrival_time",
         abs(dt) <= tol,
         abs(dt),
         tol,

@@ -5,7 +5,8 @@ lives in its own module (``turn``, ``clearance``, ``tracking``, ``arrival``); th
 per vehicle, in scenario order, then the mission's, deterministically.
 
 A truncated log (``truncated=True``) is checked on what it holds; a vehicle whose end was not
-recorded (``End.detail == END_UNKNOWN``) gets no arrival, envelope or rendezvous record.
+recorded (``End.detail == END_UNKNOWN``) gets no arrival, envelope or arrival-time record. The
+turn rate is judged relative to the scenario's steady ``[wind]`` (``steady_wind``).
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ from collections.abc import Mapping, Sequence
 
 from ..airframe import Airframe, vehicle_airframe
 from ..plan import MissionPlan
+from ..planning.vehicles import steady_wind
 from ..scenario.model import Scenario
 from ..trace import Trace
 from ..verdict import CheckResult, Verdict
-from .arrival import check_arrival, check_envelope, check_eta, check_rendezvous_spread
+from .arrival import check_arrival, check_arrival_time, check_envelope, check_rendezvous_spread
 from .clearance import check_nfz_clearance
 from .common import end_known
 from .tracking import check_tracking
@@ -42,6 +44,7 @@ def check_run(
     results: list[CheckResult] = []
     follow_arcs = scenario.sim.follow == "arcs"
     planned = {vp.vehicle_id for vp in plan.vehicles}
+    wind = steady_wind(scenario)
     for vehicle in scenario.vehicles:
         if vehicle.id not in planned:  # a vehicle the plan gives no flight
             continue
@@ -55,7 +58,7 @@ def check_run(
             continue
         af = (airframes or {}).get(vehicle.id) or vehicle_airframe(scenario, vehicle)
         if tr.n_samples >= 1:
-            results.append(check_turn_rate(tr, vehicle, af))
+            results.append(check_turn_rate(tr, vehicle, af, wind=wind))
             results.append(check_bank(tr, af))
             results.append(check_nfz_clearance(tr, scenario))
             results.append(check_tracking(tr, plan, af, follow_arcs=follow_arcs))
@@ -64,8 +67,7 @@ def check_run(
         if tr.n_samples >= 1:
             results.append(check_arrival(tr, scenario, plan))
         results.append(check_envelope(tr, plan))
-        if scenario.mission.rendezvous:
-            results.append(check_eta(tr, scenario, plan))
+        results.append(check_arrival_time(tr, scenario, plan))
     if scenario.mission.rendezvous and len(plan.vehicles) > 1:
         results.append(check_rendezvous_spread(traces, scenario, plan, truncated))
     return Verdict(scenario=scenario.name, checks=tuple(results), truncated=truncated)
