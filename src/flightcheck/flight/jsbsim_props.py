@@ -82,6 +82,16 @@ IC_TAS_MPS = Prop("ic/vt-kts", KT_MPS, True)
 IC_HEADING_RAD = Prop("ic/psi-true-deg", DEG_RAD, True)
 IC_GAMMA_RAD = Prop("ic/gamma-deg", DEG_RAD, True)
 IC_BANK_RAD = Prop("ic/phi-deg", DEG_RAD, True)
+# written after a still-air trim to set the trimmed aircraft moving with a steady wind (fdm.py)
+IC_PITCH_RAD = Prop("ic/theta-deg", DEG_RAD, True)
+IC_V_NORTH_MPS = Prop("ic/vn-fps", FT_M, True)  # velocity over the ground, NED
+IC_V_EAST_MPS = Prop("ic/ve-fps", FT_M, True)
+IC_V_DOWN_MPS = Prop("ic/vd-fps", FT_M, True)
+IC_ROLL_RATE_RPS = Prop("ic/p-rad_sec", 1.0, True)
+IC_PITCH_RATE_RPS = Prop("ic/q-rad_sec", 1.0, True)
+IC_YAW_RATE_RPS = Prop("ic/r-rad_sec", 1.0, True)
+IC_WIND_SPEED_MPS = Prop("ic/vw-mag-fps", FT_M, True)  # keeps the ground velocity and attitude
+IC_WIND_TO_RAD = Prop("ic/vw-dir-deg", DEG_RAD, True)  # where the air goes, CW from north
 
 # --- simulation and trim ---
 TRIM_COMPLETED = Prop("simulation/trim-completed", 1.0)
@@ -164,6 +174,12 @@ class Properties:
                 self._fdm.do_trim(mode)
             except RuntimeError as exc:  # jsbsim's TrimFailureError
                 raise TrimFailed(str(exc).splitlines()[0] if str(exc) else "trim failed") from None
+
+    def run_ic(self) -> bool:
+        """JSBSim's ``run_ic`` with its console chatter muted (each ``run_ic`` reopens the model's
+        output file, and from the second one on prints that it cannot)."""
+        with _muted_stdout():
+            return bool(self._fdm.run_ic())
 
     def has(self, prop: Prop) -> bool:
         """Whether the loaded model has this (declared) property."""

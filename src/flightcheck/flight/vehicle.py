@@ -25,18 +25,18 @@ from ..frame import LocalFrame
 from ..geometry import Arc
 from ..plan import MissionPlan, VehiclePlan
 from ..planning.mission import replan_vehicle
+from ..planning.timing import air_course_rad, air_turn_rate_rps
 from ..planning.vehicles import steady_wind
 from ..scenario.model import Sam, Scenario, Vehicle
 from ..trace import TRACE_COLUMNS, End, EndReason, Event, Trace
 from . import jsbsim_props as jp
 from .autopilot import Autopilot, PathTracker, Sensors, Trim, curvature_1pm, wrap_pi
-from .fdm import InitialCondition, TrimError, set_wind, trim
+from .fdm import InitialCondition, TrimError, set_wind, trim, wind_ned_mps
 
 ChunkCallback = Callable[[str, Trace], None]
 # a chunk as the flight loop hands it on: (columns × samples) block, its events, the End if last
 BlockSink = Callable[[np.ndarray, tuple[Event, ...], End | None], None]
 
-WIND_RAMP_S = 10.0  # the steady wind is ramped in over this time after a calm-air trim
 STALL_HOLD_S = 1.0  # alpha must stay past the stall this long to count as a stall
 STALL_SPEED_FRACTION = 0.6  # or the airspeed below this fraction of the card's minimum speed
 # what the flight loop reads each control step, in this order
@@ -56,21 +56,45 @@ def make_tracker(scenario: Scenario, vp: VehiclePlan) -> PathTracker:
 def initial_condition(
     scenario: Scenario, vehicle: Vehicle, vp: VehiclePlan, frame: LocalFrame, af: Airframe
 ) -> InitialCondition:
+    """Where and how the vehicle starts: on the plan's first segment at the plan's airspeed, in
+    steady flight in the air mass of the scenario's steady wind.
+
+    The nose is crabbed so that the ground track runs along the segment (``air_course_rad``);
+    on an arc (a Dubins start) the bank is that of the coordinated turn whose air-relative rate
+    bends the ground track to the arc there (``air_turn_rate_rps``; g·tanφ = κ·V² in calm air),
+    within the autopilot's bank limit.
+    """
     east, north = vp.start_m
     lat, lon, alt = frame.to_geodetic(east, north, vehicle.altitude_m)
     first = make_tracker(scenario, vp).segments[0]  # what the autopilot flies first
+    wind = steady_wind(scenario)
+    v = vp.speed_mps
+    course = heading = first.course_at(0.0)
+    windy = not wind.calm and v > wind.speed_mps
+    if windy:
+        heading = air_course_rad(course_rad=course, airspeed_mps=v, wind=wind)
     bank = 0.0
     if isinstance(first, Arc):  # start in the turn the plan begins with (a Dubins start)
-        bank = math.atan(curvature_1pm(first) * vp.speed_mps**2 / G_MPS2)
-        bank = max(-af.max_bank_rad(vp.speed_mps), min(af.max_bank_rad(vp.speed_mps), bank))
+        kappa = curvature_1pm(first)
+        if windy:
+            rate = air_turn_rate_rps(
+                course_rad=course, curvature_1pm=kappa, airspeed_mps=v, wind=wind
+            )
+            bank = math.atan(rate * v / G_MPS2)
+        else:
+            bank = math.atan(kappa * v**2 / G_MPS2)
+        bank = max(-af.max_bank_rad(v), min(af.max_bank_rad(v), bank))
+    wind_north, wind_east = wind_ned_mps(scenario.wind)
     return InitialCondition(
         lat_deg=lat,
         lon_deg=lon,
         alt_msl_m=alt,
         terrain_m=scenario.origin.alt_m,
-        heading_rad=first.course_at(0.0),
-        airspeed_mps=vp.speed_mps,
+        heading_rad=heading,
+        airspeed_mps=v,
         bank_rad=bank,
+        wind_north_mps=wind_north,
+        wind_east_mps=wind_east,
     )
 
 
@@ -246,8 +270,7 @@ class _FlightLoop:
         assert [k for _, k in getters] == [1.0, 1.0, ft, ft] + [1.0] * 7 + [ft] * 4 + [1.0] * 4
         set_ail, set_elev = p.writer(jp.AILERON_CMD), p.writer(jp.ELEVATOR_CMD)
         set_rud, set_thr = p.writer(jp.RUDDER_CMD), p.writer(jp.THROTTLE_CMD)
-        wind = self.scenario.wind
-        set_wind(p, wind, fraction=0.0, turbulence=True)
+        set_wind(p, self.scenario.wind)  # as trimmed in (fdm.trim), and turbulence from the start
         run = self.fdm.run
         sim_time = self.fdm.get_sim_time
         to_enu = self.frame.enu_function()
@@ -265,7 +288,6 @@ class _FlightLoop:
         chunk_every = max(1, round(1.0 / (self.ctrl_dt * self.trace_every)))
         tx, ty = self.target
         prev_course = math.nan
-        ramping = wind.speed_mps > 0.0
         stall_time = 0.0
         best_d = math.inf
         best_t = 0.0
@@ -314,9 +336,6 @@ class _FlightLoop:
                 return End(
                     EndReason.STALLED, t, f"alpha {math.degrees(alpha):.1f}°, airspeed {va:.1f} m/s"
                 )
-            if ramping:  # the steady wind comes in over WIND_RAMP_S (trimmed in calm air)
-                ramping = t < WIND_RAMP_S
-                set_wind(p, wind, fraction=min(t / WIND_RAMP_S, 1.0), turbulence=False)
             if self.popups and t >= self.popups[0].t_s:
                 self._popup(t, east, north, course)
             sens.t_s, sens.east_m, sens.north_m, sens.alt_m = t, east, north, up
@@ -467,8 +486,9 @@ class _FlightLoop:
             )
         )
 
-    def _arrival_goal(self) -> float | None:
-        return self.vp.eta_s if self.scenario.mission.rendezvous else None
+    def _arrival_goal(self) -> float:
+        """A re-plan keeps the vehicle's ETA, rendezvous or not: every vehicle flies to its ETA."""
+        return self.vp.eta_s
 
     def _emit(self, end: End | None) -> None:
         assert self.sink is not None
