@@ -2,8 +2,9 @@
 
 ``planning_vehicles`` checks every vehicle of a scenario can be planned at all (a speed reserve
 that leaves a planning speed, a wind below its minimum airspeed) and gives one ``PlanningVehicle``
-each. Each vehicle's minimum turn radius is taken at its maximum speed: the time-of-arrival
-controller may fly up to that speed, so the plan must be flyable there. ``steady_wind`` is the
+each. Each vehicle's minimum turn radius is taken at its maximum speed and downwind in the
+scenario's steady wind: the time-of-arrival controller may fly up to that speed, and the plan
+must be flyable there, on every course, with the turn reserve left. ``steady_wind`` is the
 scenario's ``[wind]`` as the timing uses it.
 """
 
@@ -18,9 +19,18 @@ from ..scenario.model import Scenario, Vehicle
 from .timing import SteadyWind
 
 
-def planning_turn_radius_m(airframe: Airframe) -> float:
-    """Minimum turn radius the planner uses: the airframe's at its maximum speed."""
-    return airframe.min_turn_radius_m(airframe.max_speed_mps)
+def planning_turn_radius_m(airframe: Airframe, wind_mps: float = 0.0) -> float:
+    """Minimum ground-track turn radius the planner uses: the airframe's at its maximum speed V,
+    enlarged by (1 + w/V)² for a steady wind w.
+
+    An arc is a circle over the ground; flown at airspeed V in a steady wind its air-relative
+    turn rate is κ·|V_g|³ / (V_g·V_a) (``timing.air_turn_rate_rps``), largest downwind, where
+    it is (V + w)² / (V·R): (1 + w/V)² times the calm-air V/R. Without the factor a tailwind
+    would eat the turn reserve (10 m/s at 58 m/s: ×1.37), and a minimum-radius arc downwind would
+    need the whole turn capability or more. Both the turn-rate and the bank bound scale alike.
+    """
+    v = airframe.max_speed_mps
+    return airframe.min_turn_radius_m(v) * (1.0 + wind_mps / v) ** 2
 
 
 @dataclass(frozen=True)
@@ -49,7 +59,8 @@ def planning_vehicles(scenario: Scenario) -> tuple[PlanningVehicle, ...]:
     wind = scenario.wind.speed_mps
     for i, v in enumerate(scenario.vehicles):
         af = vehicle_airframe(scenario, v)
-        f = PlanningVehicle(i, v, af, planning_turn_radius_m(af), af.max_speed_mps - reserve)
+        radius = planning_turn_radius_m(af, wind)
+        f = PlanningVehicle(i, v, af, radius, af.max_speed_mps - reserve)
         if not 0.0 <= reserve < af.max_speed_mps - af.min_speed_mps:
             raise InfeasibleError(
                 f"{f.label(scenario)}: mission.speed_reserve_mps = {reserve:g} m/s leaves no "
