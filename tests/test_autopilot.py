@@ -124,14 +124,14 @@ def test_fly_by_waypoints_switch_early() -> None:
     assert tr.update(960.0, 0.0, anticipation_m=50.0).segment == 1
 
 
-def _autopilot(**kw: object) -> Autopilot:
+def _autopilot(plan_speed_mps: float = 55.0, **kw: object) -> Autopilot:
     af = get_airframe("c172x")
     return Autopilot(
         airframe=af,
         tracker=PathTracker([Line((0.0, 0.0), (0.0, 10000.0))]),
         trim=Trim(pitch_rad=0.02, throttle=0.7),
         alt_cmd_m=1000.0,
-        plan_speed_mps=55.0,
+        plan_speed_mps=plan_speed_mps,
         dt_s=0.025,
         **kw,
     )  # type: ignore[arg-type]
@@ -160,11 +160,47 @@ def test_bank_command_clipped_and_roll_rate_limited() -> None:
 
 
 def test_toa_command_tracks_eta() -> None:
-    ap = _autopilot(eta_s=10000.0 / 50.0)  # 10 km in 200 s: 50 m/s
-    s = Sensors(alt_m=1000.0, v_north_mps=55.0, airspeed_mps=55.0)
+    # 10 km in 200 s, 6 s behind a 52 m/s plan: the error is made up within the catch-up time
+    # (60 s), not spread over the 200 s: 52 + 52·(10000/52 − 200)/60 = 45.3 m/s, not 50
+    ap = _autopilot(plan_speed_mps=52.0, eta_s=10000.0 / 50.0)
+    assert ap.airframe.toa_catch_up_s == 60.0
+    s = Sensors(alt_m=1000.0, v_north_mps=52.0, airspeed_mps=52.0)
     for _ in range(2000):  # the command is slewed at 0.5 m/s²
         cmd = ap.step(s)
-    assert cmd.airspeed_cmd_mps == pytest.approx(50.0, abs=0.2)
+    assert cmd.airspeed_cmd_mps == pytest.approx(52.0 + 52.0 * (10000.0 / 52.0 - 200.0) / 60.0)
+    spread = _autopilot(plan_speed_mps=52.0, eta_s=10000.0 / 50.0)
+    spread.airframe = dataclasses.replace(spread.airframe, toa_catch_up_s=math.inf)
+    for _ in range(2000):
+        cmd = spread.step(s)
+    assert cmd.airspeed_cmd_mps == pytest.approx(50.0, abs=1e-9)
+
+
+def test_toa_law_closed_forms() -> None:
+    """v = R/T − w within the catch-up time; beyond it v_p + g·L/T_c with g = v_p + w and
+    L = R/g − T the schedule error; the two meet at T = T_c; on schedule both give v_p."""
+    kw = {"min_mps": 30.0, "max_mps": 70.0, "plan_mps": 50.0, "catch_up_s": 60.0}
+    w, g = 3.0, 53.0  # the ground speed at the plan speed
+    near = toa_airspeed_mps(remaining_m=g * 52.0, time_to_go_s=50.0, tailwind_mps=w, **kw)
+    assert near == pytest.approx(g * 52.0 / 50.0 - w, rel=1e-12)  # 2 s late, 50 s to go
+    far = toa_airspeed_mps(remaining_m=g * 205.0, time_to_go_s=200.0, tailwind_mps=w, **kw)
+    assert far == pytest.approx(50.0 + g * 5.0 / 60.0, rel=1e-12)  # 5 s late, 200 s to go
+    spread = g * 205.0 / 200.0 - w  # what the law without catch-up would ask
+    assert far > spread + 0.9
+    at = toa_airspeed_mps(remaining_m=g * 65.0, time_to_go_s=60.0, tailwind_mps=w, **kw)
+    assert at == pytest.approx(50.0 + g * 5.0 / 60.0, rel=1e-12)  # continuous at T = T_c
+    assert toa_airspeed_mps(
+        remaining_m=53.0 * 300.0, time_to_go_s=300.0, tailwind_mps=w, **kw
+    ) == pytest.approx(50.0, rel=1e-12)
+
+
+def test_gust_share_closed_form() -> None:
+    """A gust decaying over τ adds g·τ·(1 − e^(−T/τ)) to the distance flown in the time to go T."""
+    from flightcheck.flight.autopilot import gust_share
+
+    assert gust_share(10.0, 10.0) == pytest.approx(1.0 - math.exp(-1.0))
+    assert gust_share(1e-3, 10.0) == pytest.approx(1.0, rel=1e-3)
+    assert gust_share(1000.0, 10.0) == pytest.approx(0.01, rel=1e-9)
+    assert gust_share(0.0, 10.0) == 1.0
 
 
 def test_toa_uses_the_forecast_wind_for_the_legs_ahead() -> None:
@@ -178,6 +214,7 @@ def test_toa_uses_the_forecast_wind_for_the_legs_ahead() -> None:
 
     def settle(forecast: SteadyWind) -> float:
         ap = _autopilot(eta_s=eta, wind=forecast)
+        ap.airframe = dataclasses.replace(ap.airframe, toa_catch_up_s=math.inf)  # R/T − w alone
         ap.replace_path(PathTracker(legs), eta_s=eta, speed_mps=55.0)
         for _ in range(2000):
             cmd = ap.step(s)

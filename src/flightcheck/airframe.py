@@ -82,6 +82,8 @@ class Airframe:
     speed_kp: float = 0.08  # throttle per m/s
     speed_ki: float = 0.02  # throttle per m
     toa_min_time_s: float = 10.0  # below this time to go, the ToA law holds its last command
+    toa_catch_up_s: float = 60.0  # the ToA law makes up a schedule error within this time
+    energy_kv: float = 2.0  # sink rate (m/s) per m/s of airspeed short of its command at full power
 
     def turn_rate_limit_dps(self, speed_mps: float) -> float:
         """Turn-rate limit at ``speed_mps``: the card's value, else g·tan(φmax)/V."""
@@ -150,6 +152,8 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
         "speed_kp",
         "speed_ki",
         "toa_min_time_s",
+        "toa_catch_up_s",
+        "energy_kv",
     ),
 }
 _REQUIRED = ("cruise_mps", "min_speed_mps", "max_speed_mps", "range_m", "max_bank_deg")

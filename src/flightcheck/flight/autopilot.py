@@ -72,6 +72,14 @@ _SQRT_HALF = math.sqrt(0.5)
 _HALF_PI = math.pi / 2
 
 LOAD_FACTOR_TAU_S = 0.2  # low-pass of the measured n_z the turn-rate limiter divides by
+POWER_TAU_S = 2.0  # low-pass of the throttle and airspeed shortfall the energy priority reads
+# MIL-F-8785C's along-track turbulence scale length above 2000 ft (1750 ft): a gust lasts
+# about this over V; the time-of-arrival law's estimate of the gust now is low-passed this long
+GUST_LENGTH_M = 533.4
+GUST_FILTER_S = 5.0
+FULL_POWER = 0.95  # low-passed throttle at or above which the aircraft has no power left
+UNDERSPEED_DEADBAND_MPS = 0.5  # shortfall at full power left to the throttle loop alone
+ENERGY_SINK_FACTOR = 2.0  # the energy priority may sink at up to this × the climb-rate limit
 
 
 def turn_rate_bank_rad(airframe: Airframe, airspeed_mps: float, load_factor: float) -> float:
@@ -92,6 +100,20 @@ def slew(current: float, target: float, max_step: float) -> float:
     return current + clip(target - current, -max_step, max_step)
 
 
+def gust_share(time_to_go_s: float, gust_time_s: float) -> float:
+    """Share of a gust's along-track speed that lasts, on average, over the time to go.
+
+    A gust that decays like exp(−t/τ) (the along-track gust's correlation, τ = L_u / V) adds
+    g·τ·(1 − e^(−T/τ)) to the distance flown in the time to go T: (τ/T)·(1 − e^(−T/τ)) of what
+    the gust would add were it steady — 1 near the end, τ/T far from it (no chasing of gusts
+    the remaining path will average out).
+    """
+    if time_to_go_s <= 0.0:
+        return 1.0
+    x = time_to_go_s / gust_time_s
+    return (1.0 - math.exp(-x)) / x
+
+
 def toa_airspeed_mps(
     *,
     remaining_m: float,
@@ -99,11 +121,26 @@ def toa_airspeed_mps(
     tailwind_mps: float,
     min_mps: float,
     max_mps: float,
+    plan_mps: float | None = None,
+    catch_up_s: float = math.inf,
 ) -> float:
-    """Airspeed that covers ``remaining_m`` in ``time_to_go_s`` with this along-track wind."""
+    """Airspeed that covers ``remaining_m`` in ``time_to_go_s`` with this along-track wind.
+
+    That is v_p + g·L/T with g = v_p + tailwind the ground speed at the plan speed v_p, L =
+    remaining/g − T the schedule error and T the time to go: the error is spread over the whole
+    time to go. With ``plan_mps`` and ``catch_up_s``, an error is made up within ``catch_up_s``
+    instead (v_p + g·L/catch_up_s while more time is left): far from the end a loss to a gust is
+    caught up at once, so that the speed in hand is there for the losses near the end, which
+    cannot wait.
+    """
     if time_to_go_s <= 0.0:
         return max_mps
-    return clip(remaining_m / time_to_go_s - tailwind_mps, min_mps, max_mps)
+    v = remaining_m / time_to_go_s - tailwind_mps
+    if plan_mps is not None and time_to_go_s > catch_up_s:
+        ground = plan_mps + tailwind_mps
+        if ground > 0.0:
+            v = plan_mps + ground * (remaining_m / ground - time_to_go_s) / catch_up_s
+    return clip(v, min_mps, max_mps)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -298,6 +335,8 @@ class LoopState:
     airspeed_cmd_mps: float = 0.0
     tailwind_mps: float = 0.0  # measured along-track wind minus the forecast's, low-passed
     load_factor: float = 1.0  # n_z, low-passed (LOAD_FACTOR_TAU_S)
+    underspeed_mps: float = 0.0  # airspeed command − airspeed, low-passed (POWER_TAU_S)
+    throttle_lp: float = 0.0  # the throttle command, low-passed (POWER_TAU_S)
     toa_started: bool = False
 
 
@@ -334,6 +373,7 @@ class Autopilot:
 
     def __post_init__(self) -> None:
         self.state.airspeed_cmd_mps = self.plan_speed_mps
+        self.state.throttle_lp = self.trim.throttle
         self.state.bank_cmd_rad = self.trim.bank_rad
         self._forecast()
 
@@ -478,23 +518,33 @@ class Autopilot:
         if math.isfinite(time_to_go) and time_to_go > af.toa_min_time_s:
             along = vn * math.cos(tp.course_rad) + ve * math.sin(tp.course_rad)
             measured = along - va * math.cos(s.beta_rad)
-            # the forecast's tailwind here; the measured excess over it is low-passed (20 s)
-            # and added to the forecast for the rest of the path, whose legs may meet the wind
-            # at other angles than this one. Without a forecast the filter starts from the
-            # first measurement; with one, from the forecast (excess 0).
+            # the forecast's tailwind here; the measured excess over it is low-passed and added
+            # to the forecast for the rest of the path, whose legs may meet the wind at other
+            # angles than this one. Without a forecast the filter (20 s) starts from the first
+            # measurement and the excess is taken to last; with one it starts from the forecast
+            # (excess 0), and the excess is gusts (GUST_FILTER_S), which last only about
+            # GUST_LENGTH_M / V: only their share of the time to go counts (``gust_share``).
             here, fc = 0.0, self._fc_wind
-            if not fc.calm and va > fc.speed_mps:
-                here = groundspeed_mps(airspeed_mps=va, course_rad=tp.course_rad, wind=fc) - va
-            k = dt / 20.0 if st.toa_started or not fc.calm else 1.0
+            excess_share = 1.0
+            if fc.calm:
+                k = dt / 20.0 if st.toa_started else 1.0
+            else:
+                k = dt / GUST_FILTER_S
+                excess_share = gust_share(time_to_go, GUST_LENGTH_M / va)
+                if va > fc.speed_mps:
+                    here = groundspeed_mps(airspeed_mps=va, course_rad=tp.course_rad, wind=fc)
+                    here -= va
             st.toa_started = True
             st.tailwind_mps += k * ((measured - here) - st.tailwind_mps)
             ahead = self.forecast_tailwind_mps(tp.remaining_m)
             target = toa_airspeed_mps(
                 remaining_m=tp.remaining_m,
                 time_to_go_s=time_to_go,
-                tailwind_mps=ahead + st.tailwind_mps,
+                tailwind_mps=ahead + excess_share * st.tailwind_mps,
                 min_mps=af.min_speed_mps,
                 max_mps=af.max_speed_mps,
+                plan_mps=self.plan_speed_mps,
+                catch_up_s=af.toa_catch_up_s,
             )
             st.airspeed_cmd_mps = slew(st.airspeed_cmd_mps, target, 0.5 * dt)
         elif not math.isfinite(time_to_go):
@@ -504,7 +554,19 @@ class Autopilot:
         climb = -s.v_down_mps
         max_climb = af.max_climb_mps
         x = af.alt_kp * (self.alt_cmd_m - s.alt_m)
-        climb_cmd = -max_climb if x < -max_climb else max_climb if x > max_climb else x
+        # speed before height at full throttle (TECS's underspeed priority): with no power left,
+        # holding height in a downdraft (or climbing back) costs airspeed the time of arrival
+        # needs; so the climb-rate command is held at or below −k·(shortfall − deadband) and
+        # the aircraft sinks with the air until the airspeed comes back
+        k = dt / POWER_TAU_S
+        short = st.underspeed_mps + (st.airspeed_cmd_mps - va - st.underspeed_mps) * k
+        st.underspeed_mps = short
+        sink = max_climb
+        if st.throttle_lp >= FULL_POWER and short > UNDERSPEED_DEADBAND_MPS:
+            cap = -af.energy_kv * (short - UNDERSPEED_DEADBAND_MPS)
+            x = cap if x > cap else x
+            sink = ENERGY_SINK_FACTOR * max_climb
+        climb_cmd = -sink if x < -sink else max_climb if x > max_climb else x
         e_climb = climb_cmd - climb
         x = st.climb_int + e_climb * dt
         st.climb_int = -10.0 if x < -10.0 else 10.0 if x > 10.0 else x
@@ -531,6 +593,7 @@ class Autopilot:
         st.speed_int = -20.0 if x < -20.0 else 20.0 if x > 20.0 else x
         x = trim.throttle + af.speed_kp * e_v + af.speed_ki * st.speed_int
         throttle = 0.0 if x < 0.0 else 1.0 if x > 1.0 else x
+        st.throttle_lp += (throttle - st.throttle_lp) * k
         return Command(
             aileron,
             elevator,
