@@ -246,3 +246,36 @@ def test_turn_rate_bank_follows_the_measured_load_factor() -> None:
     assert harder < level
     assert math.isclose(1.25 * G_MPS2 * math.sin(harder) / v, omega, rel_tol=1e-12)
     assert autopilot.turn_rate_bank_rad(af, 1.0, 0.5) <= math.pi / 2
+
+
+def test_speed_before_height_at_full_power() -> None:
+    """Short of its airspeed with the throttle at full (a downdraft at the top speed), the
+    autopilot gives up height: the climb-rate command goes to −k·(shortfall − deadband), down to
+    twice the climb-rate limit; with power in hand, or on speed, it holds the altitude."""
+    from flightcheck.flight import autopilot
+
+    on_alt = Sensors(alt_m=1000.0, v_north_mps=55.0, airspeed_mps=55.0)
+    ap = _autopilot()
+    for _ in range(400):
+        ap.step(on_alt)
+    assert ap.state.climb_cmd_mps == pytest.approx(0.0, abs=1e-9)
+    slow = dataclasses.replace(on_alt, airspeed_mps=52.0)  # 3 m/s short
+    ap = _autopilot()
+    for _ in range(1200):  # 30 s: the throttle saturates and its 2 s low-pass follows
+        ap.step(slow)
+    af = ap.airframe
+    assert ap.state.throttle_lp >= autopilot.FULL_POWER
+    want = -af.energy_kv * (3.0 - autopilot.UNDERSPEED_DEADBAND_MPS)
+    assert ap.state.climb_cmd_mps == pytest.approx(want, rel=1e-6)
+    very = dataclasses.replace(on_alt, airspeed_mps=45.0)  # 10 m/s short: the sink is capped
+    ap = _autopilot()
+    for _ in range(1200):
+        ap.step(very)
+    assert ap.state.climb_cmd_mps == pytest.approx(-autopilot.ENERGY_SINK_FACTOR * af.max_climb_mps)
+    power = _autopilot()  # the same shortfall with power in hand: the height is held
+    power.trim = Trim(pitch_rad=0.02, throttle=0.2)
+    power.airframe = dataclasses.replace(af, speed_ki=0.0)
+    for _ in range(1200):
+        power.step(slow)
+    assert power.state.throttle_lp < autopilot.FULL_POWER
+    assert power.state.climb_cmd_mps == pytest.approx(0.0, abs=1e-9)

@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 from ..airframe import G_MPS2, Airframe
 from ..geometry import Arc, Line, Segment, Vec2
-from ..planning.timing import CALM, PathTimer, SteadyWind, groundspeed_mps
+from ..planning.timing import CALM, PathTimer, SteadyWind, arc_time_left_s, groundspeed_mps
 
 
 def wrap_pi(a: float) -> float:
@@ -337,6 +337,7 @@ class LoopState:
     load_factor: float = 1.0  # n_z, low-passed (LOAD_FACTOR_TAU_S)
     underspeed_mps: float = 0.0  # airspeed command − airspeed, low-passed (POWER_TAU_S)
     throttle_lp: float = 0.0  # the throttle command, low-passed (POWER_TAU_S)
+    climb_cmd_mps: float = 0.0  # the climb-rate command of the last step
     toa_started: bool = False
 
 
@@ -392,6 +393,13 @@ class Autopilot:
         wind = self.wind if v > self.wind.speed_mps else CALM
         self._seg_len = [g.length_m for g in segs]
         self._seg_time = [PathTimer.of((g,), wind).time_s(v) for g in segs]
+        # on an arc in wind the ground speed changes along it: the time left is tabulated
+        self._arc_left: list[list[float] | None] = [
+            arc_time_left_s(g, airspeed_mps=v, wind=wind).tolist()
+            if isinstance(g, Arc) and not wind.calm
+            else None
+            for g in segs
+        ]
         # forecast time and length from the start of segment i to the end
         self._time_from = [0.0] * (len(segs) + 1)
         self._len_from = [0.0] * (len(segs) + 1)
@@ -411,7 +419,14 @@ class Autopilot:
             return 0.0
         i = self.tracker.index
         frac = clip((remaining_m - self._len_from[i + 1]) / self._seg_len[i], 0.0, 1.0)
-        tau = self._time_from[i + 1] + frac * self._seg_time[i]
+        left = self._arc_left[i]
+        if left is None:  # a line: the time left is the length's share
+            here = frac * self._seg_time[i]
+        else:  # an arc: interpolated in its time profile (points from the start)
+            x = (1.0 - frac) * (len(left) - 1)
+            k = min(int(x), len(left) - 2)
+            here = left[k] + (x - k) * (left[k + 1] - left[k])
+        tau = self._time_from[i + 1] + here
         return remaining_m / tau - self.plan_speed_mps if tau > 0.0 else 0.0
 
     def _limits(self, af: Airframe) -> tuple[float, float | None, float, float, float]:
@@ -567,6 +582,7 @@ class Autopilot:
             x = cap if x > cap else x
             sink = ENERGY_SINK_FACTOR * max_climb
         climb_cmd = -sink if x < -sink else max_climb if x > max_climb else x
+        st.climb_cmd_mps = climb_cmd
         e_climb = climb_cmd - climb
         x = st.climb_int + e_climb * dt
         st.climb_int = -10.0 if x < -10.0 else 10.0 if x > 10.0 else x

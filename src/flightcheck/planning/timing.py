@@ -175,6 +175,30 @@ class PathTimer:
         return math.fsum((*(self.line_length_m / gs), *arcs))
 
 
+ARC_PROFILE_STEP_RAD = 0.05  # the arc time profile's spacing (about 3° of turn)
+
+
+def arc_time_left_s(arc: Arc, *, airspeed_mps: float, wind: SteadyWind) -> np.ndarray[Any, Any]:
+    """Time from each of ``n + 1`` evenly spaced points along ``arc`` (every
+    ``ARC_PROFILE_STEP_RAD`` of turn or closer, the start first) to its end, at constant airspeed
+    in the wind: the same closed form as ``PathTimer`` (exact at every point), for a time-of-
+    arrival law that must know what is left of an arc whose ground speed changes along it."""
+    _check(airspeed_mps, wind)
+    n = max(2, math.ceil(arc.sweep_rad / ARC_PROFILE_STEP_RAD))
+    turned = np.linspace(0.0, arc.sweep_rad, n + 1)
+    v, w = airspeed_mps, wind.speed_mps
+    if w == 0.0:
+        out: np.ndarray[Any, Any] = arc.radius_m * (arc.sweep_rad - turned) / v
+        return out
+    # a right turn's course rises with the angle turned, a left turn's falls (as PathTimer)
+    start = arc.course_at(0.0) - wind.to_course_rad
+    phi = start - arc.sign * turned
+    m = (w / v) ** 2
+    f = arc.radius_m * (v * ellipeinc(phi, m) - w * np.sin(phi)) / (v * v - w * w)
+    out = np.abs(f[-1] - f)
+    return out
+
+
 def path_time_s(segments: Sequence[Segment], *, airspeed_mps: float, wind: SteadyWind) -> float:
     """Time to fly ``segments`` at ``airspeed_mps`` in ``wind`` (see the module docstring)."""
     return PathTimer.of(segments, wind).time_s(airspeed_mps)
