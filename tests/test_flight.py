@@ -297,7 +297,7 @@ def test_windy_paper_flight_stays_clear_and_on_time() -> None:
     (tr,) = fly_mission(sc, plan, on_chunk=lambda vid, ch: chunks.append(ch))
     assert tr.end.reason is EndReason.ARRIVED
     assert np.all(tr.sam_clearance_m > 0.0)
-    assert abs(tr.end.t_s - plan.vehicles[0].eta_s) <= 5.0
+    assert abs(tr.end.t_s - plan.vehicles[0].eta_s) <= 2.0  # issue 10: light turbulence, ±2 s
     # streamed chunks of ~1 s add up to the trace; the last one carries the end
     assert sum(c.n_samples for c in chunks) == tr.n_samples
     assert chunks[-1].end == tr.end
@@ -307,8 +307,8 @@ def test_windy_paper_flight_stays_clear_and_on_time() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("from_deg", [90.0, 180.0])
 def test_windy_rendezvous_holds(from_deg: float) -> None:
-    # issue 3 §6: 10 m/s of wind with light turbulence — never inside a true range, every
-    # arrival within 5 s of its ETA, the rendezvous within the mission's tolerance
+    # issue 3 §6, issue 10 §3: 10 m/s of wind with light turbulence — never inside a true range,
+    # every arrival within 2 s of its ETA, the rendezvous within 2 s too
     text = (SCENARIOS / "paper-fig14.toml").read_text()
     text += f'\n[wind]\nspeed_mps = 10.0\nfrom_deg = {from_deg}\nturbulence = "light"\nseed = 3\n'
     sc = parse_scenario(text, "fig14-wind")
@@ -318,9 +318,9 @@ def test_windy_rendezvous_holds(from_deg: float) -> None:
     for tr in traces:
         assert tr.end.reason is EndReason.ARRIVED, tr.end
         assert np.all(tr.sam_clearance_m > 0.0)
-        assert abs(tr.end.t_s - plan.vehicle(tr.vehicle_id).eta_s) <= 5.0
+        assert abs(tr.end.t_s - plan.vehicle(tr.vehicle_id).eta_s) <= 2.0
     spread = max(t.end.t_s for t in traces) - min(t.end.t_s for t in traces)
-    assert spread <= sc.mission.arrival_tolerance_s
+    assert spread <= 2.0
 
 
 @pytest.mark.slow

@@ -22,6 +22,7 @@ from flightcheck.geometry import Arc, Line, Segment
 from flightcheck.plan import MissionPlan, VehiclePlan
 from flightcheck.planning.mission import plan_mission
 from flightcheck.planning.timing import SteadyWind, air_turn_rate_rps, path_time_s
+from flightcheck.planning.vehicles import planning_turn_radius_m
 from flightcheck.scenario.load import parse_scenario
 from flightcheck.scenario.model import Scenario, SimSettings, Target, Vehicle, Wind
 from flightcheck.trace import EndReason, Trace
@@ -252,3 +253,28 @@ def test_time_of_arrival_holds_in_moderate_turbulence() -> None:
     assert max(arrivals) - min(arrivals) <= 3.0
     verdict = check_run(sc, plan, traces)
     assert verdict.passed, [c.detail for c in verdict.checks if not c.passed]
+
+
+@pytest.mark.slow
+def test_a_replan_keeps_the_eta_and_rolls_into_its_first_turn() -> None:
+    """A pop-up on a mission without rendezvous: the re-plan keeps the vehicle's ETA (it flies
+    to it, rendezvous or not) and starts a roll-in ahead on its present course, so its first turn
+    is rolled into like a planned arc — within the planning share of the bank, not at the limit."""
+    text = (SCENARIOS / "direct-line.toml").read_text()
+    text += (
+        '\n[[popup]]\nid = "pop1"\nposition_m = [9000.0, 2250.0]\nrange_m = 1500.0\nt_s = 30.0\n'
+    )
+    sc = parse_scenario(text, "popup")
+    assert not sc.mission.rendezvous
+    plan = plan_mission(sc)
+    (tr,) = fly_mission(sc, plan)
+    (replan,) = [e for e in tr.events if e.kind == "replan"]
+    assert f"eta {plan.vehicles[0].eta_s:.1f} s" in replan.detail
+    verdict = check_run(sc, plan, (tr,))
+    assert verdict.passed, [c.detail for c in verdict.checks if not c.passed]
+    # the re-planned arcs' bank at the plan speed is 16.7°; begun wings level on the arc the
+    # recapture took 25.9° (30° for a vehicle at its top speed)
+    after = tr.t_s > 30.0
+    radius = planning_turn_radius_m(AF)
+    planned = math.degrees(math.atan(plan.vehicles[0].speed_mps ** 2 / (G_MPS2 * radius)))
+    assert np.degrees(np.max(np.abs(tr.bank_rad[after]))) < planned + 3.0

@@ -31,8 +31,8 @@ class RunSummary:
     """One run reduced to numbers (issue 6 §2); mission-wide values are the worst vehicle's.
 
     Where a check measures the quantity, the number is the check's (so a row's metrics and its
-    pass/fail agree): turn rate and its limit (1 s-smoothed, worst of heading and ground-track
-    rate, limit + tolerance), bank, clearance to the true range, cross-track error after capture.
+    pass/fail agree): turn rate and its limit (the flight path's, over the check's window, limit +
+    tolerance), bank, clearance to the true range, cross-track error after capture.
     """
 
     scenario: str

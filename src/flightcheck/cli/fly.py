@@ -4,8 +4,9 @@ Plans, flies every vehicle in JSBSim and checks the run (``run.run_scenario``); 
 check fails. ``-o run.mcap`` writes the MCAP run log, ``--json`` the verdict, ``--rrd x.rrd`` a
 Rerun recording of the run (``view.recording``) at the end.
 
-Prints one row per vehicle (how it ended, arrival time against its ETA, the largest turn rate
-against the airframe's limit, the smallest clearance to a true SAM range). ``-o x.npz`` saves
+Prints one row per vehicle (how it ended, arrival time against its ETA, the largest flight-path
+turn rate against its limit as the ``turn_rate`` check judges it, the smallest clearance to a true
+SAM range). ``-o x.npz`` saves
 the traces (columns ``<vehicle>/<column>``, events and ends as JSON); the file is written to a
 temporary name and renamed when complete. A progress bar is shown when stderr is a terminal.
 """
@@ -59,10 +60,13 @@ def arrival_time_s(trace: Trace) -> float | None:
 def flight_rows(
     scenario: Scenario, plan: MissionPlan, traces: Sequence[Trace]
 ) -> list[tuple[object, ...]]:
-    """Per vehicle: end, arrival vs ETA, max turn rate vs limit, min true-SAM clearance."""
+    """Per vehicle: end, arrival vs ETA, max turn rate vs limit (the ``turn_rate`` check's:
+    the flight path against the steady air, limit + tolerance), min true-SAM clearance."""
     import numpy as np
 
     from ..airframe import vehicle_airframe
+    from ..checks.turn import check_turn_rate
+    from ..planning.vehicles import steady_wind
 
     rows: list[tuple[object, ...]] = []
     for tr in traces:
@@ -71,10 +75,9 @@ def flight_rows(
         arrived = arrival_time_s(tr)
         turn_dps, limit_dps, clearance = math.nan, math.nan, math.nan
         if tr.n_samples:
-            rate = np.degrees(np.abs(tr.turn_rate_rps))
-            limit = np.array([af.turn_rate_limit_dps(max(v, 1.0)) for v in tr.airspeed_mps])
-            i = int(np.nanargmax(rate / limit)) if np.isfinite(rate / limit).any() else 0
-            turn_dps, limit_dps = float(rate[i]), float(limit[i])
+            vehicle = scenario.vehicle(tr.vehicle_id)
+            turn = check_turn_rate(tr, vehicle, af, wind=steady_wind(scenario))
+            turn_dps, limit_dps = turn.value, turn.limit
             clearance = float(np.nanmin(tr.sam_clearance_m))
         rows.append(
             (

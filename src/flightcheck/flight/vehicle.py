@@ -12,6 +12,7 @@ an exception out of the loop. The trace is handed on in chunks as it is flown
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -22,11 +23,11 @@ import numpy as np
 from ..airframe import G_MPS2, Airframe, vehicle_airframe
 from ..errors import InfeasibleError
 from ..frame import LocalFrame
-from ..geometry import Arc
+from ..geometry import Arc, Line
 from ..plan import MissionPlan, VehiclePlan
 from ..planning.mission import replan_vehicle
 from ..planning.timing import air_course_rad, air_turn_rate_rps
-from ..planning.vehicles import steady_wind
+from ..planning.vehicles import planning_turn_radius_m, steady_wind
 from ..scenario.model import Sam, Scenario, Vehicle
 from ..trace import TRACE_COLUMNS, End, EndReason, Event, Trace
 from . import jsbsim_props as jp
@@ -96,6 +97,13 @@ def initial_condition(
         wind_north_mps=wind_north,
         wind_east_mps=wind_east,
     )
+
+
+def replan_lead_m(af: Airframe, speed_mps: float) -> float:
+    """How far ahead a re-planned path starts: the distance the arc feed-forward leads a planned
+    turn by (half a roll-in to the planning bank, plus the roll loop's lag), at ``speed_mps``."""
+    bank = math.atan(speed_mps**2 / (G_MPS2 * planning_turn_radius_m(af)))
+    return speed_mps * (0.5 * math.degrees(bank) / af.roll_rate_limit_dps + af.roll_lag_s)
 
 
 def _timeout_s(eta_s: float) -> float:
@@ -461,13 +469,18 @@ class _FlightLoop:
             self.sams.append(popup.sam)
             self.extra_sams.append(popup.sam)
             self.events.append(Event(t, "popup", f"SAM {popup.id} range {popup.range_m:.0f} m"))
+        # the new path starts a roll-in ahead (``replan_lead_m``): on a straight lead-in along the
+        # present course, so that its first turn is rolled into as a planned arc is, not begun
+        # wings level on the arc (which cost a recapture at the limit, in calm air too)
+        lead = replan_lead_m(self.airframe, self.vp.speed_mps)
+        ahead = (east + lead * math.sin(course), north + lead * math.cos(course))
         try:
             new = replan_vehicle(
                 self.scenario,
                 self.vehicle.id,
-                position_m=(east, north),
+                position_m=ahead,
                 course_rad=course % math.tau,
-                t_s=t,
+                t_s=t + lead / max(self.vp.speed_mps, 1.0),
                 extra_sams=tuple(self.extra_sams),
                 arrival_time_s=self._arrival_goal(),
                 target_id=self.vp.target_id,
@@ -475,6 +488,12 @@ class _FlightLoop:
         except InfeasibleError as exc:
             self.events.append(Event(t, "replan_failed", str(exc)))
             return
+        here = (east, north)
+        new = dataclasses.replace(
+            new,
+            segments=(Line(here, ahead), *new.segments),
+            waypoints_m=(here, *new.waypoints_m),
+        )
         self.autopilot.replace_path(self._tracker(new), eta_s=new.eta_s, speed_mps=new.speed_mps)
         self.vp = new
         self.timeout_s = max(self.timeout_s, _timeout_s(new.eta_s))
