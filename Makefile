@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 SCENARIO ?= scenarios/paper-fig15.toml
 OUT ?= out
 
-.PHONY: venv test lint typecheck pytest demo bench clean screenshot
+.PHONY: venv test lint typecheck pytest demo bench bench-verdicts clean screenshot
 
 venv: $(STAMP)
 
@@ -48,6 +48,10 @@ bench: venv
 	$(BIN)/python benchmarks/bench_view.py
 	$(BIN)/python benchmarks/bench_batch.py
 	$(BIN)/python benchmarks/bench_startup.py
+
+# verdict quality: ~260 flights on 2 Dask workers (about 8-15 min), niced for a shared machine
+bench-verdicts: venv
+	nice -n 10 $(BIN)/python benchmarks/bench_verdicts.py --jobs 2
 
 clean:
 	rm -rf $(OUT) .pytest_cache .mypy_cache .ruff_cache

@@ -8,8 +8,9 @@ atan(a/g) is clipped to the airframe's bank and turn-rate limits and slewed at t
 limit; a PID roll loop drives the ailerons, a sideslip-zeroing loop the rudder. Altitude is held
 through pitch (altitude → climb rate → pitch → elevator), airspeed through throttle, and the
 airspeed command comes from the time-of-arrival law (with the plan's forecast wind, when given,
-for the legs still ahead). Everything is SI and scalar ``math``: it runs once per control step
-inside the flight loop.
+for the legs still ahead; a schedule error made up within ``toa_catch_up_s``); at full power and
+short of airspeed, height gives way to speed. Everything is SI and scalar ``math``: it runs once
+per control step inside the flight loop.
 """
 
 from __future__ import annotations
@@ -73,10 +74,10 @@ _HALF_PI = math.pi / 2
 
 LOAD_FACTOR_TAU_S = 0.2  # low-pass of the measured n_z the turn-rate limiter divides by
 POWER_TAU_S = 2.0  # low-pass of the throttle and airspeed shortfall the energy priority reads
-# MIL-F-8785C's along-track turbulence scale length above 2000 ft (1750 ft): a gust lasts
-# about this over V; the time-of-arrival law's estimate of the gust now is low-passed this long
+# MIL-F-8785C's along-track turbulence scale length above 2000 ft (1750 ft): a gust lasts about
+# this over V (the time-of-arrival law counts the gust's share of the time to go, gust_share)
 GUST_LENGTH_M = 533.4
-GUST_FILTER_S = 5.0
+GUST_FILTER_S = 5.0  # the time-of-arrival law's estimate of the gust now: low-passed this long
 FULL_POWER = 0.95  # low-passed throttle at or above which the aircraft has no power left
 UNDERSPEED_DEADBAND_MPS = 0.5  # shortfall at full power left to the throttle loop alone
 ENERGY_SINK_FACTOR = 2.0  # the energy priority may sink at up to this × the climb-rate limit
