@@ -84,7 +84,7 @@ def catch_cases(seeds: int) -> list[Case]:
         base = load_scenario(path)
         turbulent = base.wind.turbulence != "none"
         for k in range(seeds if turbulent else 1):
-            # the file's own seed first (JSBSim's seed 0 is its seed 1: 1 stands in for it)
+            # the file's own seed first (seeds 0 and 1 give the same flight: 1 stands in for 0)
             seed = max(base.wind.seed, 1) + k
             w = dataclasses.replace(base.wind, seed=seed) if turbulent else None
             sc = dataclasses.replace(base, wind=w) if w is not None else base
