@@ -33,6 +33,7 @@ CHECK_NAMES = (
     "tracking",
     "arrival",
     "envelope",
+    "arrival_time",
     "rendezvous",
     "separation",
 )

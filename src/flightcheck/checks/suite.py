@@ -6,7 +6,8 @@ module runs them per vehicle, in scenario order, then the mission's (the rendezv
 separation between vehicles), deterministically.
 
 A truncated log (``truncated=True``) is checked on what it holds; a vehicle whose end was not
-recorded (``End.detail == END_UNKNOWN``) gets no arrival, envelope or rendezvous record.
+recorded (``End.detail == END_UNKNOWN``) gets no arrival, envelope or arrival-time record. The
+turn rate is judged relative to the scenario's steady ``[wind]`` (``steady_wind``).
 
 ``unsupported`` names the checks the data cannot support (vehicle id, or None for the mission's
 checks → check name → why; a review of a foreign log fills it): each becomes a not-applicable
@@ -22,10 +23,11 @@ from typing import Any
 
 from ..airframe import Airframe, vehicle_airframe
 from ..plan import MissionPlan
+from ..planning.vehicles import steady_wind
 from ..scenario.model import Scenario
 from ..trace import Trace
 from ..verdict import CheckResult, Verdict, not_applicable
-from .arrival import check_arrival, check_envelope, check_eta, check_rendezvous_spread
+from .arrival import check_arrival, check_arrival_time, check_envelope, check_rendezvous_spread
 from .clearance import check_nfz_clearance
 from .common import end_known
 from .separation import check_separation
@@ -60,6 +62,7 @@ def check_run(
 
     follow_arcs = scenario.sim.follow == "arcs"
     planned = {vp.vehicle_id for vp in plan.vehicles}
+    wind = steady_wind(scenario)
     for vehicle in scenario.vehicles:
         if vehicle.id not in planned:  # a vehicle the plan gives no flight
             continue
@@ -74,7 +77,7 @@ def check_run(
         af = (airframes or {}).get(vehicle.id) or vehicle_airframe(scenario, vehicle)
         vid = vehicle.id
         if tr.n_samples >= 1:
-            add(vid, "turn_rate", check_turn_rate, tr, vehicle, af)
+            add(vid, "turn_rate", check_turn_rate, tr, vehicle, af, wind=wind)
             add(vid, "bank", check_bank, tr, af)
             add(vid, "nfz_clearance", check_nfz_clearance, tr, scenario)
             add(vid, "tracking", check_tracking, tr, plan, af, follow_arcs=follow_arcs)
@@ -83,8 +86,7 @@ def check_run(
         if tr.n_samples >= 1:
             add(vid, "arrival", check_arrival, tr, scenario, plan)
         add(vid, "envelope", check_envelope, tr, plan)
-        if scenario.mission.rendezvous:
-            add(vid, "rendezvous", check_eta, tr, scenario, plan)
+        add(vid, "arrival_time", check_arrival_time, tr, scenario, plan)
     if scenario.mission.rendezvous and len(plan.vehicles) > 1:
         add(None, "rendezvous", check_rendezvous_spread, traces, scenario, plan, truncated)
     if len(plan.vehicles) > 1:

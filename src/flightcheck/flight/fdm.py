@@ -3,11 +3,23 @@
 ``build_model`` loads a model with its outputs silenced and its load warnings kept (not printed);
 ``start_up`` sets the model up as its card says (engines running, each engine's mixture and
 propeller, the card's ``[startup]`` properties, then ``settle_s`` of flight); ``trim`` sets an
-``InitialCondition`` and trims — a failed trim rebuilds the FDM and tries once more, and a turn
+``InitialCondition`` and trims it in the air mass, moving with the condition's steady wind from
+t = 0 — a failed trim rebuilds the FDM and tries once more, and a turn
 that will not trim falls back to a level trim (the autopilot then rolls into the turn) — never
 flying the NaN state a failed trim leaves. Each failure keeps JSBSim's own diagnosis (the axis
 that would not trim). ``set_wind`` sets the steady wind and JSBSim's MIL-F-8785C turbulence.
 ``Throttles`` writes the autopilot's throttle (0–1) to every engine, scaled as the card says.
+
+A steady, uniform wind changes nothing of the air-relative motion, so the trim of a condition is
+the same with or without it: the aircraft is trimmed in still air and then given the wind's
+velocity over the ground (``_move_with_the_air``). It cannot be done through JSBSim's own
+initial-condition wind: ``FGInitialCondition`` holds its wind as the airspeed vector less the
+ground velocity (``GetWindNEDFpsIC``), while the dynamics take the airspeed as the ground
+velocity less the wind (``FGAuxiliary``: ``vAeroUVW = vUVW − Tl2b·TotalWindNED``), and
+``run_ic`` hands the former to ``FGWinds``: a wind given there is felt twice over (checked on
+jsbsim 1.3.3: a 10 m/s crosswind at 50 m/s read 51 m/s and 11° of sideslip with the sign of the
+initial condition's reversed), and the trim, which re-initialises from the condition at every
+iteration, would trim that state.
 """
 
 from __future__ import annotations
@@ -21,6 +33,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from ..airframe import Airframe, AirframeError, EngineSetup
+from ..planning.timing import SteadyWind
 from ..scenario.model import Wind
 from . import jsbsim_props as jp
 
@@ -75,8 +88,8 @@ def build_model(model: str, model_dir: str | None, dt_s: float) -> Model:
 
 
 def rerun_ic(fdm: Any) -> bool:
-    """``run_ic`` once more (JSBSim re-opens its outputs then, disabled or not, and prints an
-    error for a model whose output file cannot be written: captured here)."""
+    """JSBSim's ``run_ic`` (each one re-opens the model's outputs, disabled or not, and from the
+    second on prints an error for a model whose output file cannot be written: captured here)."""
     with jp.captured_output():
         return bool(fdm.run_ic())
 
@@ -192,6 +205,8 @@ class InitialCondition:
     heading_rad: float
     airspeed_mps: float
     bank_rad: float = 0.0  # the first segment's steady bank (0 on a line): trimmed in the turn
+    wind_north_mps: float = 0.0  # the steady wind (where the air goes), carried from t = 0
+    wind_east_mps: float = 0.0
 
     def describe(self) -> str:
         return (
@@ -252,7 +267,7 @@ def _trim_once(
     props.set(jp.IC_HEADING_RAD, ic.heading_rad)
     props.set(jp.IC_GAMMA_RAD, 0.0)
     props.set(jp.IC_BANK_RAD, bank_rad)
-    if not fdm.run_ic():
+    if not rerun_ic(fdm):
         raise TrimError("run_ic failed")
     throttles = start_up(fdm, props, airframe, throttle_guess)
     if airframe.settle_s > 0.0 and not rerun_ic(fdm):  # back to the initial condition
@@ -281,7 +296,50 @@ def _trim_once(
         raise TrimError(f"{name} trim out of the flight envelope: alpha {alpha_deg:.1f}°")
     if not 0.0 <= state.throttle <= 1.0:  # the autopilot's range: command / the card's scale
         raise TrimError(f"{name} trim out of the flight envelope: throttle {state.throttle:.2f}")
+    if ic.wind_north_mps or ic.wind_east_mps:
+        _move_with_the_air(fdm, props, ic)
     return Trimmed(fdm, props, throttles, state, ())
+
+
+WIND_TAKEN_TOL_MPS = 0.01  # airspeed and wind after ``_move_with_the_air``: as trimmed, as given
+
+
+def _move_with_the_air(fdm: Any, props: jp.Properties, ic: InitialCondition) -> None:
+    """Set the still-air trimmed aircraft moving with the steady wind, its air-relative state kept.
+
+    The trimmed attitude and body rates go to ``ic/`` with the ground velocity = trimmed velocity
+    + wind; then the condition's wind is set through ``ic/vw-mag-fps`` and ``ic/vw-dir-deg``,
+    which keep the ground velocity and the attitude. ``run_ic`` then hands ``FGWinds`` that wind
+    and ``Propagate`` that ground velocity, so the dynamics see the trimmed airspeed (see the
+    module docstring for why JSBSim's initial-condition airspeed is not the one flown). Checked:
+    an airspeed or wind that did not come out as meant is a ``TrimError``.
+    """
+    wn, we = ic.wind_north_mps, ic.wind_east_mps
+    airspeed = props.get(jp.TAS_MPS)
+    state = [props.get(p) for p in (jp.V_NORTH_MPS, jp.V_EAST_MPS, jp.V_DOWN_MPS)]
+    # attitude first (these keep the body-axis velocity), then the velocity over the ground
+    moves = [(jp.IC_BANK_RAD, jp.BANK_RAD), (jp.IC_PITCH_RAD, jp.PITCH_RAD)]
+    moves += [(jp.IC_HEADING_RAD, jp.HEADING_RAD)]
+    for ic_prop, prop in moves:
+        props.set(ic_prop, props.get(prop))
+    props.set(jp.IC_V_NORTH_MPS, state[0] + wn)
+    props.set(jp.IC_V_EAST_MPS, state[1] + we)
+    props.set(jp.IC_V_DOWN_MPS, state[2])
+    rates = [(jp.IC_ROLL_RATE_RPS, jp.ROLL_RATE_RPS), (jp.IC_PITCH_RATE_RPS, jp.PITCH_RATE_RPS)]
+    rates += [(jp.IC_YAW_RATE_RPS, jp.YAW_RATE_RPS)]
+    for ic_prop, prop in rates:
+        props.set(ic_prop, props.get(prop))
+    props.set(jp.IC_WIND_SPEED_MPS, math.hypot(wn, we))  # magnitude first: then the direction
+    props.set(jp.IC_WIND_TO_RAD, math.atan2(we, wn))
+    if not rerun_ic(fdm):
+        raise TrimError("run_ic failed with the steady wind")
+    taken = (props.get(jp.WIND_NORTH_MPS), props.get(jp.WIND_EAST_MPS))
+    off = max(abs(taken[0] - wn), abs(taken[1] - we), abs(props.get(jp.TAS_MPS) - airspeed))
+    if not off <= WIND_TAKEN_TOL_MPS:
+        raise TrimError(
+            f"the steady wind did not start as meant (airspeed {props.get(jp.TAS_MPS):.2f} m/s, "
+            f"trimmed {airspeed:.2f}; wind {taken[0]:.2f}, {taken[1]:.2f} m/s north, east)"
+        )
 
 
 def trim(
@@ -321,13 +379,19 @@ def trim(
     raise TrimError("; ".join(failures))
 
 
-def set_wind(props: jp.Properties, wind: Wind, *, fraction: float, turbulence: bool) -> None:
-    """``fraction`` of the steady wind from ``wind.from_deg`` (NED: where the air goes)."""
-    to = math.radians(wind.from_deg) + math.pi
-    props.set(jp.WIND_NORTH_MPS, fraction * wind.speed_mps * math.cos(to))
-    props.set(jp.WIND_EAST_MPS, fraction * wind.speed_mps * math.sin(to))
+def wind_ned_mps(wind: Wind) -> tuple[float, float]:
+    """(north, east) of the steady wind blowing from ``wind.from_deg`` (where the air goes)."""
+    steady = SteadyWind.blowing_from(speed_mps=wind.speed_mps, from_deg=wind.from_deg)
+    return steady.north_mps, steady.east_mps
+
+
+def set_wind(props: jp.Properties, wind: Wind) -> None:
+    """The steady wind from ``wind.from_deg`` (NED: where the air goes) and the turbulence."""
+    north, east = wind_ned_mps(wind)
+    props.set(jp.WIND_NORTH_MPS, north)
+    props.set(jp.WIND_EAST_MPS, east)
     props.set(jp.WIND_DOWN_MPS, 0.0)
-    if turbulence and wind.turbulence != "none":
+    if wind.turbulence != "none":
         severity, w20 = MILSPEC_TURBULENCE[wind.turbulence]
         props.set(jp.TURB_TYPE, 3.0)
         props.set(jp.TURB_WIND20_MPS, w20)

@@ -179,7 +179,7 @@ def unsupported_checks(log: ForeignLog, *, plan_given: bool) -> dict[str, str]:
     out = {
         "envelope": "the log does not say how the flight ended (crash, stall and divergence are "
         "the simulator's ends; commands, sideslip and load factor are not logged)",
-        "rendezvous": "the log does not mark the mission's start, from which the planned ETA "
+        "arrival_time": "the log does not mark the mission's start, from which the planned ETA "
         "counts",
     }
     if log.roll is None:
