@@ -51,7 +51,7 @@ target = "t1"
 id = "t1"
 position_m = [10000.0, 0.0]
 """
-NA = {"envelope"}  # never supported by a foreign log (and the rendezvous, with one)
+NA = {"envelope", "arrival_time"}  # never supported by a foreign log (and the rendezvous, with one)
 
 
 @pytest.fixture
@@ -223,7 +223,12 @@ rendezvous = true
     # tlog's positions are whole 1e-7 degrees: about a centimetre)
     separation = mission[1].value
     assert mission[1].passed and separation == pytest.approx(math.hypot(2000.0, 250.0), abs=0.05)
-    assert set(review.verdict.not_applicable) == {"envelope", "rendezvous", "tracking"}
+    assert set(review.verdict.not_applicable) == {
+        "envelope",
+        "arrival_time",
+        "rendezvous",
+        "tracking",
+    }
 
 
 @pytest.mark.parametrize("content", [b"not a log at all\n", b"\x89MCAP0\r\n"])

@@ -297,7 +297,10 @@ def test_deconfliction_layers_the_pair_and_keeps_every_path_speed_and_eta() -> N
         assert (a.segments, a.waypoints_m, a.speed_mps, a.eta_s) == (
             b.segments, b.waypoints_m, b.speed_mps, b.eta_s)  # fmt: skip
     west, east = on.vehicles
-    assert west.altitude == AltitudeProfile(1000.0, 1000.0) and west.deconfliction == ""
+    v_min = sc.mission.min_vertical_separation_m
+    hold = (LAYER_FACTOR * v_min - v_min) / 2  # each of a near pair: (60 m − 30 m) / 2
+    assert west.altitude == AltitudeProfile(1000.0, 1000.0, 0.0, hold) and west.deconfliction == ""
+    assert east.altitude is not None and east.altitude.hold_m == hold == 15.0
     step = LAYER_FACTOR * sc.mission.min_vertical_separation_m
     assert east.altitude is not None and east.altitude.cruise_m == 1000.0 + step
     assert east.altitude.rate_mps > 0 and east.altitude.reach_s == step / east.altitude.rate_mps
@@ -369,7 +372,11 @@ def test_deconfliction_changes_nothing_but_altitudes(path: Path) -> None:
         assert b.altitude == AltitudeProfile(sc.vehicle(b.vehicle_id).altitude_m,
                                              sc.vehicle(b.vehicle_id).altitude_m)  # fmt: skip
         if not off.conflicts and not a.deconfliction:  # nothing to resolve: nothing changed
-            assert a.altitude == b.altitude
+            assert a.altitude is not None and b.altitude is not None
+            assert (a.altitude.start_m, a.altitude.cruise_m) == (
+                b.altitude.start_m,
+                b.altitude.cruise_m,
+            )
     assert on.conflicts == ()  # every shipped scenario deconflicts
 
 

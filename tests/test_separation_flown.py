@@ -183,16 +183,21 @@ def test_in_turbulence_the_must_fail_still_fails_and_only_on_separation(
 def test_in_turbulence_deconflicted_missions_pass(
     turbulent: dict[str, RunResult], name: str
 ) -> None:
-    # (the separation check here; a gust-driven heading-rate alarm of turn_rate in this
-    # weather is issue 10's, which judges the flight path instead of the nose)
     run = turbulent[name]
     row = separation(run.verdict.checks)
     assert row.passed, row.detail
+    assert run.verdict.passed, [c for c in run.verdict.checks if not c.passed]
     assert run.plan.conflicts == ()
     assert assert_prediction_holds(run.scenario, run.plan, run.traces, TURBULENT_BOUND_M) > 0
-    for tr in run.traces:  # the layers are held within the vertical margin once reached
+    held = 0
+    for tr in run.traces:  # a vehicle passing near another holds its layer within its room
         vp = run.plan.vehicle(tr.vehicle_id)
         assert vp.altitude is not None
+        if not math.isfinite(vp.altitude.hold_m):
+            continue  # near nobody: free to give up height for airspeed (docs/flight.md)
+        assert vp.altitude.hold_m == 15.0  # (60 m layers − 30 m minimum) / 2
         level = tr.t_s > vp.altitude.reach_s + 12.0
-        assert np.max(np.abs(tr.alt_m[level] - vp.altitude.cruise_m)) < 15.0
+        assert np.max(np.abs(tr.alt_m[level] - vp.altitude.cruise_m)) < vp.altitude.hold_m
+        held += 1
+    assert held >= 2
     assert math.isfinite(row.value)

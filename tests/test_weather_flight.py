@@ -74,7 +74,8 @@ def test_the_trim_moves_with_the_air() -> None:
     wind = Wind(10.0, 30.0)
     north, east = wind_ned_mps(wind)
     ic = InitialCondition(31.25, 32.3, 1000.0, 0.0, math.radians(90.0), V, 0.0, north, east)
-    fdm, props = trim(AF, ic, 1.0 / 120.0, 0)
+    trimmed = trim(AF, ic, 1.0 / 120.0, 0)
+    fdm, props = trimmed.fdm, trimmed.props
     assert props.get(jp.TAS_MPS) == pytest.approx(V, abs=0.01)
     assert props.get(jp.WIND_NORTH_MPS) == pytest.approx(north, abs=1e-9)
     assert props.get(jp.WIND_EAST_MPS) == pytest.approx(east, abs=1e-9)
@@ -137,7 +138,8 @@ def test_a_steady_coordinated_turn_in_a_steady_wind_has_its_closed_forms() -> No
     north, east = wind_ned_mps(wind)
     phi = math.radians(25.0)
     ic = InitialCondition(31.25, 32.3, 1000.0, 0.0, 0.0, V, phi, north, east)
-    fdm, props = trim(AF, ic, 1.0 / 120.0, 0)
+    trimmed = trim(AF, ic, 1.0 / 120.0, 0)
+    fdm, props = trimmed.fdm, trimmed.props
     set_wind(props, wind)
     omega = G_MPS2 * math.tan(phi) / V
     t, course, gs, bank, tas = [], [], [], [], []

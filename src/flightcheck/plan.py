@@ -24,11 +24,14 @@ PLAN_FORMAT = "flightcheck.plan/1"
 @dataclass(frozen=True)
 class AltitudeProfile:
     """The altitude a vehicle flies against time: from ``start_m`` (where it starts) it climbs or
-    descends at ``rate_mps`` to ``cruise_m`` (its layer), then holds it."""
+    descends at ``rate_mps`` to ``cruise_m`` (its layer), then holds it, within ``hold_m`` of the
+    command: the room its layer leaves it between vehicles it passes near (half of what the
+    layers' spacing leaves above the vertical minimum); +inf where it passes near nobody."""
 
     start_m: float
     cruise_m: float
     rate_mps: float = 0.0  # > 0 whenever cruise_m differs from start_m
+    hold_m: float = math.inf
 
     @property
     def reach_s(self) -> float:
@@ -152,7 +155,13 @@ def _encounter_from_dict(d: dict[str, Any]) -> Encounter:
 def _altitude_from_dict(d: dict[str, Any] | None) -> AltitudeProfile | None:
     if d is None:
         return None
-    return AltitudeProfile(float(d["start_m"]), float(d["cruise_m"]), float(d["rate_mps"]))
+    hold = d.get("hold_m")  # absent (a plan that predates it) or null: +inf
+    return AltitudeProfile(
+        float(d["start_m"]),
+        float(d["cruise_m"]),
+        float(d["rate_mps"]),
+        math.inf if hold is None else float(hold),
+    )
 
 
 def plan_to_dict(plan: MissionPlan) -> dict[str, Any]:
@@ -176,6 +185,7 @@ def plan_to_dict(plan: MissionPlan) -> dict[str, Any]:
                     "start_m": v.altitude.start_m,
                     "cruise_m": v.altitude.cruise_m,
                     "rate_mps": v.altitude.rate_mps,
+                    "hold_m": v.altitude.hold_m if math.isfinite(v.altitude.hold_m) else None,
                 },
                 "deconfliction": v.deconfliction,
                 "segments": [_segment_to_dict(s) for s in v.segments],

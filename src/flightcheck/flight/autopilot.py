@@ -370,6 +370,9 @@ class Autopilot:
     eta_s: float = math.inf  # planned arrival (absolute mission time); inf: no ToA control
     limit_turn_rate: bool = True
     wind: SteadyWind = CALM  # the steady wind the plan was timed in (the forecast)
+    # the most height the energy priority may give up below the command (from the room the
+    # vehicle has on its altitude layer; +inf where it passes near no other vehicle)
+    energy_band_m: float = math.inf
     state: LoopState = field(default_factory=LoopState)
     _limits_cache: tuple[Airframe, tuple[float, float | None, float, float, float]] | None = field(
         default=None, init=False, repr=False, compare=False
@@ -575,12 +578,18 @@ class Autopilot:
         # speed before height at full throttle (TECS's underspeed priority): with no power left,
         # holding height in a downdraft (or climbing back) costs airspeed the time of arrival
         # needs; so the climb-rate command is held at or below −k·(shortfall − deadband) and
-        # the aircraft sinks with the air until the airspeed comes back
+        # the aircraft sinks with the air until the airspeed comes back — down to
+        # ``energy_band_m`` below the command at most: below that, height comes first again (a
+        # vehicle on an altitude layer keeps the vertical separation)
         k = dt / POWER_TAU_S
         short = st.underspeed_mps + (st.airspeed_cmd_mps - va - st.underspeed_mps) * k
         st.underspeed_mps = short
         sink = max_climb
-        if st.throttle_lp >= FULL_POWER and short > UNDERSPEED_DEADBAND_MPS:
+        if (
+            st.throttle_lp >= FULL_POWER
+            and short > UNDERSPEED_DEADBAND_MPS
+            and s.alt_m > self.alt_cmd_m - self.energy_band_m
+        ):
             cap = -af.energy_kv * (short - UNDERSPEED_DEADBAND_MPS)
             x = cap if x > cap else x
             sink = ENERGY_SINK_FACTOR * max_climb

@@ -41,6 +41,9 @@ ChunkCallback = Callable[[str, Trace], None]
 # a chunk as the flight loop hands it on: (columns × samples) block, its events, the End if last
 BlockSink = Callable[[np.ndarray, tuple[Event, ...], End | None], None]
 
+# the energy priority sinks at most this share of the room a vehicle has on its layer (the
+# plan's ``AltitudeProfile.hold_m``): the hold's own error in turbulence takes the rest
+ENERGY_SHARE_OF_HOLD = 2.0 / 3.0
 STALL_HOLD_S = 1.0  # alpha must stay past the stall this long to count as a stall
 STALL_SPEED_FRACTION = 0.6  # or the airspeed below this fraction of the card's minimum speed
 # what the flight loop reads each control step, in this order
@@ -272,6 +275,7 @@ class _FlightLoop:
             eta_s=vp.eta_s,
             limit_turn_rate=sim.limit_turn_rate,
             wind=steady_wind(scenario),  # the plan's timing wind, for the ToA law's forecast
+            energy_band_m=ENERGY_SHARE_OF_HOLD * self.altitude.hold_m,
         )
 
     def _tracker(self, vp: VehiclePlan) -> PathTracker:

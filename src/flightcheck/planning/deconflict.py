@@ -27,6 +27,9 @@ safe circles, the rendezvous time, turn limits, range). The rule, also in docs/m
   every near vehicle already placed; where none does, the first layer that at least avoids a
   loss of separation with each (the margin is then said in its explanation). Vehicles of no
   near pair keep their altitude.
+- A vehicle of a near pair holds its layer within half of what the step leaves above the
+  vertical minimum (``AltitudeProfile.hold_m``: 15 m by default; the autopilot's energy priority
+  gives up no more height than that allows), so that two of them a step apart keep the minimum.
 - A conflict no layer resolves — two vehicles that meet before one of them can reach another
   layer, or no layer left in the band — makes the mission infeasible (one line naming the
   pair, exit 2).
@@ -37,6 +40,7 @@ the conflicts are listed for the check to catch.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -73,9 +77,9 @@ class _Flyer:
     alt_min_m: float  # the lowest and highest layer allowed (trim band, ground)
     alt_max_m: float
 
-    def profile(self, cruise_alt_m: float) -> AltitudeProfile:
+    def profile(self, cruise_alt_m: float, hold_m: float = math.inf) -> AltitudeProfile:
         rate = self.climb_mps if cruise_alt_m != self.start_alt_m else 0.0
-        return AltitudeProfile(self.start_alt_m, cruise_alt_m, rate)
+        return AltitudeProfile(self.start_alt_m, cruise_alt_m, rate, hold_m)
 
     def band(self, cruise_alt_m: float, t_s: float) -> tuple[float, float]:
         return band_at(t_s, self.profile(cruise_alt_m), settle_s=self.settle_s)
@@ -140,10 +144,15 @@ def predict(
             f"after deconfliction at {_where(en)}"
         )
     margin = layered.encounters(horizontal_m=PROTECT_FACTOR * h_min, vertical_m=step * (1 - _TOL))
+    # a vehicle of a near pair holds its layer within half of what the step leaves above the
+    # vertical minimum, so that two such vehicles a step apart keep the minimum between them
+    hold = {vid: math.inf for vid in by_id}
+    for en in near:
+        hold[en.closest.a] = hold[en.closest.b] = 0.5 * (step - v_min)
     out = [
         replace(
             f.plan,
-            altitude=f.profile(alts[vid]),
+            altitude=f.profile(alts[vid], hold[vid]),
             deconfliction=_explain(vid, f, alts[vid], near, paper, margin, step, h_min),
         )
         for vid, f in by_id.items()

@@ -23,6 +23,8 @@ _AUTOPILOT_FIXED = {  # the c172x's values, kept: not derived from the plant
     "alt_kp": (0.25, "climb rate per metre of altitude error, as on the c172x"),
     "max_pitch_deg": (15.0, "as on the c172x"),
     "toa_min_time_s": (10.0, "as on the c172x"),
+    "toa_catch_up_s": (60.0, "a schedule error made up within a minute, as on the c172x"),
+    "energy_kv": (2.0, "sink rate per m/s short of the airspeed at full power, as on the c172x"),
 }
 
 
