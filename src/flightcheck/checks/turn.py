@@ -118,11 +118,7 @@ def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWi
         f"{nose}; {how} + {TOLERANCE:.0%}"
     )
     if not passed:
-        j = int(np.argmax(above))
-        detail = (
-            f"above limit for {time_above(t, above):.1f} s, first at t={t[j]:.1f} s "
-            f"{place_of(tr, j)}; " + detail
-        )
+        detail = _when_above(tr, above) + detail
     return CheckResult(
         tr.vehicle_id,
         "turn_rate",
@@ -132,6 +128,15 @@ def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWi
         "deg/s",
         float(t[i]),
         detail,
+    )
+
+
+def _when_above(tr: Trace, above: np.ndarray) -> str:
+    """How long the samples ``above`` the limit last, and where they begin (the detail's start)."""
+    j = int(np.argmax(above))
+    return (
+        f"above limit for {time_above(tr.t_s, above):.1f} s, first at t={tr.t_s[j]:.1f} s "
+        f"{place_of(tr, j)}; "
     )
 
 
@@ -150,11 +155,7 @@ def check_bank(tr: Trace, af: Airframe) -> CheckResult:
     passed = not bool(above.any())
     detail = f"max bank {af.max_bank_deg:g}° + {TOLERANCE:.0%}"
     if not passed:
-        j = int(np.argmax(above))
-        detail = (
-            f"above limit for {time_above(t, above):.1f} s, first at t={t[j]:.1f} s "
-            f"{place_of(tr, j)}; " + detail
-        )
+        detail = _when_above(tr, above) + detail
     return CheckResult(
         tr.vehicle_id,
         "bank",
