@@ -299,8 +299,15 @@ def test_deconfliction_layers_the_pair_and_keeps_every_path_speed_and_eta() -> N
     west, east = on.vehicles
     v_min = sc.mission.min_vertical_separation_m
     hold = (LAYER_FACTOR * v_min - v_min) / 2  # each of a near pair: (60 m − 30 m) / 2
-    assert west.altitude == AltitudeProfile(1000.0, 1000.0, 0.0, hold) and west.deconfliction == ""
-    assert east.altitude is not None and east.altitude.hold_m == hold == 15.0
+    assert west.altitude is not None and west.deconfliction == ""
+    assert (west.altitude.start_m, west.altitude.cruise_m, west.altitude.rate_mps) == (
+        1000.0, 1000.0, 0.0)  # fmt: skip
+    assert east.altitude is not None and west.altitude.hold_m == east.altitude.hold_m == hold == 15
+    # each holds its room from a lead before the near encounter (climb back a step, settle) on
+    (w0, w1), (e0, e1) = west.altitude.holds_s[0], east.altitude.holds_s[0]
+    assert w0 == e0 and w1 == e1 and 0.0 <= w0 < w1 and w1 < west.eta_s
+    assert west.altitude.hold_at_m(0.5 * (w0 + w1)) == hold
+    assert west.altitude.hold_at_m(w1) == math.inf
     step = LAYER_FACTOR * sc.mission.min_vertical_separation_m
     assert east.altitude is not None and east.altitude.cruise_m == 1000.0 + step
     assert east.altitude.rate_mps > 0 and east.altitude.reach_s == step / east.altitude.rate_mps

@@ -190,13 +190,15 @@ def test_in_turbulence_deconflicted_missions_pass(
     assert run.plan.conflicts == ()
     assert assert_prediction_holds(run.scenario, run.plan, run.traces, TURBULENT_BOUND_M) > 0
     held = 0
-    for tr in run.traces:  # a vehicle passing near another holds its layer within its room
+    for tr in run.traces:  # while near another, a vehicle holds its layer within its room
         vp = run.plan.vehicle(tr.vehicle_id)
         assert vp.altitude is not None
-        if not math.isfinite(vp.altitude.hold_m):
+        if not vp.altitude.holds_s:
             continue  # near nobody: free to give up height for airspeed (docs/flight.md)
         assert vp.altitude.hold_m == 15.0  # (60 m layers − 30 m minimum) / 2
-        level = tr.t_s > vp.altitude.reach_s + 12.0
+        holding = np.isfinite([vp.altitude.hold_at_m(t) for t in tr.t_s.tolist()])
+        level = holding & (tr.t_s > vp.altitude.reach_s + 12.0)
+        assert level.any()
         assert np.max(np.abs(tr.alt_m[level] - vp.altitude.cruise_m)) < vp.altitude.hold_m
         held += 1
     assert held >= 2

@@ -24,14 +24,22 @@ PLAN_FORMAT = "flightcheck.plan/1"
 @dataclass(frozen=True)
 class AltitudeProfile:
     """The altitude a vehicle flies against time: from ``start_m`` (where it starts) it climbs or
-    descends at ``rate_mps`` to ``cruise_m`` (its layer), then holds it, within ``hold_m`` of the
-    command: the room its layer leaves it between vehicles it passes near (half of what the
-    layers' spacing leaves above the vertical minimum); +inf where it passes near nobody."""
+    descends at ``rate_mps`` to ``cruise_m`` (its layer), then holds it. While it passes near
+    another vehicle (``holds_s``: time windows, each from a lead before the encounter to its end)
+    it keeps within ``hold_m`` of the command: the room its layer leaves it (half of what the
+    layers' spacing leaves above the vertical minimum); outside them, and with no windows, it may
+    give up height for airspeed (the autopilot's energy priority)."""
 
     start_m: float
     cruise_m: float
     rate_mps: float = 0.0  # > 0 whenever cruise_m differs from start_m
     hold_m: float = math.inf
+    holds_s: tuple[tuple[float, float], ...] = ()  # sorted, disjoint (start, end) windows
+
+    def hold_at_m(self, t_s: float) -> float:
+        """The room around the command at ``t_s``: ``hold_m`` inside a window, else +inf."""
+        inside = any(a <= t_s < b for a, b in self.holds_s)
+        return self.hold_m if inside else math.inf
 
     @property
     def reach_s(self) -> float:
@@ -161,6 +169,7 @@ def _altitude_from_dict(d: dict[str, Any] | None) -> AltitudeProfile | None:
         float(d["cruise_m"]),
         float(d["rate_mps"]),
         math.inf if hold is None else float(hold),
+        tuple((float(a), float(b)) for a, b in d.get("holds_s", ())),
     )
 
 
@@ -186,6 +195,7 @@ def plan_to_dict(plan: MissionPlan) -> dict[str, Any]:
                     "cruise_m": v.altitude.cruise_m,
                     "rate_mps": v.altitude.rate_mps,
                     "hold_m": v.altitude.hold_m if math.isfinite(v.altitude.hold_m) else None,
+                    "holds_s": [list(w) for w in v.altitude.holds_s],
                 },
                 "deconfliction": v.deconfliction,
                 "segments": [_segment_to_dict(s) for s in v.segments],

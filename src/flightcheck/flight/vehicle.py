@@ -275,7 +275,7 @@ class _FlightLoop:
             eta_s=vp.eta_s,
             limit_turn_rate=sim.limit_turn_rate,
             wind=steady_wind(scenario),  # the plan's timing wind, for the ToA law's forecast
-            energy_band_m=ENERGY_SHARE_OF_HOLD * self.altitude.hold_m,
+            energy_band_m=ENERGY_SHARE_OF_HOLD * self.altitude.hold_at_m(0.0),
         )
 
     def _tracker(self, vp: VehiclePlan) -> PathTracker:
@@ -328,6 +328,9 @@ class _FlightLoop:
         tx, ty = self.target
         alt_ramp_until = self.altitude.reach_s  # the altitude command ramps until then
         alt_command = self.altitude.command_m
+        # where the room on the layer changes (into and out of each hold window), in order
+        hold_edges = [t for window in self.altitude.holds_s for t in window]
+        hold_at = self.altitude.hold_at_m
         prev_course = math.nan
         stall_time = 0.0
         best_d = math.inf
@@ -388,6 +391,10 @@ class _FlightLoop:
                 ap.alt_cmd_m = alt_command(t)
                 if t >= alt_ramp_until:
                     alt_ramp_until = 0.0
+            if hold_edges and t >= hold_edges[0]:
+                while hold_edges and t >= hold_edges[0]:
+                    hold_edges.pop(0)
+                ap.energy_band_m = ENERGY_SHARE_OF_HOLD * hold_at(t)
             cmd = ap.step(sens)
             set_ail(cmd.aileron)
             set_elev(cmd.elevator)

@@ -27,9 +27,11 @@ safe circles, the rendezvous time, turn limits, range). The rule, also in docs/m
   every near vehicle already placed; where none does, the first layer that at least avoids a
   loss of separation with each (the margin is then said in its explanation). Vehicles of no
   near pair keep their altitude.
-- A vehicle of a near pair holds its layer within half of what the step leaves above the
-  vertical minimum (``AltitudeProfile.hold_m``: 15 m by default; the autopilot's energy priority
-  gives up no more height than that allows), so that two of them a step apart keep the minimum.
+- While near another (from a lead before each near encounter — the time to climb back a step
+  at the card's climb-rate limit and settle — to its end), a vehicle holds its layer within half
+  of what the step leaves above the vertical minimum (``AltitudeProfile.hold_m``, 15 m by
+  default, in ``holds_s``; the autopilot's energy priority gives up no more height there), so
+  that two of them a step apart keep the minimum. Elsewhere it may give up height for airspeed.
 - A conflict no layer resolves — two vehicles that meet before one of them can reach another
   layer, or no layer left in the band — makes the mission infeasible (one line naming the
   pair, exit 2).
@@ -73,13 +75,19 @@ class _Flyer:
     path: TimedPath  # the plan in time (the same at any altitude)
     start_alt_m: float
     climb_mps: float
+    climb_max_mps: float  # the card's climb-rate limit (climbing back onto the layer)
     settle_s: float  # the altitude hold's settling after its command reaches the layer
     alt_min_m: float  # the lowest and highest layer allowed (trim band, ground)
     alt_max_m: float
 
-    def profile(self, cruise_alt_m: float, hold_m: float = math.inf) -> AltitudeProfile:
+    def profile(
+        self,
+        cruise_alt_m: float,
+        hold_m: float = math.inf,
+        holds_s: tuple[tuple[float, float], ...] = (),
+    ) -> AltitudeProfile:
         rate = self.climb_mps if cruise_alt_m != self.start_alt_m else 0.0
-        return AltitudeProfile(self.start_alt_m, cruise_alt_m, rate, hold_m)
+        return AltitudeProfile(self.start_alt_m, cruise_alt_m, rate, hold_m, holds_s)
 
     def band(self, cruise_alt_m: float, t_s: float) -> tuple[float, float]:
         return band_at(t_s, self.profile(cruise_alt_m), settle_s=self.settle_s)
@@ -120,6 +128,7 @@ def predict(
             path=timed_path(vp, wind),
             start_alt_m=start,
             climb_mps=CLIMB_FRACTION * af.max_climb_mps,
+            climb_max_mps=af.max_climb_mps,
             settle_s=SETTLE_TIME_CONSTANTS / af.alt_kp,
             alt_min_m=max(af.trim_alt_min_m - ground, min(start, step)),
             alt_max_m=af.trim_alt_max_m - ground,
@@ -144,20 +153,39 @@ def predict(
             f"after deconfliction at {_where(en)}"
         )
     margin = layered.encounters(horizontal_m=PROTECT_FACTOR * h_min, vertical_m=step * (1 - _TOL))
-    # a vehicle of a near pair holds its layer within half of what the step leaves above the
-    # vertical minimum, so that two such vehicles a step apart keep the minimum between them
-    hold = {vid: math.inf for vid in by_id}
+    # while near another, a vehicle holds its layer within half of what the step leaves above
+    # the vertical minimum, so that two of them a step apart keep the minimum between them;
+    # from a lead before (the time to climb back a step and settle) to the encounter's end
+    windows: dict[str, list[tuple[float, float]]] = {vid: [] for vid in by_id}
     for en in near:
-        hold[en.closest.a] = hold[en.closest.b] = 0.5 * (step - v_min)
+        for vid in (en.closest.a, en.closest.b):
+            f = by_id[vid]
+            lead = step / f.climb_max_mps + f.settle_s
+            windows[vid].append((max(en.t_start_s - lead, 0.0), en.t_end_s))
     out = [
         replace(
             f.plan,
-            altitude=f.profile(alts[vid], hold[vid]),
+            altitude=f.profile(
+                alts[vid],
+                0.5 * (step - v_min) if windows[vid] else math.inf,
+                _merged(windows[vid]),
+            ),
             deconfliction=_explain(vid, f, alts[vid], near, paper, margin, step, h_min),
         )
         for vid, f in by_id.items()
     ]
     return Deconflicted(tuple(out), (), paper)
+
+
+def _merged(windows: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+    """Time windows, sorted and with the overlapping ones joined."""
+    out: list[tuple[float, float]] = []
+    for a, b in sorted(windows):
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return tuple(out)
 
 
 def _layers(
