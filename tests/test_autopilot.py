@@ -9,17 +9,19 @@ import pytest
 
 from flightcheck.airframe import G_MPS2, get_airframe
 from flightcheck.flight.autopilot import (
+    SCHEDULE_MAX,
+    SCHEDULE_MIN,
     Autopilot,
-    PathTracker,
     Sensors,
     Trim,
     bank_limit_rad,
     l1_distance_m,
     l1_lateral_accel,
+    schedule_factor,
     slew,
     toa_airspeed_mps,
-    wrap_pi,
 )
+from flightcheck.flight.tracker import PathTracker, wrap_pi
 from flightcheck.geometry import Arc, Line
 from flightcheck.planning.timing import CALM, SteadyWind, path_time_s
 
@@ -279,3 +281,45 @@ def test_speed_before_height_at_full_power() -> None:
         power.step(slow)
     assert power.state.throttle_lp < autopilot.FULL_POWER
     assert power.state.climb_cmd_mps == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_gain_schedule_is_the_reference_over_the_dynamic_pressure() -> None:
+    """k = q̄_ref/q̄ within [¼, 4]; 1 when either is unknown (an unscheduled card, no sensor)."""
+    assert schedule_factor(500.0, 1000.0) == pytest.approx(0.5)
+    assert schedule_factor(500.0, 250.0) == pytest.approx(2.0)
+    assert schedule_factor(500.0, 10.0) == SCHEDULE_MAX
+    assert schedule_factor(500.0, 1e6) == SCHEDULE_MIN
+    assert schedule_factor(0.0, 800.0) == 1.0
+    assert schedule_factor(500.0, math.nan) == 1.0
+
+
+def test_scheduled_surfaces_scale_with_the_reference_dynamic_pressure() -> None:
+    """At twice the reference q̄ every surface's proportional part is halved (the same moment),
+    the throttle not at all; an unscheduled card (qbar_ref_pa 0) ignores q̄."""
+    s = Sensors(east_m=50.0, alt_m=990.0, v_north_mps=55.0, airspeed_mps=55.0)
+    s.beta_rad, s.roll_rate_rps, s.yaw_rate_rps, s.pitch_rate_rps = 0.01, 0.02, 0.03, 0.01
+    plain = _autopilot().step(s)
+    s.qbar_pa = 2000.0
+    assert _autopilot().step(s) == plain  # not scheduled
+    ref = _autopilot()
+    ref.airframe = dataclasses.replace(ref.airframe, qbar_ref_pa=2000.0)
+    at_ref = ref.step(s)
+    double = _autopilot()
+    double.airframe = dataclasses.replace(double.airframe, qbar_ref_pa=1000.0)
+    half = double.step(s)
+    assert double.state.gain_factor == pytest.approx(0.5)
+    for name in ("aileron", "rudder", "elevator"):
+        assert getattr(half, name) == pytest.approx(0.5 * getattr(at_ref, name), rel=1e-3)
+    assert half.throttle == at_ref.throttle
+
+
+def test_the_integrators_start_at_the_trimmed_surfaces() -> None:
+    """On the trimmed state (no errors) the first command is the trim's aileron and rudder: a
+    flight starting in a trimmed turn has no transient while the integrators fill."""
+    ap = _autopilot()
+    ap.trim = Trim(pitch_rad=0.02, throttle=0.7, aileron=0.031, rudder=-0.072)
+    ap.__post_init__()
+    s = Sensors(alt_m=1000.0, v_north_mps=55.0, airspeed_mps=55.0, pitch_rad=0.02)
+    cmd = ap.step(s)
+    assert cmd.aileron == pytest.approx(0.031, abs=1e-12)
+    assert cmd.rudder == pytest.approx(-0.072, abs=1e-12)

@@ -114,6 +114,9 @@ position_m = [3000.0, 500.0]
     assert trims and "longitudinal" in trims[0].detail and "turn trim:" in trims[0].detail
 
 
+ISA_RHO_1000M = 1.11164  # kg/m³, the standard atmosphere at 1000 m
+
+
 def test_the_gain_rules_give_back_the_c172x_card() -> None:
     """The design constants are the c172x's: its measured plant must give its tuned gains."""
     facts = model_facts("c172x")
@@ -126,6 +129,9 @@ def test_the_gain_rules_give_back_the_c172x_card() -> None:
     tuned = get_airframe("c172x")
     for key, value in gains.values:
         if key in ("roll_lag_s",):  # the card's 0.5 s includes the roll-rate slew
+            continue
+        if key == "qbar_ref_pa":  # the hand-tuned card is not scheduled; the plant's q̄ is ½ρV²
+            assert value == pytest.approx(0.5 * ISA_RHO_1000M * 50.0**2, rel=0.01)
             continue
         assert value == pytest.approx(getattr(tuned, key), rel=0.2), key
     assert startup and settle == 3.0 and engines[0].mixture == 1.0  # starter, magnetos

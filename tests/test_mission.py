@@ -105,7 +105,8 @@ def original_length(vp: VehiclePlan) -> float:
 
 def top_speed(s: Scenario, vehicle_id: str) -> float:
     """The planning top speed: maximum speed minus the mission's speed reserve."""
-    return vehicle_airframe(s, s.vehicle(vehicle_id)).max_speed_mps - s.mission.speed_reserve_mps
+    af = vehicle_airframe(s, s.vehicle(vehicle_id))
+    return af.max_speed_mps - s.mission.speed_reserve_for(af.min_speed_mps, af.max_speed_mps)
 
 
 def with_tables(path: str, extra: str) -> Scenario:
@@ -355,7 +356,9 @@ def test_more_vehicles_than_targets_all_fly_and_all_targets_served() -> None:
 def test_rendezvous_all_arrive_at_T_within_speed_range() -> None:
     s, plan = planned(SCENARIOS_DIR / "paper-fig15.toml")
     assert s.mission.rendezvous and len(plan.vehicles) == 6
-    assert s.mission.speed_reserve_mps == 4.0  # the default
+    # the default: a share of each vehicle's band, the c172x's 4 m/s of its 40–62 m/s
+    assert s.mission.speed_reserve_mps is None
+    assert math.isclose(s.mission.speed_reserve_for(40.0, 62.0), 0.18 * 22.0)
     T = plan.rendezvous_time_s
     assert T is not None
     afs = [vehicle_airframe(s, s.vehicle(v.vehicle_id)) for v in plan.vehicles]
@@ -363,13 +366,14 @@ def test_rendezvous_all_arrive_at_T_within_speed_range() -> None:
     assert math.isclose(
         T,
         max(
-            original_length(v) / (af.max_speed_mps - 4.0)
+            original_length(v) / (af.max_speed_mps - 0.18 * (af.max_speed_mps - af.min_speed_mps))
             for v, af in zip(plan.vehicles, afs, strict=True)
         ),
     )
     for v, af in zip(plan.vehicles, afs, strict=True):
         assert math.isclose(v.eta_s, T, rel_tol=1e-12)
-        assert af.min_speed_mps - 1e-9 <= v.speed_mps <= af.max_speed_mps - 4.0 + 1e-9
+        top = af.max_speed_mps - 0.18 * (af.max_speed_mps - af.min_speed_mps)
+        assert af.min_speed_mps - 1e-9 <= v.speed_mps <= top + 1e-9
         assert math.isclose(v.speed_mps * T, v.length_m, rel_tol=1e-9)
         assert_clear(v.segments, s.sams, s.planner.safety_margin)
     assert {v.target_id for v in plan.vehicles} == {t.id for t in s.targets}
@@ -470,9 +474,10 @@ def test_airframe_overrides_reach_the_plan() -> None:
     af = vehicle_airframe(s, s.vehicles[0])
     assert af.max_speed_mps == 57.0 and af.max_bank_deg == 20.0
     plan = plan_mission(s)
-    assert math.isclose(max(v.speed_mps for v in plan.vehicles), 57.0 - 4.0)  # the reserve
+    top = 57.0 - 0.18 * (57.0 - 40.0)  # the reserve is a share of the overridden band
+    assert math.isclose(max(v.speed_mps for v in plan.vehicles), top)
     assert plan.rendezvous_time_s is not None
-    assert math.isclose(plan.rendezvous_time_s, 20000.0 / (57.0 - 4.0))
+    assert math.isclose(plan.rendezvous_time_s, 20000.0 / top)
 
 
 # --- rendezvous in wind and the speed reserve ---------------------------------------------------
@@ -600,6 +605,31 @@ def test_speed_reserve_is_validated() -> None:
         field(body + "[mission]\nspeed_reserve_mps = 12.0\n[airframe]\nmax_speed_mps = 52.0\n")
     ok = field(body + "[mission]\nspeed_reserve_mps = 21.5\n")
     assert plan_mission(ok).vehicles[0].speed_mps == 50.0  # no rendezvous: it cruises
+    for value, message in (
+        ("1.0", "mission.speed_reserve_share: must be within [0, 1)"),
+        ("-0.1", "mission.speed_reserve_share: must be within [0, 1)"),
+    ):
+        with pytest.raises(ScenarioError, match=re.escape(f"t.toml: {message}")):
+            field(body + f"[mission]\nspeed_reserve_share = {value}\n")
+    both = re.escape("mission.speed_reserve_share: give speed_reserve_mps")
+    with pytest.raises(ScenarioError, match=both):
+        field(body + "[mission]\nspeed_reserve_mps = 2.0\nspeed_reserve_share = 0.5\n")
+
+
+def test_the_speed_reserve_is_relative_to_each_vehicles_band() -> None:
+    """Two vehicles with different bands: the planning top speed is each one's v_max − share·band
+    (the rendezvous time is the slower one's flight time at its own top speed)."""
+    body = vehicles(("u1", (0, 0), "t1")) + 'airframe = "c172x"\n'  # 40–62 m/s
+    body += vehicles(("u2", (0, 4000), "t2")) + 'airframe = "c182"\n'  # 48–68 m/s
+    body += targets(("t1", (20000, 0)), ("t2", (20000, 4000)))
+    s = field(body + "[mission]\nspeed_reserve_share = 0.5\n")
+    assert math.isclose(top_speed(s, "u1"), 62.0 - 0.5 * 22.0)
+    assert math.isclose(top_speed(s, "u2"), 68.0 - 0.5 * 20.0)
+    plan = plan_mission(s)
+    assert plan.rendezvous_time_s is not None
+    # equal straight legs: the c172x at its 51 m/s top speed sets T; the c182 slows to meet it
+    assert math.isclose(plan.rendezvous_time_s, 20000.0 / 51.0, rel_tol=0.01)
+    assert math.isclose(plan.vehicle("u2").speed_mps, 51.0, rel_tol=0.01)
 
 
 def test_wind_not_below_the_minimum_airspeed_is_infeasible() -> None:

@@ -101,6 +101,9 @@ class Airframe:
     toa_min_time_s: float = 10.0  # below this time to go, the ToA law holds its last command
     toa_catch_up_s: float = 60.0  # the ToA law makes up a schedule error within this time
     energy_kv: float = 2.0  # sink rate (m/s) per m/s of airspeed short of its command at full power
+    # the dynamic pressure the surface gains were derived at (flight/autopilot.py's gain
+    # schedule: every surface gain × q̄_ref/q̄, bounded); 0: the gains are not scheduled
+    qbar_ref_pa: float = 0.0
 
     def turn_rate_limit_dps(self, speed_mps: float) -> float:
         """Turn-rate limit at ``speed_mps``: the card's value, else g·tan(φmax)/V."""
@@ -174,6 +177,7 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
         "toa_min_time_s",
         "toa_catch_up_s",
         "energy_kv",
+        "qbar_ref_pa",
     ),
 }
 

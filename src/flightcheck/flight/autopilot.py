@@ -1,34 +1,29 @@
-"""The autopilot: path tracking, L1 guidance, inner loops and time-of-arrival control (no JSBSim).
+"""The autopilot: L1 guidance, inner loops and time-of-arrival control (no JSBSim).
 
-Structure (docs/flight.md): a ``PathTracker`` projects the position on the active plan segment
-(a ``Line`` or an ``Arc``, or the legs between turning-step waypoints with fly-by switching);
-nonlinear L1 guidance (Park, Deyst & How 2004) turns cross-track error and course error into a
-lateral acceleration, to which an arc adds its centripetal feed-forward V²/R; the bank command
-atan(a/g) is clipped to the airframe's bank and turn-rate limits and slewed at the roll-rate
-limit; a PID roll loop drives the ailerons, a sideslip-zeroing loop the rudder. Altitude is held
-through pitch (altitude → climb rate → pitch → elevator), airspeed through throttle, and the
-airspeed command comes from the time-of-arrival law (with the plan's forecast wind, when given,
-for the legs still ahead; a schedule error made up within ``toa_catch_up_s``); at full power and
-short of airspeed, height gives way to speed. Everything is SI and scalar ``math``: it runs once
-per control step inside the flight loop.
+Structure (docs/flight.md): a ``PathTracker`` (flight/tracker.py) gives where the vehicle is on
+its plan; nonlinear L1 guidance (Park, Deyst & How 2004) turns cross-track error and course
+error into a lateral acceleration, to which an arc adds its centripetal feed-forward V²/R; the
+bank command atan(a/g) is clipped to the airframe's bank and turn-rate limits and slewed at the
+roll-rate limit; a PID roll loop drives the ailerons, a sideslip-zeroing loop the rudder, their
+integrators starting at the trimmed surfaces, every surface gain scheduled with the dynamic
+pressure from the card's ``qbar_ref_pa`` (``schedule_factor``). Altitude is held through pitch
+(altitude → climb rate → pitch → elevator), airspeed through throttle, and the airspeed command
+comes from the time-of-arrival law (with the plan's forecast wind, when given, for the legs
+still ahead; a schedule error made up within ``toa_catch_up_s``); at full power and short of
+airspeed, height gives way to speed. Everything is SI and scalar ``math``: it runs once per
+control step inside the flight loop.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from ..airframe import G_MPS2, Airframe
-from ..geometry import Arc, Line, Segment, Vec2
+from ..geometry import Arc
 from ..planning.timing import CALM, PathTimer, SteadyWind, arc_time_left_s, groundspeed_mps
-
-
-def wrap_pi(a: float) -> float:
-    """Angle wrapped into [−π, π)."""
-    return (a + math.pi) % math.tau - math.pi
+from .tracker import PathTracker, TrackPoint
 
 
 def clip(x: float, lo: float, hi: float) -> float:
@@ -80,6 +75,13 @@ GUST_LENGTH_M = 533.4
 GUST_FILTER_S = 5.0  # the time-of-arrival law's estimate of the gust now: low-passed this long
 FULL_POWER = 0.95  # low-passed throttle at or above which the aircraft has no power left
 UNDERSPEED_DEADBAND_MPS = 0.5  # shortfall at full power left to the throttle loop alone
+# the integrators' bounds in surface units (the c172x's, whose gains were tuned with them:
+# 0.5 rad·s × roll_ki 0.5, 0.2 rad·s × yaw_kibeta 2.0)
+AILERON_INT_MAX = 0.25
+RUDDER_INT_MAX = 0.4
+SCHEDULE_MIN = 0.25  # bounds of the gain schedule's factor q̄_ref/q̄
+SCHEDULE_MAX = 4.0
+QBAR_TAU_S = 0.5  # low-pass of the dynamic pressure the gain schedule reads
 ENERGY_SINK_FACTOR = 2.0  # the energy priority may sink at up to this × the climb-rate limit
 
 
@@ -145,151 +147,6 @@ def toa_airspeed_mps(
 
 
 # ---------------------------------------------------------------------------------------------
-# Path tracking
-
-
-def curvature_1pm(seg: Segment) -> float:
-    """Signed curvature of a segment: + for a right (clockwise) turn, 0 for a line."""
-    return -seg.sign / seg.radius_m if isinstance(seg, Arc) else 0.0
-
-
-class TrackPoint(NamedTuple):
-    """Where the vehicle is relative to the plan (a named tuple: built 40 times a second)."""
-
-    segment: int  # index in the plan's segments (or waypoint legs)
-    s_m: float  # along the active segment
-    xtrack_m: float  # + right of track
-    course_rad: float  # track course at the projection (CW from north)
-    curvature_1pm: float  # + right turn, 0 on lines
-    remaining_m: float  # path length left to the end of the plan
-    segment_left_m: float = math.inf  # path length left on the active segment
-    next_curvature_1pm: float = 0.0  # curvature of the next segment (0 after the last)
-
-
-class PathTracker:
-    """Projects positions on the active segment and advances through the plan.
-
-    Arcs are followed incrementally (the swept angle is accumulated), so loiter arcs of more
-    than one turn are tracked exactly. With ``fly_by`` the segments are the legs between
-    waypoints and a leg is left ``anticipation`` metres before its end (fly-by turns).
-    """
-
-    def __init__(self, segments: Sequence[Segment], *, fly_by: bool = False) -> None:
-        keep = [i for i, s in enumerate(segments) if s.length_m > 1e-6]
-        segs = [segments[i] for i in keep]
-        self.plan_index: tuple[int, ...] = tuple(keep)  # tracker index → index in the plan
-        if not segs:
-            raise ValueError("a plan needs at least one segment of non-zero length")
-        self.segments: tuple[Segment, ...] = tuple(segs)
-        self.fly_by = fly_by
-        n = len(segs)
-        self._suffix = [0.0] * (n + 1)
-        for i in range(n - 1, -1, -1):
-            self._suffix[i] = self._suffix[i + 1] + segs[i].length_m
-        self.index = 0
-        self._s = 0.0
-        self._angle = math.nan  # last polar angle on an arc
-        self.finished = False
-        # per-segment constants of the projection (the same values the segments compute)
-        self._len = [g.length_m for g in segs]
-        self._curv = [curvature_1pm(g) for g in segs]
-        self._line: list[tuple[float, float, float, float] | None] = []
-        self._course: list[float | None] = []
-        for g in segs:
-            if isinstance(g, Line):
-                (x0, y0), (x1, y1) = g.start_m, g.end_m
-                length = g.length_m
-                self._line.append((x0, y0, (x1 - x0) / length, (y1 - y0) / length))
-                self._course.append(g.course_rad)
-            else:
-                self._line.append(None)
-                self._course.append(None)
-
-    @staticmethod
-    def for_waypoints(waypoints: Sequence[Vec2]) -> PathTracker:
-        legs = [Line(a, b) for a, b in itertools.pairwise(waypoints)]
-        return PathTracker(legs, fly_by=True)
-
-    @property
-    def total_m(self) -> float:
-        return self._suffix[0]
-
-    def _project(self, seg: Segment, e: float, n: float, fresh: bool) -> tuple[float, float]:
-        """(s along, xtrack + right) of the point on ``seg``."""
-        if isinstance(seg, Line):
-            (x0, y0), (x1, y1) = seg.start_m, seg.end_m
-            length = seg.length_m
-            ux, uy = (x1 - x0) / length, (y1 - y0) / length
-            dx, dy = e - x0, n - y0
-            return dx * ux + dy * uy, dx * uy - dy * ux
-        return self._project_arc(seg, e, n, fresh)
-
-    def _project_i(self, i: int, e: float, n: float, fresh: bool) -> tuple[float, float]:
-        """``_project`` of segment ``i`` from the cached line constants."""
-        line = self._line[i]
-        if line is not None:
-            x0, y0, ux, uy = line
-            dx, dy = e - x0, n - y0
-            return dx * ux + dy * uy, dx * uy - dy * ux
-        seg = self.segments[i]
-        assert isinstance(seg, Arc)
-        return self._project_arc(seg, e, n, fresh)
-
-    def _project_arc(self, arc: Arc, e: float, n: float, fresh: bool) -> tuple[float, float]:
-        cx, cy = arc.center_m
-        ang = math.atan2(n - cy, e - cx)
-        if fresh or math.isnan(self._angle):
-            s = arc.sign * wrap_pi(ang - arc.start_angle_rad) * arc.radius_m
-        else:
-            s = self._s + arc.sign * wrap_pi(ang - self._angle) * arc.radius_m
-        self._angle = ang
-        d = math.hypot(e - cx, n - cy)
-        # the centre is on the left of a left turn: outside the circle is right of track
-        return s, (d - arc.radius_m) * arc.sign
-
-    def update(self, east_m: float, north_m: float, *, anticipation_m: float = 0.0) -> TrackPoint:
-        i = self.index
-        lengths = self._len
-        last = len(lengths) - 1
-        s, xt = self._project_i(i, east_m, north_m, False)
-        while i < last:
-            lead = anticipation_m if self.fly_by else 0.0
-            if s < lengths[i] - lead:
-                break
-            i += 1
-            self.index = i
-            s, xt = self._project_i(i, east_m, north_m, True)
-        self._s = s
-        length = lengths[i]
-        if i == last and s >= length:
-            self.finished = True
-        sc = 0.0 if s < 0.0 else length if s > length else s
-        course = self._course[i]
-        if course is None:
-            course = self.segments[i].course_at(sc)
-        left = max(length - s, 0.0)
-        has_next = i < last
-        return TrackPoint(
-            self.plan_index[i],
-            s,
-            xt,
-            course,
-            self._curv[i],
-            left + self._suffix[i + 1],
-            left if has_next else math.inf,
-            self._curv[i + 1] if has_next else 0.0,
-        )
-
-    def turn_angle_rad(self) -> float:
-        """Course change at the end of the active leg (fly-by anticipation)."""
-        if self.index + 1 >= len(self.segments):
-            return 0.0
-        a = self.segments[self.index].course_at(self.segments[self.index].length_m)
-        b = self.segments[self.index + 1].course_at(0.0)
-        return abs(wrap_pi(b - a))
-
-
-# ---------------------------------------------------------------------------------------------
 # The autopilot
 
 
@@ -312,17 +169,34 @@ class Sensors:
     yaw_rate_rps: float = 0.0
     beta_rad: float = 0.0
     load_factor: float = 1.0  # n_z in g
+    qbar_pa: float = math.nan  # dynamic pressure (NaN: not measured, the gains not scheduled)
 
 
 @dataclass(frozen=True)
 class Trim:
-    """The trimmed state the loops work around."""
+    """The trimmed state the loops work around (the aileron and rudder integrators start at
+    its surfaces)."""
 
     pitch_rad: float
     throttle: float
     bank_rad: float = 0.0
-    aileron: float = 0.0  # trimmed surface commands, kept for the integrators (not used yet)
+    aileron: float = 0.0  # trimmed surface commands
     rudder: float = 0.0
+
+
+def schedule_factor(qbar_ref_pa: float, qbar_pa: float) -> float:
+    """The surface gains' factor q̄_ref/q̄, within [SCHEDULE_MIN, SCHEDULE_MAX]; 1 when either
+    is not known (≤ 0 or NaN).
+
+    A surface's moment is q̄·S·c·C_δ·δ: its power grows with the dynamic pressure. Gains derived
+    at q̄_ref keep their closed-loop dynamics at another q̄ when multiplied by q̄_ref/q̄. Bounded
+    (a factor 4 either way): beyond it the linear model the gains came from no longer holds,
+    and near the stall an unbounded factor would saturate every surface on noise.
+    """
+    if not (qbar_ref_pa > 0.0 and qbar_pa > 0.0):
+        return 1.0
+    k = qbar_ref_pa / qbar_pa
+    return SCHEDULE_MIN if k < SCHEDULE_MIN else SCHEDULE_MAX if k > SCHEDULE_MAX else k
 
 
 @dataclass(slots=True)
@@ -330,8 +204,8 @@ class LoopState:
     """Integrators and slewed commands (mutable controller memory)."""
 
     bank_cmd_rad: float = 0.0
-    roll_int: float = 0.0
-    beta_int: float = 0.0
+    aileron_int: float = 0.0  # the roll loop's integral term, in aileron (starts at the trim's)
+    rudder_int: float = 0.0  # the sideslip loop's, in rudder (starts at the trim's)
     pitch_int: float = 0.0
     climb_int: float = 0.0
     speed_int: float = 0.0
@@ -341,6 +215,8 @@ class LoopState:
     underspeed_mps: float = 0.0  # airspeed command − airspeed, low-passed (POWER_TAU_S)
     throttle_lp: float = 0.0  # the throttle command, low-passed (POWER_TAU_S)
     climb_cmd_mps: float = 0.0  # the climb-rate command of the last step
+    qbar_pa: float = math.nan  # the measured dynamic pressure, low-passed (QBAR_TAU_S)
+    gain_factor: float = 1.0  # the gain schedule's factor this step (schedule_factor)
     toa_started: bool = False
 
 
@@ -382,6 +258,8 @@ class Autopilot:
         self.state.airspeed_cmd_mps = self.plan_speed_mps
         self.state.throttle_lp = self.trim.throttle
         self.state.bank_cmd_rad = self.trim.bank_rad
+        self.state.aileron_int = clip(self.trim.aileron, -AILERON_INT_MAX, AILERON_INT_MAX)
+        self.state.rudder_int = clip(self.trim.rudder, -RUDDER_INT_MAX, RUDDER_INT_MAX)
         self._forecast()
 
     def replace_path(self, tracker: PathTracker, *, eta_s: float, speed_mps: float) -> None:
@@ -509,12 +387,25 @@ class Autopilot:
         bank = neg_phi_max if bank < neg_phi_max else phi_max if bank > phi_max else bank
         st.bank_cmd_rad = bank
 
+        # the gain schedule: every surface gain × q̄_ref/q̄ (q̄ low-passed: a gust changes q̄
+        # and the surfaces' power together, but the gains should not chatter with it); the
+        # integrators hold surface units, so a new factor changes how fast they move, never the
+        # surface they hold
+        q = st.qbar_pa
+        if q > 0.0:
+            q += (s.qbar_pa - q) * min(dt / QBAR_TAU_S, 1.0)
+        elif s.qbar_pa > 0.0:
+            q = s.qbar_pa
+        st.qbar_pa = q
+        kq = schedule_factor(af.qbar_ref_pa, q)
+        st.gain_factor = kq
+
         # roll loop → aileron (+ rolls right)
         e_phi = bank - s.bank_rad
         if abs(e_phi) < 0.05:  # integrate near the command only: no wind-up while rolling in
-            x = st.roll_int + e_phi * dt
-            st.roll_int = -0.5 if x < -0.5 else 0.5 if x > 0.5 else x
-        x = af.roll_kp * e_phi + af.roll_ki * st.roll_int - af.roll_kd * s.roll_rate_rps
+            x = st.aileron_int + kq * af.roll_ki * e_phi * dt
+            st.aileron_int = -AILERON_INT_MAX if x < -AILERON_INT_MAX else min(x, AILERON_INT_MAX)
+        x = st.aileron_int + kq * (af.roll_kp * e_phi - af.roll_kd * s.roll_rate_rps)
         aileron = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
         # sideslip loop → rudder (+ rudder gives + β, so oppose β); yaw damper on the yaw rate
         # beyond that of a coordinated turn, r = g·sinφ/V; and a roll-rate feed-forward against
@@ -522,13 +413,12 @@ class Autopilot:
         # ~1° through every roll-in and the β loop's late correction swings the nose faster than
         # the turn (a fly-by turn's heading rate 20 % above the bank's g·tanφ/V).
         beta = s.beta_rad
-        x = st.beta_int + beta * dt
-        st.beta_int = -0.2 if x < -0.2 else 0.2 if x > 0.2 else x
+        x = st.rudder_int - kq * af.yaw_kibeta * beta * dt
+        st.rudder_int = -RUDDER_INT_MAX if x < -RUDDER_INT_MAX else min(x, RUDDER_INT_MAX)
         sin_phi = math.sin(s.bank_rad)
         r_turn = G_MPS2 * sin_phi / va
-        x = (
+        x = st.rudder_int + kq * (
             -af.yaw_kbeta * beta
-            - af.yaw_kibeta * st.beta_int
             + af.yaw_kr * (s.yaw_rate_rps - r_turn)
             - af.yaw_kroll * s.roll_rate_rps
         )
@@ -602,7 +492,7 @@ class Autopilot:
         x = trim.pitch_rad + af.climb_kp * e_climb + af.climb_ki * st.climb_int
         theta_cmd = -theta_max if x < -theta_max else theta_max if x > theta_max else x
         e_theta = theta_cmd - s.pitch_rad
-        x = st.pitch_int + e_theta * dt
+        x = st.pitch_int + kq * e_theta * dt  # rad·s at the reference q̄ (× pitch_ki: elevator)
         st.pitch_int = -0.3 if x < -0.3 else 0.3 if x > 0.3 else x
         # damp the pitch rate beyond that of a level coordinated turn, q = g·sinφ·tanφ/V: the
         # turn's own q is not a pitch oscillation, and damping it sags the nose through every
@@ -610,9 +500,8 @@ class Autopilot:
         # g at the same bank turns faster: n·g·sinφ/V)
         q_turn = G_MPS2 * sin_phi * math.tan(s.bank_rad) / va
         x = -(
-            af.pitch_kp * e_theta
+            kq * (af.pitch_kp * e_theta - af.pitch_kd * (s.pitch_rate_rps - q_turn))
             + af.pitch_ki * st.pitch_int
-            - af.pitch_kd * (s.pitch_rate_rps - q_turn)
         )
         elevator = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
         # airspeed → throttle (PI around the trimmed throttle, integrator clamped)

@@ -34,8 +34,9 @@ from ..planning.vehicles import planning_turn_radius_m, steady_wind
 from ..scenario.model import Sam, Scenario, Vehicle
 from ..trace import TRACE_COLUMNS, End, EndReason, Event, Trace
 from . import jsbsim_props as jp
-from .autopilot import Autopilot, PathTracker, Sensors, Trim, curvature_1pm, wrap_pi
+from .autopilot import Autopilot, Sensors, Trim
 from .fdm import InitialCondition, TrimError, Trimmed, set_wind, trim, wind_ned_mps
+from .tracker import PathTracker, curvature_1pm, wrap_pi
 
 ChunkCallback = Callable[[str, Trace], None]
 # a chunk as the flight loop hands it on: (columns × samples) block, its events, the End if last
@@ -50,7 +51,7 @@ STALL_SPEED_FRACTION = 0.6  # or the airspeed below this fraction of the card's 
 STATE_PROPS: tuple[jp.Prop, ...] = (jp.LAT_DEG, jp.LON_DEG, jp.ALT_M, jp.AGL_M, jp.HEADING_RAD)
 STATE_PROPS += (jp.BANK_RAD, jp.PITCH_RAD, jp.ROLL_RATE_RPS, jp.PITCH_RATE_RPS, jp.YAW_RATE_RPS)
 STATE_PROPS += (jp.HEADING_RATE_RPS, jp.TAS_MPS, jp.V_NORTH_MPS, jp.V_EAST_MPS, jp.V_DOWN_MPS)
-STATE_PROPS += (jp.ALPHA_RAD, jp.BETA_RAD, jp.NZ_PILOT, jp.WOW)
+STATE_PROPS += (jp.ALPHA_RAD, jp.BETA_RAD, jp.NZ_PILOT, jp.WOW, jp.QBAR_PA)
 
 
 def make_tracker(scenario: Scenario, vp: VehiclePlan) -> PathTracker:
@@ -304,9 +305,13 @@ class _FlightLoop:
         (g_lat, g_lon, g_h, g_agl, g_psi, g_phi, g_theta, g_pr, g_qr, g_rr, g_psidot) = (
             g for g, _ in getters[:11]
         )
-        (g_va, g_vn, g_ve, g_vd, g_alpha, g_beta, g_nz, g_wow) = (g for g, _ in getters[11:])
-        ft = jp.FT_M  # the unit factors as the loop applies them: feet for six, 1 for the rest
-        assert [k for _, k in getters] == [1.0, 1.0, ft, ft] + [1.0] * 7 + [ft] * 4 + [1.0] * 4
+        (g_va, g_vn, g_ve, g_vd, g_alpha, g_beta, g_nz, g_wow, g_qbar) = (
+            g for g, _ in getters[11:]
+        )
+        # the unit factors as the loop applies them: feet for six, psf for q̄, 1 for the rest
+        ft, psf = jp.FT_M, jp.PSF_PA
+        units = [1.0, 1.0, ft, ft] + [1.0] * 7 + [ft] * 4 + [1.0] * 4 + [psf]
+        assert [k for _, k in getters] == units
         set_ail, set_elev = p.writer(jp.AILERON_CMD), p.writer(jp.ELEVATOR_CMD)
         set_rud, set_thr = p.writer(jp.RUDDER_CMD), self.throttles.writer()
         set_wind(p, self.scenario.wind)  # as trimmed in (fdm.trim), and turbulence from the start
@@ -387,6 +392,7 @@ class _FlightLoop:
             sens.airspeed_mps, sens.bank_rad, sens.pitch_rad = va, phi, theta
             sens.roll_rate_rps, sens.pitch_rate_rps, sens.yaw_rate_rps = pr, qr, rr
             sens.beta_rad, sens.load_factor = beta, -nz  # JSBSim's n_z is −1 g in level flight
+            sens.qbar_pa = g_qbar() * psf
             if alt_ramp_until > 0.0:
                 ap.alt_cmd_m = alt_command(t)
                 if t >= alt_ramp_until:

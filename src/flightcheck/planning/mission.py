@@ -9,11 +9,12 @@ owns the paper's §4–5 multi-vehicle part, made explicit:
   vehicle gets its own target and the rest stay unserved; with more, every open target gets one
   vehicle and the extra vehicles join the target that is cheapest for them (``assign_targets``).
 - **Rendezvous** (§5): every vehicle arrives at T, the longest of the vehicles' flight times at
-  their *planning* top speed (maximum speed − ``mission.speed_reserve_mps``, the room the
-  time-of-arrival controller keeps for gusts); each other vehicle's airspeed is solved so that
-  its flight time equals T. A vehicle that cannot fly that slowly flies loiter circles (full
-  turns, radius ≥ its minimum turn radius, tangent to one of its straight legs, clear of every
-  safe circle) so that it still arrives at T at a speed within its range.
+  their *planning* top speed (maximum speed − its speed reserve,
+  ``Mission.speed_reserve_for``, the room the time-of-arrival controller keeps for gusts); each
+  other vehicle's airspeed is solved so that its flight time equals T. A vehicle that cannot fly
+  that slowly flies loiter circles (full turns, radius ≥ its minimum turn radius, tangent to one
+  of its straight legs, clear of every safe circle) so that it still arrives at T at a speed
+  within its range.
 - **Timing**: every flight time is the path flown at constant airspeed in the scenario's steady
   ``[wind]``, through the wind triangle (``timing.PathTimer``, exact on lines and arcs).
 - **Re-planning** (``replan_vehicle``): from any state, around the scenario's SAM sites plus the

@@ -55,15 +55,15 @@ class PlanningVehicle:
 
 def planning_vehicles(scenario: Scenario) -> tuple[PlanningVehicle, ...]:
     out = []
-    reserve = scenario.mission.speed_reserve_mps
     wind = scenario.wind.speed_mps
     for i, v in enumerate(scenario.vehicles):
         af = vehicle_airframe(scenario, v)
+        reserve = scenario.mission.speed_reserve_for(af.min_speed_mps, af.max_speed_mps)
         radius = planning_turn_radius_m(af, wind)
         f = PlanningVehicle(i, v, af, radius, af.max_speed_mps - reserve)
         if not 0.0 <= reserve < af.max_speed_mps - af.min_speed_mps:
             raise InfeasibleError(
-                f"{f.label(scenario)}: mission.speed_reserve_mps = {reserve:g} m/s leaves no "
+                f"{f.label(scenario)}: a speed reserve of {reserve:g} m/s leaves no "
                 f"planning speed in {af.min_speed_mps:g}..{af.max_speed_mps:g} m/s"
             )
         if wind >= af.min_speed_mps:  # the controller may slow to min speed, on any course

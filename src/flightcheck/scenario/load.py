@@ -246,7 +246,7 @@ class _Reader:
         for i, v in enumerate(vehicles):
             if v.target is not None and v.target not in target_ids:
                 raise self.err(f"vehicle[{i}].target", f'no target "{v.target}"')
-        self.airframes(vehicles, overrides, speed_reserve_mps=mission.speed_reserve_mps)
+        self.airframes(vehicles, overrides, mission=mission)
         points = [(f"vehicle[{i}].position_m", v.position_m) for i, v in enumerate(vehicles)]
         points += [(f"target[{i}].position_m", t.position_m) for i, t in enumerate(targets)]
         for key, pos in points:
@@ -353,12 +353,21 @@ class _Reader:
     def mission(self, d: dict[str, Any], *, n_vehicles: int) -> Mission:
         w = "mission"
         keys: tuple[str, ...] = ("rendezvous", "arrival_tolerance_s", "capture_radius_m")
-        keys += ("speed_reserve_mps", "min_separation_m", "min_vertical_separation_m", "deconflict")
+        keys += ("speed_reserve_mps", "speed_reserve_share")
+        keys += ("min_separation_m", "min_vertical_separation_m", "deconflict")
         self.keys(d, w, keys)
         dflt = Mission()
         tol = self.get(d, w, "arrival_tolerance_s", dflt.arrival_tolerance_s, self.as_float)
         cap = self.get(d, w, "capture_radius_m", dflt.capture_radius_m, self.as_float)
-        reserve = self.get(d, w, "speed_reserve_mps", dflt.speed_reserve_mps, self.as_float)
+        reserve = self.get(d, w, "speed_reserve_mps", None, self.as_float)
+        share = self.get(d, w, "speed_reserve_share", None, self.as_float)
+        if reserve is not None and share is not None:
+            raise self.err(
+                "mission.speed_reserve_share",
+                "give speed_reserve_mps (m/s, every vehicle) or speed_reserve_share, not both",
+            )
+        if share is not None and not 0.0 <= share < 1.0:
+            raise self.err("mission.speed_reserve_share", "must be within [0, 1)")
         sep = self.get(d, w, "min_separation_m", dflt.min_separation_m, self.as_float)
         vsep = self.get(
             d, w, "min_vertical_separation_m", dflt.min_vertical_separation_m, self.as_float
@@ -367,7 +376,10 @@ class _Reader:
             rendezvous=self.get(d, w, "rendezvous", n_vehicles > 1, self.as_bool),
             arrival_tolerance_s=self.positive(tol, "mission.arrival_tolerance_s"),
             capture_radius_m=self.positive(cap, "mission.capture_radius_m"),
-            speed_reserve_mps=self.positive(reserve, "mission.speed_reserve_mps", allow_zero=True),
+            speed_reserve_mps=None
+            if reserve is None
+            else self.positive(reserve, "mission.speed_reserve_mps", allow_zero=True),
+            speed_reserve_share=share,
             min_separation_m=self.positive(sep, "mission.min_separation_m"),
             min_vertical_separation_m=self.positive(vsep, "mission.min_vertical_separation_m"),
             deconflict=self.get(d, w, "deconflict", dflt.deconflict, self.as_bool),
@@ -461,7 +473,7 @@ class _Reader:
         vehicles: tuple[Vehicle, ...],
         overrides: tuple[tuple[str, float], ...],
         *,
-        speed_reserve_mps: float = 0.0,
+        mission: Mission,
     ) -> None:
         from .. import airframe as af  # the airframe module owns card lookup and validation
 
@@ -471,7 +483,7 @@ class _Reader:
             except af.AirframeError as exc:
                 raise self.err(f"vehicle[{i}].airframe", str(exc)) from None
             if not overrides:
-                self.reserve_fits(card, i, speed_reserve_mps)
+                self.reserve_fits(card, i, mission)
                 continue
             try:
                 card = af.resolve_airframe(v.airframe, dict(overrides))
@@ -483,12 +495,13 @@ class _Reader:
                 raise self.err("airframe.max_bank_deg", "must be within (0, 90)")
             if card.range_m <= 0.0:
                 raise self.err("airframe.range_m", "must be > 0")
-            self.reserve_fits(card, i, speed_reserve_mps)
+            self.reserve_fits(card, i, mission)
 
-    def reserve_fits(self, card: Any, i: int, reserve_mps: float) -> None:
-        """The speed reserve leaves a planning top speed above the vehicle's minimum speed."""
+    def reserve_fits(self, card: Any, i: int, mission: Mission) -> None:
+        """The speed reserve leaves a planning top speed above the vehicle's minimum speed (a
+        share below 1 of the band always does)."""
         span = card.max_speed_mps - card.min_speed_mps
-        if reserve_mps >= span:
+        if mission.speed_reserve_mps is not None and mission.speed_reserve_mps >= span:
             raise self.err(
                 "mission.speed_reserve_mps",
                 f"must be below the speed range of vehicle[{i}] ({card.name}: "

@@ -80,18 +80,35 @@ class Target:
     position_m: Vec2
 
 
+# The default speed reserve, a share of each vehicle's speed band (max − min speed): 0.18 keeps
+# the c172x's 4 m/s of its 40–62 m/s band, the room issue 10 measured holding the time of arrival
+# in moderate turbulence, and scales it to a 6 m/s UAV band (1.1 m/s) or a 200 m/s jet's (36 m/s)
+SPEED_RESERVE_SHARE = 0.18
+
+
 @dataclass(frozen=True)
 class Mission:
     rendezvous: bool = False  # the loader's default: true when there is more than one vehicle
     arrival_tolerance_s: float = 5.0
     capture_radius_m: float = 150.0
-    # planning top speed = max_speed_mps − this: room the time-of-arrival control keeps (gusts)
-    speed_reserve_mps: float = 4.0
+    # planning top speed = max_speed_mps − the speed reserve, the room the time-of-arrival
+    # control keeps (gusts): speed_reserve_mps for every vehicle when given, else
+    # speed_reserve_share (None: SPEED_RESERVE_SHARE) of each vehicle's own speed band
+    speed_reserve_mps: float | None = None
+    speed_reserve_share: float | None = None
     # separation between vehicles: closer than this horizontally while closer than the vertical
     # minimum is a loss of separation (the ``separation`` check; ~500 ft and ~100 ft)
     min_separation_m: float = 150.0
     min_vertical_separation_m: float = 30.0
     deconflict: bool = True  # the planner resolves predicted conflicts (altitude layers)
+
+    def speed_reserve_for(self, min_speed_mps: float, max_speed_mps: float) -> float:
+        """The speed reserve (m/s) of a vehicle whose speed band is ``min..max``."""
+        if self.speed_reserve_mps is not None:
+            return self.speed_reserve_mps
+        share = self.speed_reserve_share
+        share = SPEED_RESERVE_SHARE if share is None else share
+        return share * (max_speed_mps - min_speed_mps)
 
 
 @dataclass(frozen=True)

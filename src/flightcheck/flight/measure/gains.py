@@ -15,7 +15,9 @@ flown and tuned by hand — from its own measured plant (docs/airframes.md compa
 sideslip and yaw-damper gains, which Beard & McLain's one-state sideslip model does not cover
 (the rudder acts through yaw, not side force), keep the c172x's tuned closed loop by scaling its
 gains with the rudder's yaw power: k = k_c172x · n_δr,c172x / n_δr. The climb loop scales the
-c172x's with 50 m/s / V (the same flight-path response at any speed).
+c172x's with 50 m/s / V (the same flight-path response at any speed). The card keeps the dynamic
+pressure the plant was measured at (``qbar_ref_pa``): in flight every surface gain is multiplied
+by q̄_ref/q̄ (flight/autopilot.py), so the loops keep these dynamics across the speed band.
 """
 
 from __future__ import annotations
@@ -146,6 +148,10 @@ def measure_gains(plant: Plant, spare_thrust_n: float, weight_n: float) -> Gains
         values.update(part[0])
         notes.update(part[1])
     v = plant.airspeed_mps
+    values["qbar_ref_pa"] = plant.qbar_pa
+    notes["qbar_ref_pa"] = (
+        f"q̄ of the plant's trim at {v:.1f} m/s: the surface gains are scheduled × q̄_ref/q̄"
+    )
     for key, ref in C172X_CLIMB.items():
         values[key] = ref * REFERENCE_SPEED_MPS / v
         notes[key] = f"the c172x's {ref} × 50 m/s / V"

@@ -429,8 +429,15 @@ def identify(
         return last[-1].fdm, last[-1].props
 
     fresh()
-    base = last[-1].state
+    base, qbar_pa = last[-1].state, last[-1].props.get(jp.QBAR_PA)
     lat = lateral_steps(fresh, base.aileron, base.rudder)
     lon = longitudinal_steps(fresh, v)
     thr = throttle_step(fresh, lambda u: last[-1].throttles.set(u), base.throttle, mass_kg)
-    return Plant(airspeed_mps=v, speed_a1=_drag_slope(level, v) / mass_kg, **lat, **lon, **thr)
+    return Plant(
+        airspeed_mps=v,
+        speed_a1=_drag_slope(level, v) / mass_kg,
+        qbar_pa=qbar_pa,
+        **lat,
+        **lon,
+        **thr,
+    )

@@ -101,6 +101,7 @@ class Plant:
     speed_a1: float
     speed_a2: float  # m/s² per unit autopilot throttle
     engine_tau_s: float
+    qbar_pa: float = 0.0  # the dynamic pressure of the trim it was measured at (0: not known)
 
 
 def _step(

@@ -18,8 +18,9 @@ from ...airframe import G_MPS2, Airframe
 from ...frame import LocalFrame
 from ...geometry import Arc
 from .. import jsbsim_props as jp
-from ..autopilot import Autopilot, PathTracker, Sensors, Trim
+from ..autopilot import Autopilot, Sensors, Trim
 from ..fdm import InitialCondition, TrimError, Trimmed, trim
+from ..tracker import PathTracker
 from .records import TrimPoint
 
 FLOWN_TURN_S = 40.0  # the turn is flown this long, the last third averaged
