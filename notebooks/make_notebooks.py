@@ -123,6 +123,72 @@ inside its corners. The threshold printed above is the largest turning step this
 turn-rate limit tolerate in waypoint mode; the planner's default (10°) should sit below it, or the
 mission should be flown on the arcs (`sim.follow = "arcs"`)."""
     ),
+    new_markdown_cell(
+        """\
+## Across airframes: the turn-rate limit against speed
+
+Every card's derived turn-rate limit g·tan(φmax)/V over its speed band (a card may give its own
+value instead). The slow, light airframes turn fastest; a jet at 300 m/s turns at 1–2 °/s with the
+same 30° bank, in a radius of kilometres."""
+    ),
+    new_code_cell(
+        """\
+import numpy as np
+
+from flightcheck.airframe import get_airframe, known_airframes
+
+fig, ax = plt.subplots(figsize=(7, 3.8))
+for name in known_airframes():
+    af = get_airframe(name)
+    v = np.linspace(af.min_speed_mps, af.max_speed_mps, 30)
+    ax.plot(v, [af.turn_rate_limit_dps(x) for x in v], label=f"{name} ({af.max_bank_deg:g}°)")
+ax.set_xscale("log")
+ax.set_xlabel("airspeed [m/s]")
+ax.set_ylabel("turn-rate limit [deg/s]")
+ax.legend(fontsize=8, ncol=2)
+fig.tight_layout()
+for name in known_airframes():
+    af = get_airframe(name)
+    lo, hi = af.turn_rate_limit_dps(af.max_speed_mps), af.turn_rate_limit_dps(af.min_speed_mps)
+    print(f"{name:10s} {af.min_speed_mps:5.0f}–{af.max_speed_mps:3.0f} m/s: "
+          f"{lo:5.2f}–{hi:5.2f} deg/s")"""
+    ),
+    new_markdown_cell(
+        """\
+## Across airframes: where the check bites against the turning step
+
+The same study flown by several airframes (`--vary vehicle.*.airframe=a,b,c` with the turning
+step): the vehicle's own 4 °/s limit is kept, so the airframes differ in the speed they fly it at
+and in how hard their autopilots turn at a fly-by waypoint. `FLIGHTCHECK_NB_AIRFRAMES` and
+`FLIGHTCHECK_NB_AIRFRAME_VARY` set the grid (the tests set a tiny one)."""
+    ),
+    new_code_cell(
+        """\
+AIRFRAMES = os.environ.get("FLIGHTCHECK_NB_AIRFRAMES", "c172x,c182,J3Cub")
+STEPS = os.environ.get("FLIGHTCHECK_NB_AIRFRAME_VARY", "planner.turn_step_deg=5:30:5")
+by_airframe = [parse_vary(f"vehicle.*.airframe={AIRFRAMES}", base), parse_vary(STEPS, base)]
+grid = build_grid(base, by_airframe)
+arows = sweep_rows(grid, run_tasks(fly_tasks([c.scenario for c in grid]), jobs=JOBS))
+AKEY, SKEY = by_airframe[0].key, by_airframe[1].key
+cols = [AKEY, SKEY, "max_turn_rate_dps", "max_bank_deg", "xtrack_max_m", "passed", "failing"]
+print(format_table(cols, [[r[c] if r[c] is not None else "-" for c in cols] for r in arows]))
+
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+for name in by_airframe[0].values:
+    mine = [r for r in arows if r[AKEY] == name]
+    for ax, metric in zip(axes, ["max_turn_rate_dps", "max_bank_deg"]):
+        ax.plot([r[SKEY] for r in mine], [r[metric] for r in mine], marker="o", label=name)
+        ax.set_xlabel(SKEY)
+        ax.set_ylabel(metric)
+axes[0].axhline(arows[0]["turn_rate_limit_dps"], ls="--", color="tab:orange", label="limit + 5 %")
+axes[0].legend()
+fig.tight_layout()
+for name in by_airframe[0].values:
+    mine = sorted((r for r in arows if r[AKEY] == name), key=lambda r: r[SKEY])
+    fails = [r[SKEY] for r in mine if not r["pass_turn_rate"]]
+    print(f"{name}: turn_rate " + (f"first fails at a {fails[0]:g}° turning step" if fails
+                                   else "passes at every turning step flown"))"""
+    ),
 ]
 
 LOG_REVIEW = [

@@ -50,10 +50,19 @@ def test_turn_rate_study_runs_on_a_tiny_sweep(tmp_path: Path) -> None:
         "FLIGHTCHECK_NB_SCENARIO": str(TURN_STEP),
         "FLIGHTCHECK_NB_VARY": "planner.turn_step_deg=5,30",
         "FLIGHTCHECK_NB_JOBS": "2",
+        "FLIGHTCHECK_NB_AIRFRAMES": "c172x,c182",
+        "FLIGHTCHECK_NB_AIRFRAME_VARY": "planner.turn_step_deg=5,30",
     }
     nb = _execute("turn_rate_study.ipynb", env, tmp_path)
     text = _text(nb)
     assert "turn_rate passes for planner.turn_step_deg ≤ 5, fails from 30" in text
+    # across airframes: every card's limit band, and the study flown by two of them
+    assert "aerosonde" in text and "f16" in text
+    for name in ("c172x", "c182"):
+        assert f"{name}: turn_rate first fails at a" in text or (
+            f"{name}: turn_rate passes at every turning step flown" in text
+        )
+    assert "c172x: turn_rate first fails at a 30° turning step" in text  # as the sweep above
     images = [o for c in nb.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
     assert images, "the plot cell drew nothing"
 

@@ -7,6 +7,7 @@ traceback, nothing on stdout and no output file.
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -602,3 +603,46 @@ def test_the_issue_scenarios_have_their_shape(name: str) -> None:
         )
         assert v.heading_deg is not None
         assert abs((v.heading_deg - bearing + 180.0) % 360.0 - 180.0) > 150.0
+
+
+# --- a field scaled in space (scenario/scale.py) -----------------------------------------------
+
+
+@pytest.mark.parametrize("factor", [0.25, 1.0, 3.0, 21.5])
+def test_a_scaled_field_keeps_its_shape(factor: float) -> None:
+    """Every position, range and the capture radius × k: each point's distance to each SAM
+    site over the site's range is unchanged (the field's shape), and nothing else moves."""
+    from flightcheck.planning.mission import plan_mission
+    from flightcheck.scenario.scale import scaled_field
+
+    base = load_scenario(SCENARIOS_DIR / "paper-fig14.toml")
+    big = scaled_field(base, factor)
+    assert big.mission.capture_radius_m == pytest.approx(base.mission.capture_radius_m * factor)
+    points = [
+        (a.position_m, b.position_m) for a, b in zip(base.vehicles, big.vehicles, strict=True)
+    ]
+    points += [(a.position_m, b.position_m) for a, b in zip(base.targets, big.targets, strict=True)]
+    for (p, q), (s, t) in itertools.product(points, zip(base.sams, big.sams, strict=True)):
+        ratio = math.dist(p, s.position_m) / s.range_m
+        assert math.dist(q, t.position_m) / t.range_m == pytest.approx(ratio, rel=1e-12)
+    for a, b in zip(base.radars, big.radars, strict=True):
+        assert b.range_m == pytest.approx(a.range_m * factor)
+    for a, b in zip(base.vehicles, big.vehicles, strict=True):
+        assert (b.altitude_m, b.heading_deg, b.airframe) == (
+            a.altitude_m,
+            a.heading_deg,
+            a.airframe,
+        )
+    assert (big.wind, big.sim, big.planner) == (base.wind, base.sim, base.planner)
+    assert big.mission.min_separation_m == base.mission.min_separation_m
+    if factor >= 1.0:  # (a smaller field may no longer fit the vehicles' turns)
+        assert plan_mission(big).vehicles  # still a plannable field
+
+
+def test_a_field_cannot_be_scaled_by_nothing() -> None:
+    from flightcheck.scenario.scale import scaled_field
+
+    base = load_scenario(SCENARIOS_DIR / "paper-fig14.toml")
+    for bad in (0.0, -2.0, math.nan):
+        with pytest.raises(ValueError, match="scale factor must be > 0"):
+            scaled_field(base, bad)

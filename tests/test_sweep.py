@@ -294,3 +294,18 @@ def test_a_real_dask_cluster_gives_the_same_rows_as_the_local_one(
         assert {k: v for k, v in row.items() if k != "index"} == {
             k: v for k, v in local.items() if k != "index"
         }
+
+
+def test_airframes_can_be_varied_for_every_vehicle(base: Any) -> None:
+    """``vehicle.*.airframe=a,b,c``: one grid point per card, each vehicle flying it (so its
+    plan turns at that card's radius); an unknown card is refused before anything flies."""
+    from flightcheck.planning.vehicles import planning_vehicles
+
+    vary = parse_vary("vehicle.*.airframe=c172x,aerosonde,c182", base)
+    assert vary.values == ("c172x", "aerosonde", "c182")
+    cases = build_grid(base, [vary])
+    assert [c.scenario.vehicles[0].airframe for c in cases] == list(vary.values)
+    radii = [planning_vehicles(c.scenario)[0].turn_radius_m for c in cases]
+    assert radii[1] < radii[0] < radii[2]  # 28 m/s < 62 m/s < 68 m/s at the same 30° bank
+    with pytest.raises(UsageError, match='airframe=no-such: vehicle\\[0\\].airframe: unknown'):
+        build_grid(base, [parse_vary("vehicle.*.airframe=c172x,no-such", base)])
