@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import pytest
 
+from conftest import REPO_DIR
 from flightcheck.airframe import (
     G_MPS2,
     AirframeError,
     EngineSetup,
     get_airframe,
     known_airframes,
+    parse_card,
     resolve_airframe,
 )
 
@@ -149,3 +152,21 @@ def test_bad_startup_or_engine_names_the_key(
     with pytest.raises(AirframeError) as exc:
         get_airframe("t6")
     assert str(path) in str(exc.value) and where in str(exc.value)
+
+
+def test_a_fly_by_wire_card_names_its_fcs_gains(tmp_path: Path) -> None:
+    """loop is "conventional" or "fbw"; an fbw card without its FCS's roll rate and g per unit
+    is refused in one line."""
+    base = (REPO_DIR / "aircraft" / "c172x" / "airframe.toml").read_text()
+    for extra, message in (
+        ('loop = "rate"', "autopilot.loop: expected one of conventional, fbw, got 'rate'"),
+        ('loop = "fbw"', 'autopilot.fbw_roll_rate_dps: must be > 0 for loop = "fbw"'),
+        ('loop = "fbw"\nfbw_roll_rate_dps = 150.0', "autopilot.fbw_g_per_unit: must be > 0"),
+    ):
+        text = base.replace("[autopilot]\n", f"[autopilot]\n{extra}\n")
+        with pytest.raises(AirframeError, match=re.escape(message)):
+            parse_card(text, tmp_path / "airframe.toml", "mine")
+    fbw = 'loop = "fbw"\nfbw_roll_rate_dps = 150.0\nfbw_g_per_unit = 8.0\n'
+    ok = base.replace("[autopilot]\n", f"[autopilot]\n{fbw}")
+    card = parse_card(ok, tmp_path / "airframe.toml", "mine")
+    assert (card.loop, card.fbw_roll_rate_dps, card.fbw_g_per_unit) == ("fbw", 150.0, 8.0)

@@ -323,3 +323,30 @@ def test_the_integrators_start_at_the_trimmed_surfaces() -> None:
     cmd = ap.step(s)
     assert cmd.aileron == pytest.approx(0.031, abs=1e-12)
     assert cmd.rudder == pytest.approx(-0.072, abs=1e-12)
+
+
+def _fbw_autopilot() -> Autopilot:
+    ap = _autopilot(plan_speed_mps=200.0)
+    ap.airframe = dataclasses.replace(
+        ap.airframe, loop="fbw", fbw_roll_rate_dps=150.0, fbw_g_per_unit=8.0, bank_kp=2.0
+    )
+    ap.__post_init__()
+    return ap
+
+
+def test_a_fly_by_wire_loop_commands_a_roll_rate_and_a_load_factor() -> None:
+    """loop = "fbw": the aileron is the roll rate bank_kp·Δφ (+ the command's own slew) over the
+    FCS's roll rate per unit; the elevator the load factor that holds the path in a bank,
+    (1/cosφ − 1) g, over its g per unit (+ nose down: a negative elevator pulls)."""
+    ap = _fbw_autopilot()
+    phi = math.radians(30.0)  # banked, on the commanded height and path angle (0)
+    s = Sensors(alt_m=1000.0, v_north_mps=200.0, airspeed_mps=200.0, bank_rad=phi)
+    cmd = ap.step(s)
+    assert cmd.elevator == pytest.approx(-(1.0 / math.cos(phi) - 1.0) / 8.0, abs=1e-3)
+    ap = _fbw_autopilot()
+    s = Sensors(alt_m=1000.0, v_north_mps=200.0, airspeed_mps=200.0, bank_rad=-0.01)
+    cmd = ap.step(s)  # on track, level: the bank command stays 0; the error is the 0.01 rad
+    assert cmd.bank_cmd_rad == pytest.approx(0.0, abs=1e-9)
+    want = 2.0 * 0.01 / math.radians(150.0) + ap.state.aileron_int
+    assert cmd.aileron == pytest.approx(want, rel=1e-6)
+    assert cmd.elevator == pytest.approx(0.0, abs=1e-3)  # level, 1 g: nothing to ask

@@ -307,5 +307,5 @@ def test_airframes_can_be_varied_for_every_vehicle(base: Any) -> None:
     assert [c.scenario.vehicles[0].airframe for c in cases] == list(vary.values)
     radii = [planning_vehicles(c.scenario)[0].turn_radius_m for c in cases]
     assert radii[1] < radii[0] < radii[2]  # 28 m/s < 62 m/s < 68 m/s at the same 30° bank
-    with pytest.raises(UsageError, match='airframe=no-such: vehicle\\[0\\].airframe: unknown'):
+    with pytest.raises(UsageError, match=r"airframe=no-such: vehicle\[0\]\.airframe: unknown"):
         build_grid(base, [parse_vary("vehicle.*.airframe=c172x,no-such", base)])

@@ -104,6 +104,15 @@ class Airframe:
     # the dynamic pressure the surface gains were derived at (flight/autopilot.py's gain
     # schedule: every surface gain × q̄_ref/q̄, bounded); 0: the gains are not scheduled
     qbar_ref_pa: float = 0.0
+    # the loop type: "conventional" (the surfaces move the aircraft) or "fbw", for a model whose
+    # flight-control system takes the aileron as a roll-rate and the elevator as a load-factor
+    # command (the f16): the autopilot then commands a roll rate and a load factor
+    loop: str = "conventional"
+    fbw_roll_rate_dps: float = 0.0  # fbw: the FCS's roll rate per unit aileron
+    fbw_g_per_unit: float = 0.0  # fbw: its load-factor change per unit nose-up elevator (at q̄_ref)
+    bank_kp: float = 2.0  # fbw: roll-rate command (rad/s) per rad of bank error
+    gamma_kp: float = 0.5  # fbw: flight-path-angle rate (rad/s) per rad of flight-path error
+    gamma_ki: float = 0.05  # fbw: … per rad·s of it
 
     def turn_rate_limit_dps(self, speed_mps: float) -> float:
         """Turn-rate limit at ``speed_mps``: the card's value, else g·tan(φmax)/V."""
@@ -178,6 +187,12 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
         "toa_catch_up_s",
         "energy_kv",
         "qbar_ref_pa",
+        "loop",
+        "fbw_roll_rate_dps",
+        "fbw_g_per_unit",
+        "bank_kp",
+        "gamma_kp",
+        "gamma_ki",
     ),
 }
 
@@ -189,7 +204,8 @@ def card_keys(table: str) -> tuple[str, ...]:
 
 _REQUIRED = ("cruise_mps", "min_speed_mps", "max_speed_mps", "range_m", "max_bank_deg")
 _ALIASES: dict[str, str] = {"turn_rate_limit_dps": "turn_rate_limit_dps_given"}
-_NOT_NUMERIC = ("name", "model", "model_dir", "startup", "settle_s", "engines")
+_NOT_NUMERIC = ("name", "model", "model_dir", "startup", "settle_s", "engines", "loop")
+LOOPS = ("conventional", "fbw")
 _NUMERIC = tuple(f.name for f in dataclasses.fields(Airframe) if f.name not in _NOT_NUMERIC)
 
 
@@ -255,7 +271,13 @@ def parse_card(text: str, path: Path, name: str) -> Airframe:
         for key, value in table.items():
             if key not in _SECTIONS[section]:
                 raise AirframeError(f"{path}: {section}.{key}: unknown key")
-            if section == "model":
+            if (section, key) == ("autopilot", "loop"):
+                if value not in LOOPS:
+                    raise AirframeError(
+                        f"{path}: autopilot.loop: expected one of {', '.join(LOOPS)}, got {value!r}"
+                    )
+                values["loop"] = value
+            elif section == "model":
                 if not isinstance(value, str) or (key == "jsbsim" and not value):
                     raise AirframeError(f"{path}: model.{key}: expected a non-empty string")
                 if key == "jsbsim":
@@ -327,6 +349,12 @@ def _validate(card: Airframe, where: str) -> None:
         raise bad("limits.turn_rate_limit_dps", "must be > 0")
     if not 0.0 <= card.turn_reserve < 1.0:
         raise bad("limits.turn_reserve", "must be within [0, 1)")
+    if card.qbar_ref_pa < 0.0:
+        raise bad("autopilot.qbar_ref_pa", "must be >= 0 (0: the gains are not scheduled)")
+    if card.loop == "fbw":
+        for key in ("fbw_roll_rate_dps", "fbw_g_per_unit"):
+            if not getattr(card, key) > 0.0:
+                raise bad(f"autopilot.{key}", 'must be > 0 for loop = "fbw"')
     if card.settle_s < 0.0:
         raise bad("startup.settle_s", "must be >= 0")
     if card.trim_alt_min_m >= card.trim_alt_max_m:

@@ -82,6 +82,7 @@ RUDDER_INT_MAX = 0.4
 SCHEDULE_MIN = 0.25  # bounds of the gain schedule's factor q̄_ref/q̄
 SCHEDULE_MAX = 4.0
 QBAR_TAU_S = 0.5  # low-pass of the dynamic pressure the gain schedule reads
+LOAD_INT_MAX = 0.5  # g: the fly-by-wire flight-path integrator's bound
 ENERGY_SINK_FACTOR = 2.0  # the energy priority may sink at up to this × the climb-rate limit
 
 
@@ -216,6 +217,7 @@ class LoopState:
     throttle_lp: float = 0.0  # the throttle command, low-passed (POWER_TAU_S)
     climb_cmd_mps: float = 0.0  # the climb-rate command of the last step
     qbar_pa: float = math.nan  # the measured dynamic pressure, low-passed (QBAR_TAU_S)
+    load_int: float = 0.0  # fbw: the flight-path loop's integral term, in g
     gain_factor: float = 1.0  # the gain schedule's factor this step (schedule_factor)
     toa_started: bool = False
 
@@ -260,7 +262,31 @@ class Autopilot:
         self.state.bank_cmd_rad = self.trim.bank_rad
         self.state.aileron_int = clip(self.trim.aileron, -AILERON_INT_MAX, AILERON_INT_MAX)
         self.state.rudder_int = clip(self.trim.rudder, -RUDDER_INT_MAX, RUDDER_INT_MAX)
+        self._fbw = self.airframe.loop == "fbw"
+        self._fbw_roll_rate_rps = math.radians(self.airframe.fbw_roll_rate_dps)
         self._forecast()
+
+    def _fbw_elevator(self, s: Sensors, va: float, climb_cmd_mps: float, kq: float) -> float:
+        """The elevator (+ nose down) of a fly-by-wire loop: the load factor that holds the
+        flight path, n = cosγ/cosφ, plus the one that turns it towards the commanded climb,
+        (V/g)·(k_p·Δγ + k_i·∫Δγ), over the FCS's g per unit elevator (× the schedule's q̄_ref/q̄:
+        the FCS's g per unit grows with q̄)."""
+        af, st = self.airframe, self.state
+        x = climb_cmd_mps / va
+        gamma_cmd = math.asin(-1.0 if x < -1.0 else 1.0 if x > 1.0 else x)
+        x = -s.v_down_mps / va
+        gamma = math.asin(-1.0 if x < -1.0 else 1.0 if x > 1.0 else x)
+        e_gamma = gamma_cmd - gamma
+        v_over_g = va / G_MPS2
+        x = st.load_int + v_over_g * af.gamma_ki * e_gamma * self.dt_s
+        st.load_int = -LOAD_INT_MAX if x < -LOAD_INT_MAX else min(x, LOAD_INT_MAX)
+        cos_phi = math.cos(s.bank_rad)
+        n_cmd = (
+            math.cos(gamma) / (cos_phi if cos_phi > 0.2 else 0.2)
+            + v_over_g * af.gamma_kp * e_gamma
+            + st.load_int
+        )
+        return -kq * (n_cmd - 1.0) / af.fbw_g_per_unit
 
     def replace_path(self, tracker: PathTracker, *, eta_s: float, speed_mps: float) -> None:
         """Fly a new plan (a re-plan) from the current state."""
@@ -380,7 +406,7 @@ class Autopilot:
         neg_phi_max = -phi_max
         x = math.atan(accel / G_MPS2)
         bank_target = neg_phi_max if x < neg_phi_max else phi_max if x > phi_max else x
-        bank = st.bank_cmd_rad
+        bank = bank_before = st.bank_cmd_rad
         max_step = roll_rate * dt
         x = bank_target - bank
         bank = bank + (-max_step if x < -max_step else max_step if x > max_step else x)
@@ -405,7 +431,11 @@ class Autopilot:
         if abs(e_phi) < 0.05:  # integrate near the command only: no wind-up while rolling in
             x = st.aileron_int + kq * af.roll_ki * e_phi * dt
             st.aileron_int = -AILERON_INT_MAX if x < -AILERON_INT_MAX else min(x, AILERON_INT_MAX)
-        x = st.aileron_int + kq * (af.roll_kp * e_phi - af.roll_kd * s.roll_rate_rps)
+        if self._fbw:  # the FCS flies a roll rate: the bank error's, plus the command's own slew
+            rate_cmd = af.bank_kp * e_phi + (bank - bank_before) / dt
+            x = st.aileron_int + rate_cmd / self._fbw_roll_rate_rps
+        else:
+            x = st.aileron_int + kq * (af.roll_kp * e_phi - af.roll_kd * s.roll_rate_rps)
         aileron = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
         # sideslip loop → rudder (+ rudder gives + β, so oppose β); yaw damper on the yaw rate
         # beyond that of a coordinated turn, r = g·sinφ/V; and a roll-rate feed-forward against
@@ -485,24 +515,27 @@ class Autopilot:
             sink = ENERGY_SINK_FACTOR * max_climb
         climb_cmd = -sink if x < -sink else max_climb if x > max_climb else x
         st.climb_cmd_mps = climb_cmd
-        e_climb = climb_cmd - climb
-        x = st.climb_int + e_climb * dt
-        st.climb_int = -10.0 if x < -10.0 else 10.0 if x > 10.0 else x
         trim = self.trim
-        x = trim.pitch_rad + af.climb_kp * e_climb + af.climb_ki * st.climb_int
-        theta_cmd = -theta_max if x < -theta_max else theta_max if x > theta_max else x
-        e_theta = theta_cmd - s.pitch_rad
-        x = st.pitch_int + kq * e_theta * dt  # rad·s at the reference q̄ (× pitch_ki: elevator)
-        st.pitch_int = -0.3 if x < -0.3 else 0.3 if x > 0.3 else x
-        # damp the pitch rate beyond that of a level coordinated turn, q = g·sinφ·tanφ/V: the
-        # turn's own q is not a pitch oscillation, and damping it sags the nose through every
-        # roll-in, which the loop then over-corrects with more g than the turn needs (and more
-        # g at the same bank turns faster: n·g·sinφ/V)
-        q_turn = G_MPS2 * sin_phi * math.tan(s.bank_rad) / va
-        x = -(
-            kq * (af.pitch_kp * e_theta - af.pitch_kd * (s.pitch_rate_rps - q_turn))
-            + af.pitch_ki * st.pitch_int
-        )
+        if self._fbw:  # the FCS flies a load factor: the one that turns the flight path
+            x = self._fbw_elevator(s, va, climb_cmd, kq)
+        else:
+            e_climb = climb_cmd - climb
+            x = st.climb_int + e_climb * dt
+            st.climb_int = -10.0 if x < -10.0 else 10.0 if x > 10.0 else x
+            x = trim.pitch_rad + af.climb_kp * e_climb + af.climb_ki * st.climb_int
+            theta_cmd = -theta_max if x < -theta_max else theta_max if x > theta_max else x
+            e_theta = theta_cmd - s.pitch_rad
+            x = st.pitch_int + kq * e_theta * dt  # rad·s at the reference q̄ (× pitch_ki: elevator)
+            st.pitch_int = -0.3 if x < -0.3 else 0.3 if x > 0.3 else x
+            # damp the pitch rate beyond that of a level coordinated turn, q = g·sinφ·tanφ/V: the
+            # turn's own q is not a pitch oscillation, and damping it sags the nose through every
+            # roll-in, which the loop then over-corrects with more g than the turn needs (and more
+            # g at the same bank turns faster: n·g·sinφ/V)
+            q_turn = G_MPS2 * sin_phi * math.tan(s.bank_rad) / va
+            x = -(
+                kq * (af.pitch_kp * e_theta - af.pitch_kd * (s.pitch_rate_rps - q_turn))
+                + af.pitch_ki * st.pitch_int
+            )
         elevator = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
         # airspeed → throttle (PI around the trimmed throttle, integrator clamped)
         e_v = st.airspeed_cmd_mps - va

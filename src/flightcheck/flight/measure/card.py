@@ -166,11 +166,21 @@ def _performance(m: Measurement) -> list[str]:
     ]
 
 
+_FBW_KEYS = ("fbw_roll_rate_dps", "fbw_g_per_unit", "bank_kp", "gamma_kp", "gamma_ki")
+
+
 def _autopilot(m: Measurement) -> list[str]:
     values = m.gains.card_values()
     lines = ["", f"[autopilot]  # derived from the plant at {m.plant.airspeed_mps:.1f} m/s"]
     for key in card_keys("autopilot"):
-        if key in _AUTOPILOT_FIXED:
+        if key in _FBW_KEYS:  # a fly-by-wire card's, measured through its FCS (docs/airframes.md)
+            continue
+        if key == "loop":
+            lines.append(
+                'loop = "conventional"  # "fbw" for a model whose FCS takes roll-rate and g '
+                "commands (then fbw_roll_rate_dps, fbw_g_per_unit: docs/airframes.md)"
+            )
+        elif key in _AUTOPILOT_FIXED:
             value, note = _AUTOPILOT_FIXED[key]
             lines.append(f"{key} = {_f(value)}  # {note}")
         else:

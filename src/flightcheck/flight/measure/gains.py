@@ -26,6 +26,8 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from ...airframe import G_MPS2
+
 if TYPE_CHECKING:
     from .steps import Plant
 
@@ -40,6 +42,13 @@ OMEGA_SPEED_MAX = 0.3  # rad/s
 ROLL_INTEGRATOR_S = 8.0  # k_i = k_p / this
 PITCH_INTEGRATOR_S = 6.0
 ROLL_RATE_SHARE = 0.2  # the roll-rate limit: this share of the steady roll rate at full aileron
+# … and no faster than rolls into the bank limit while the turn at that bank turns this much
+# heading: the c172x's (15 °/s into 30° takes 2 s, in which its 6 °/s at 50 m/s turns 12°). The
+# roll-in is then the same share of every airframe's turn — on a field scaled to its turn radius
+# the same flight — and it is the turn_rate check's window (checks/turn.py): a jet, whose 30°
+# turn at 226 m/s is 1.4 °/s, rolls in over 8 s, not the 1 s its ailerons could
+ROLL_IN_HEADING_DEG = 12.0
+MIN_ROLL_RATE_DPS = 1.0
 CLIMB_SHARE = 0.7  # max climb: this share of the climb rate the cruise's spare thrust gives
 # the c172x's tuned lateral-directional gains and its measured rudder yaw power (1000 m, 50 m/s)
 C172X_N_DR = -0.6865  # rad/s² per unit rudder (+ rudder: nose left)
@@ -63,7 +72,7 @@ class Gains:
         return dict(self.notes).get(key, "")
 
 
-def _roll(plant: Plant) -> tuple[dict[str, float], dict[str, str]]:
+def _roll(plant: Plant, bank_deg: float) -> tuple[dict[str, float], dict[str, str]]:
     a1, a2 = plant.roll_a1, plant.roll_a2
     kp = 1.0 / E_ROLL_MAX_RAD
     capped = a2 * kp > OMEGA_ROLL_MAX**2
@@ -74,12 +83,14 @@ def _roll(plant: Plant) -> tuple[dict[str, float], dict[str, str]]:
     how = f"a1 {a1:.3g}/s, a2 {a2:.3g} rad/s² per aileron; ω {omega:.2f} rad/s"
     how += " (capped)" if capped else f" (full aileron at {math.degrees(E_ROLL_MAX_RAD):.0f}°)"
     rate = ROLL_RATE_SHARE * math.degrees(plant.roll_rate_per_aileron)
+    turn_dps = math.degrees(G_MPS2 * math.tan(math.radians(bank_deg)) / plant.airspeed_mps)
+    roll_in = bank_deg * turn_dps / ROLL_IN_HEADING_DEG
     values = {
         "roll_kp": kp,
         "roll_kd": kd,
         "roll_ki": kp / ROLL_INTEGRATOR_S,
         "roll_lag_s": 2.0 * ZETA_ROLL / omega,
-        "roll_rate_limit_dps": min(max(rate, 5.0), 30.0),
+        "roll_rate_limit_dps": max(min(rate, roll_in, 30.0), MIN_ROLL_RATE_DPS),
     }
     notes = {
         "roll_kp": f"{how}",
@@ -87,8 +98,10 @@ def _roll(plant: Plant) -> tuple[dict[str, float], dict[str, str]]:
         "roll_ki": f"roll_kp / {ROLL_INTEGRATOR_S:.0f} s",
         "roll_lag_s": "2ζ/ω, the closed loop's lag behind a ramp",
         "roll_rate_limit_dps": (
-            f"{ROLL_RATE_SHARE:.0%} of the steady roll rate at full aileron "
-            f"({math.degrees(plant.roll_rate_per_aileron):.0f} °/s), within 5–30 °/s"
+            f"the least of {ROLL_RATE_SHARE:.0%} of the steady roll rate at full aileron "
+            f"({rate:.1f} of {math.degrees(plant.roll_rate_per_aileron):.0f} °/s), 30 °/s and the "
+            f"rate that rolls into {bank_deg:g}° while its {turn_dps:.2f} °/s turn turns "
+            f"{ROLL_IN_HEADING_DEG:g}° ({roll_in:.1f} °/s)"
         ),
     }
     return values, notes
@@ -140,11 +153,13 @@ def _yaw(plant: Plant) -> tuple[dict[str, float], dict[str, str]]:
     return values, notes
 
 
-def measure_gains(plant: Plant, spare_thrust_n: float, weight_n: float) -> Gains:
+def measure_gains(
+    plant: Plant, spare_thrust_n: float, weight_n: float, bank_deg: float = 30.0
+) -> Gains:
     """Every derived gain and limit, with its note; ``spare_thrust_n`` at the cruise speed."""
     values: dict[str, float] = {}
     notes: dict[str, str] = {}
-    for part in (_roll(plant), _pitch(plant), _speed(plant), _yaw(plant)):
+    for part in (_roll(plant, bank_deg), _pitch(plant), _speed(plant), _yaw(plant)):
         values.update(part[0])
         notes.update(part[1])
     v = plant.airspeed_mps

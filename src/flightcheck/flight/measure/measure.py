@@ -366,7 +366,7 @@ def measure(
     plant = identify(card, alt_m, v_c, facts.mass_kg, level)
     u_c = min(level, key=lambda p: abs(p.airspeed_mps - v_c)).throttle
     spare = plant.speed_a2 * facts.mass_kg * (1.0 - u_c)
-    gains = measure_gains(plant, spare, facts.mass_kg * G_MPS2)
+    gains = measure_gains(plant, spare, facts.mass_kg * G_MPS2, bank_deg)
     flying = _with_gains(card, gains.card_values(), max_bank_deg=min(bank_deg + 5.0, 85.0))
     turns: list[TrimPoint] = []
     turn_failures: list[tuple[float, str]] = []
