@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 SCENARIO ?= scenarios/paper-fig15.toml
 OUT ?= out
 
-.PHONY: venv test lint typecheck pytest demo bench bench-verdicts clean screenshot
+.PHONY: venv test lint typecheck pytest demo bench bench-verdicts bench-airframes clean screenshot
 
 venv: $(STAMP)
 
@@ -54,6 +54,10 @@ bench: venv
 # verdict quality: ~260 flights on 2 Dask workers (about 8-15 min), niced for a shared machine
 bench-verdicts: venv
 	nice -n 10 $(BIN)/python benchmarks/bench_verdicts.py --jobs 2
+
+# every airframe card on paper-fig14, calm / light / moderate (~60 flights, 2-3 min)
+bench-airframes: venv
+	nice -n 10 $(BIN)/python benchmarks/bench_airframes.py --jobs 2 --seeds 3
 
 clean:
 	rm -rf $(OUT) .pytest_cache .mypy_cache .ruff_cache
