@@ -5,6 +5,11 @@ and of the import floor they stand on (``python -c "import numpy, scipy.sparse.c
 scipy.optimize"``, what planning needs at least) and a bare ``python -c pass``. Targets (issue
 9 §5): ``--help`` ≤ 0.25 s; ``plan`` of a paper scenario within 0.15 s of the import floor.
 
+The package's bytecode is compiled first (``compileall``), as any Python does on a first import:
+a shell with ``PYTHONDONTWRITEBYTECODE=1`` (this sandbox's) never writes it, and every command
+then compiles every module it imports from source — 50–60 ms of ``plan``'s start-up — while the
+floor's numpy and scipy come with theirs. The figure without it is printed for information.
+
     python benchmarks/bench_startup.py [--runs N]
 """
 
@@ -37,6 +42,12 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=9)
     n = ap.parse_args().runs
     py = sys.executable
+    pycache = sorted((REPO / "src" / "flightcheck").rglob("__pycache__"))
+    for folder in pycache:  # the uncompiled figure first (information)
+        for f in folder.glob("*.pyc"):
+            f.unlink()
+    cold = median_wall_s([FLIGHTCHECK, "plan", "scenarios/paper-fig13.toml"], n)
+    subprocess.run([py, "-m", "compileall", "-q", str(REPO / "src" / "flightcheck")], check=True)
     bare = median_wall_s([py, "-c", "pass"], n)
     floor = median_wall_s([py, "-c", "import numpy, scipy.sparse.csgraph, scipy.optimize"], n)
     print(f"python -c pass:                         {bare:.3f} s")
@@ -49,6 +60,10 @@ def main() -> None:
             f"flightcheck plan {name}:         {wall:.3f} s   (+{wall - floor:.3f} s over the "
             "floor; target ≤ +0.15 s)"
         )
+    print(
+        f"(plan paper-fig13 with no bytecode cached, every module compiled: {cold:.3f} s, "
+        f"+{cold - floor:.3f} s)"
+    )
 
 
 if __name__ == "__main__":

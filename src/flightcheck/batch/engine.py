@@ -40,12 +40,12 @@ from dataclasses import dataclass
 from typing import IO, TYPE_CHECKING, Any
 
 from ..errors import UsageError
+from ..net import LOOPBACK
+from . import DEFAULT_TIMEOUT_S
 
 if TYPE_CHECKING:
     from distributed import Client
 
-DEFAULT_TIMEOUT_S = 900.0  # per-run wall-clock limit; a c172x flight runs ≥ 150× real time
-LOOPBACK = "127.0.0.1"  # where a local cluster listens unless told otherwise (``--bind``)
 STARTUP_TIMEOUT_S = 300.0  # for a run process to import flightcheck (not counted as run time)
 _HEADER = struct.Struct("!Q")  # length prefix of every pickle on the run-process pipe
 _STDERR_TAIL = 400  # characters of a crashed run's stderr kept in its reason

@@ -7,8 +7,9 @@ import argparse
 import ipaddress
 import math
 
-from ..batch.engine import DEFAULT_TIMEOUT_S, LOOPBACK
+from ..batch import DEFAULT_TIMEOUT_S
 from ..errors import UsageError
+from ..net import LOOPBACK
 from ._common import add_memory_budget_option, apply_memory_budget
 
 

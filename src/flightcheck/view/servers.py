@@ -28,8 +28,8 @@ from pathlib import Path
 from typing import IO
 
 from ..errors import UsageError
+from ..net import LOOPBACK
 
-LOOPBACK = "127.0.0.1"
 READY_TIMEOUT_S = 120.0  # for a started viewer to accept connections (a loaded machine is slow)
 
 
