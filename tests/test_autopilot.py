@@ -330,7 +330,6 @@ def _fbw_autopilot() -> Autopilot:
     ap.airframe = dataclasses.replace(
         ap.airframe, loop="fbw", fbw_roll_rate_dps=150.0, fbw_g_per_unit=8.0, bank_kp=2.0
     )
-    ap.__post_init__()
     return ap
 
 

@@ -262,8 +262,6 @@ class Autopilot:
         self.state.bank_cmd_rad = self.trim.bank_rad
         self.state.aileron_int = clip(self.trim.aileron, -AILERON_INT_MAX, AILERON_INT_MAX)
         self.state.rudder_int = clip(self.trim.rudder, -RUDDER_INT_MAX, RUDDER_INT_MAX)
-        self._fbw = self.airframe.loop == "fbw"
-        self._fbw_roll_rate_rps = math.radians(self.airframe.fbw_roll_rate_dps)
         self._forecast()
 
     def _fbw_elevator(self, s: Sensors, va: float, climb_cmd_mps: float, kq: float) -> float:
@@ -431,9 +429,10 @@ class Autopilot:
         if abs(e_phi) < 0.05:  # integrate near the command only: no wind-up while rolling in
             x = st.aileron_int + kq * af.roll_ki * e_phi * dt
             st.aileron_int = -AILERON_INT_MAX if x < -AILERON_INT_MAX else min(x, AILERON_INT_MAX)
-        if self._fbw:  # the FCS flies a roll rate: the bank error's, plus the command's own slew
+        fbw = af.loop == "fbw"  # (the card's, read each step: a card may be swapped in flight)
+        if fbw:  # the FCS flies a roll rate: the bank error's, plus the command's own slew
             rate_cmd = af.bank_kp * e_phi + (bank - bank_before) / dt
-            x = st.aileron_int + rate_cmd / self._fbw_roll_rate_rps
+            x = st.aileron_int + rate_cmd / math.radians(af.fbw_roll_rate_dps)
         else:
             x = st.aileron_int + kq * (af.roll_kp * e_phi - af.roll_kd * s.roll_rate_rps)
         aileron = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
@@ -516,7 +515,7 @@ class Autopilot:
         climb_cmd = -sink if x < -sink else max_climb if x > max_climb else x
         st.climb_cmd_mps = climb_cmd
         trim = self.trim
-        if self._fbw:  # the FCS flies a load factor: the one that turns the flight path
+        if fbw:  # the FCS flies a load factor: the one that turns the flight path
             x = self._fbw_elevator(s, va, climb_cmd, kq)
         else:
             e_climb = climb_cmd - climb
