@@ -5,6 +5,12 @@ the run log's maps and the Rerun recording's geographic view: each conversion is
 here. Forward (geodetic → local) is the closed form geodetic → ECEF → ENU rotation in ``math``
 (it runs 40 times per simulated second; ``to_enu_arrays`` is the same over numpy arrays, for
 foreign logs); back (local → geodetic) is pymap3d's, on scalars or on numpy arrays alike.
+
+**Altitude is height above the origin's ellipsoid height** (``height_m``: h − h₀), not the ENU
+up coordinate: the tangent plane rises above the curving earth by about d²/2R — 49 m at 25 km
+from the origin, 13 km at 410 km (a jet's field) — and an autopilot holds a height, as a
+barometer or GPS gives it, and as PX4 and ArduPilot log it relative to home. East and north are
+the ENU plane's.
 """
 
 from __future__ import annotations
@@ -48,6 +54,10 @@ class LocalFrame:
             (n + alt_m) * cp * math.sin(lam),
             (n * (1.0 - self.E2) + alt_m) * sp,
         )
+
+    def height_m(self, alt_m: Any) -> Any:
+        """The altitude every trace and plan carries: height above the origin's (h − h₀)."""
+        return alt_m - self.h0
 
     def to_enu(self, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
         x, y, z = self._ecef(lat_deg, lon_deg, alt_m)

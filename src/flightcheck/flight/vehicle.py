@@ -73,7 +73,9 @@ def initial_condition(
     within the autopilot's bank limit.
     """
     east, north = vp.start_m
-    lat, lon, alt = frame.to_geodetic(east, north, altitude_profile(vp, vehicle).start_m)
+    height = altitude_profile(vp, vehicle).start_m  # above the origin's height (frame.py)
+    lat, lon, _ = frame.to_geodetic(east, north, height)
+    alt = frame.h0 + height
     first = make_tracker(scenario, vp).segments[0]  # what the autopilot flies first
     wind = steady_wind(scenario)
     v = vp.speed_mps
@@ -317,7 +319,7 @@ class _FlightLoop:
         set_wind(p, self.scenario.wind)  # as trimmed in (fdm.trim), and turbulence from the start
         run = self.fdm.run
         sim_time = self.fdm.get_sim_time
-        to_enu = self.frame.enu_function()
+        to_enu, h0 = self.frame.enu_function(), self.frame.h0
         steps = range(self.steps_per_ctrl)
         ctrl_dt, trace_every = self.ctrl_dt, self.trace_every
         isfinite, atan2, hypot = math.isfinite, math.atan2, math.hypot
@@ -354,7 +356,8 @@ class _FlightLoop:
             vd, alpha, beta, nz, wow = g_vd() * ft, g_alpha(), g_beta(), g_nz(), g_wow()
             if not isfinite(lat + lon + h + psi + phi + theta + va + vn + ve + vd + alpha):
                 return End(EndReason.DIVERGED, t, "non-finite state")
-            east, north, up = to_enu(lat, lon, h)
+            east, north, _ = to_enu(lat, lon, h)
+            up = h - h0  # the height above the origin's, not the tangent plane's up (frame.py)
             if agl <= 0.0 or wow > 0.5:
                 self._record(
                     t,

@@ -125,9 +125,9 @@ def _autopilot_loop(t: Trimmed, ap: Autopilot, frame: LocalFrame) -> Callable[[]
             tp,
             te,
         ) = read()
-        east, north, up = frame.to_enu(lat, lon, h)
+        east, north, _ = frame.to_enu(lat, lon, h)
         sens.t_s = fdm.get_sim_time()
-        sens.east_m, sens.north_m, sens.alt_m = east, north, up
+        sens.east_m, sens.north_m, sens.alt_m = east, north, frame.height_m(h)
         sens.v_north_mps, sens.v_east_mps, sens.v_down_mps = vn, ve, vd
         sens.airspeed_mps, sens.bank_rad, sens.pitch_rad = va, phi, theta
         sens.roll_rate_rps, sens.pitch_rate_rps, sens.yaw_rate_rps = pr, qr, rr

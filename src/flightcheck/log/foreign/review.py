@@ -117,7 +117,8 @@ def foreign_trace(
     """The ``Trace`` of ``log`` in the scenario's frame, time ``log.t_s + t_shift_s``."""
     frame = LocalFrame.at(scenario.origin)
     amsl = np.where(np.isfinite(log.amsl_m), log.amsl_m, scenario.origin.alt_m)
-    east, north, up = frame.to_enu_arrays(log.lat_deg, log.lon_deg, amsl)
+    east, north, _ = frame.to_enu_arrays(log.lat_deg, log.lon_deg, amsl)
+    up = frame.height_m(amsl)  # height above the origin's (frame.py)
     t_log = log.t_s
     if log.vel_north_mps is not None and log.vel_east_mps is not None:
         vn, ve = log.vel_north_mps, log.vel_east_mps
