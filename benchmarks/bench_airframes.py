@@ -4,7 +4,10 @@ cross-track error, arrival error and real-time factor.
 Each card flies both of fig14's vehicles. A card whose planning turn radius is larger than the
 c172x's flies the field scaled by the ratio (``scenario.scale.scaled_field``: positions, ranges
 and the capture radius; the jets turn in 7–16 km at their planning speeds, the c172x in 0.8 km),
-so its circles and gaps fit its turns as fig14's fit the c172x's. "calm" is still air; "light"
+so its circles and gaps fit its turns as fig14's fit the c172x's. A card whose field is scaled
+×``JET_SCALE`` or more (the A4, T38 and f16) flies it at ``JET_ALT_M``: its routes are 450–700
+km, and at fig14's 1000 m and 300 m/s an A4 or f16 burns its fuel in about 25 minutes (both
+ran dry and crashed after ~1550 s there). "calm" is still air; "light"
 and "moderate" add an 8 m/s steady wind from 270° (the issue's "8 m/s light turbulence") with
 that turbulence, ``--seeds`` seeds each. The runs go through the batch engine like
 bench_verdicts; on the shared 2-core machine run it niced:
@@ -38,6 +41,8 @@ REPO = Path(__file__).resolve().parents[1]
 BASE = "paper-fig14"
 REFERENCE = "c172x"  # the card fig14's field was drawn for
 WIND_MPS, WIND_FROM_DEG = 8.0, 270.0
+JET_SCALE = 10.0
+JET_ALT_M = 6000.0
 WEATHERS: dict[str, Turbulence] = {"calm": "none", "light": "light", "moderate": "moderate"}
 
 
@@ -63,8 +68,10 @@ def cases(cards: list[str], seeds: int) -> list[Case]:
     out = []
     for card in cards:
         k = field_scale(card)
+        alt = {"altitude_m": JET_ALT_M} if k >= JET_SCALE else {}
         flown = dataclasses.replace(
-            base, vehicles=tuple(dataclasses.replace(v, airframe=card) for v in base.vehicles)
+            base,
+            vehicles=tuple(dataclasses.replace(v, airframe=card, **alt) for v in base.vehicles),
         )
         flown = scaled_field(flown, k)
         for weather, level in WEATHERS.items():
@@ -132,7 +139,7 @@ def main() -> None:
         k = field_scale(card)
         rtf = st["sim"] / st["cpu"] if st["cpu"] else math.nan
         print(
-            f"| {card} | ×{k:.1f} | "
+            f"| {card} | ×{k:.1f}{' at 6 km' if k >= JET_SCALE else ''} | "
             + " | ".join(_cell(by[(card, w)]) for w in WEATHERS)
             + f" | {st['xtrack']:.1f} m ({af.max_xtrack_leg_m:g}) | {st['arrival']:.2f} s"
             f" | {rtf:.0f} |"
