@@ -239,7 +239,8 @@ def test_a_misspelt_startup_property_is_refused_before_anything_flies(
 
 def test_the_roll_rate_limit_rolls_in_over_the_same_share_of_every_turn() -> None:
     """The least of 20 % of the full-aileron roll rate, 30 °/s and φmax·ω/12° — the rate that
-    rolls into the bank limit while the turn at it turns 12° (the c172x's: 15 °/s at 50 m/s)."""
+    rolls into the bank limit while the turn at it turns 12° (the c172x's: 15 °/s at 50 m/s) —
+    but at least the rate that rolls in within a sixth of the 18 s L1 period (10 °/s at 30°)."""
     base = Plant(50.0, 4.0, 5.0, 1.25, -0.17, -0.69, 0.05, 0.13, 0.013, -20.0, -2.0, 3.5,
                  -3.5, 5.2, 0.5, 22.0, 0.0, 0.03, 4.0, 1.5)  # fmt: skip
     for v, full_dps in ((200.0, 200.0), (25.0, 140.0), (50.0, 75.0)):
@@ -247,5 +248,5 @@ def test_the_roll_rate_limit_rolls_in_over_the_same_share_of_every_turn() -> Non
                          "roll_rate_per_aileron": math.radians(full_dps)})  # fmt: skip
         got = measure_gains(plant, 1000.0, 1e4, bank_deg=30.0).card_values()
         turn_dps = math.degrees(G_MPS2 * math.tan(math.radians(30.0)) / v)
-        want = min(0.2 * full_dps, 30.0, 30.0 * turn_dps / 12.0)
+        want = max(min(0.2 * full_dps, 30.0, 30.0 * turn_dps / 12.0), 30.0 / (18.0 / 6.0))
         assert got["roll_rate_limit_dps"] == pytest.approx(want), v

@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from ...airframe import G_MPS2
+from ...airframe import G_MPS2, Airframe
 
 if TYPE_CHECKING:
     from .steps import Plant
@@ -48,7 +48,10 @@ ROLL_RATE_SHARE = 0.2  # the roll-rate limit: this share of the steady roll rate
 # the same flight — and it is the turn_rate check's window (checks/turn.py): a jet, whose 30°
 # turn at 226 m/s is 1.4 °/s, rolls in over 8 s, not the 1 s its ailerons could
 ROLL_IN_HEADING_DEG = 12.0
-MIN_ROLL_RATE_DPS = 1.0
+# … but the roll-in never takes longer than this share of the L1 period (3 s of the 18 s): the
+# path loop must stay well slower than the roll, or it limit-cycles (an A4 at 305 m/s rolling
+# at the heading rule's 4.2 °/s swung ±7 km across its track, bank ±30°, in calm air)
+ROLL_IN_SHARE_OF_L1 = 1.0 / 6.0
 CLIMB_SHARE = 0.7  # max climb: this share of the climb rate the cruise's spare thrust gives
 # the c172x's tuned lateral-directional gains and its measured rudder yaw power (1000 m, 50 m/s)
 C172X_N_DR = -0.6865  # rad/s² per unit rudder (+ rudder: nose left)
@@ -85,12 +88,14 @@ def _roll(plant: Plant, bank_deg: float) -> tuple[dict[str, float], dict[str, st
     rate = ROLL_RATE_SHARE * math.degrees(plant.roll_rate_per_aileron)
     turn_dps = math.degrees(G_MPS2 * math.tan(math.radians(bank_deg)) / plant.airspeed_mps)
     roll_in = bank_deg * turn_dps / ROLL_IN_HEADING_DEG
+    fastest_roll_in_s = ROLL_IN_SHARE_OF_L1 * Airframe.l1_period_s  # the card's L1 period
+    slowest = bank_deg / fastest_roll_in_s
     values = {
         "roll_kp": kp,
         "roll_kd": kd,
         "roll_ki": kp / ROLL_INTEGRATOR_S,
         "roll_lag_s": 2.0 * ZETA_ROLL / omega,
-        "roll_rate_limit_dps": max(min(rate, roll_in, 30.0), MIN_ROLL_RATE_DPS),
+        "roll_rate_limit_dps": max(min(rate, roll_in, 30.0), slowest),
     }
     notes = {
         "roll_kp": f"{how}",
@@ -101,7 +106,8 @@ def _roll(plant: Plant, bank_deg: float) -> tuple[dict[str, float], dict[str, st
             f"the least of {ROLL_RATE_SHARE:.0%} of the steady roll rate at full aileron "
             f"({rate:.1f} of {math.degrees(plant.roll_rate_per_aileron):.0f} °/s), 30 °/s and the "
             f"rate that rolls into {bank_deg:g}° while its {turn_dps:.2f} °/s turn turns "
-            f"{ROLL_IN_HEADING_DEG:g}° ({roll_in:.1f} °/s)"
+            f"{ROLL_IN_HEADING_DEG:g}° ({roll_in:.1f} °/s); at least {slowest:.1f} °/s (into "
+            f"{bank_deg:g}° in a sixth of the L1 period)"
         ),
     }
     return values, notes
