@@ -119,7 +119,9 @@ def radar_exposure_lines(
     s0 = wx * ux[:, None] + wy * uy[:, None]
     h = np.abs(wx * uy[:, None] - wy * ux[:, None])
     integral = _line_integral(-s0, L[:, None] - s0, h)
-    return np.where(L > 0, np.sum(r4[None, :] * integral, axis=1), 0.0)
+    # a leg through a radar (h → 0) has an infinite exposure, ∫ds/d⁴ diverging: inf, not a warning
+    with np.errstate(over="ignore"):
+        return np.where(L > 0, np.sum(r4[None, :] * integral, axis=1), 0.0)
 
 
 def _arc_primitive(
