@@ -127,16 +127,15 @@ def main() -> None:
                 st["arrival"] = math.inf
             st["sim"] += s.flight_time_s * len(c.scenario.vehicles)
         st["cpu"] += o.cpu_s
-    cards = list(dict.fromkeys(c.card for c in todo))
+    scales = {c.card: c.scale for c in todo}  # in the cards' order
     print(
         "\n| card | field | calm | light | moderate | max cross-track (leg limit) "
         "| max \\|arrival − ETA\\| | real time × |"
     )
     print("|---|---|---|---|---|---|---|---|")
-    for card in cards:
+    for card, k in scales.items():
         af = get_airframe(card)
         st = stats[card]
-        k = field_scale(card)
         rtf = st["sim"] / st["cpu"] if st["cpu"] else math.nan
         print(
             f"| {card} | ×{k:.1f}{' at 6 km' if k >= JET_SCALE else ''} | "

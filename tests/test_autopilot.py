@@ -307,7 +307,7 @@ def test_scheduled_surfaces_scale_with_the_reference_dynamic_pressure() -> None:
     double = _autopilot()
     double.airframe = dataclasses.replace(double.airframe, qbar_ref_pa=1000.0)
     half = double.step(s)
-    assert double.state.gain_factor == pytest.approx(0.5)
+    assert schedule_factor(1000.0, double.state.qbar_pa) == pytest.approx(0.5)
     for name in ("aileron", "rudder", "elevator"):
         assert getattr(half, name) == pytest.approx(0.5 * getattr(at_ref, name), rel=1e-3)
     assert half.throttle == at_ref.throttle

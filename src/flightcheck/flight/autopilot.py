@@ -218,7 +218,6 @@ class LoopState:
     climb_cmd_mps: float = 0.0  # the climb-rate command of the last step
     qbar_pa: float = math.nan  # the measured dynamic pressure, low-passed (QBAR_TAU_S)
     load_int: float = 0.0  # fbw: the flight-path loop's integral term, in g
-    gain_factor: float = 1.0  # the gain schedule's factor this step (schedule_factor)
     toa_started: bool = False
 
 
@@ -422,7 +421,6 @@ class Autopilot:
             q = s.qbar_pa
         st.qbar_pa = q
         kq = schedule_factor(af.qbar_ref_pa, q)
-        st.gain_factor = kq
 
         # roll loop → aileron (+ rolls right)
         e_phi = bank - s.bank_rad

@@ -319,7 +319,7 @@ class _FlightLoop:
         set_wind(p, self.scenario.wind)  # as trimmed in (fdm.trim), and turbulence from the start
         run = self.fdm.run
         sim_time = self.fdm.get_sim_time
-        to_enu, h0 = self.frame.enu_function(), self.frame.h0
+        to_enu, height_m = self.frame.enu_function(), self.frame.height_m
         steps = range(self.steps_per_ctrl)
         ctrl_dt, trace_every = self.ctrl_dt, self.trace_every
         isfinite, atan2, hypot = math.isfinite, math.atan2, math.hypot
@@ -357,13 +357,13 @@ class _FlightLoop:
             if not isfinite(lat + lon + h + psi + phi + theta + va + vn + ve + vd + alpha):
                 return End(EndReason.DIVERGED, t, "non-finite state")
             east, north, _ = to_enu(lat, lon, h)
-            up = h - h0  # the height above the origin's, not the tangent plane's up (frame.py)
+            height = height_m(h)  # above the origin's height, not the tangent plane's up
             if agl <= 0.0 or wow > 0.5:
                 self._record(
                     t,
                     east,
                     north,
-                    up,
+                    height,
                     lat,
                     lon,
                     psi,
@@ -390,7 +390,7 @@ class _FlightLoop:
                 )
             if self.popups and t >= self.popups[0].t_s:
                 self._popup(t, east, north, course)
-            sens.t_s, sens.east_m, sens.north_m, sens.alt_m = t, east, north, up
+            sens.t_s, sens.east_m, sens.north_m, sens.alt_m = t, east, north, height
             sens.v_north_mps, sens.v_east_mps, sens.v_down_mps = vn, ve, vd
             sens.airspeed_mps, sens.bank_rad, sens.pitch_rad = va, phi, theta
             sens.roll_rate_rps, sens.pitch_rate_rps, sens.yaw_rate_rps = pr, qr, rr
@@ -419,7 +419,7 @@ class _FlightLoop:
                     t,
                     east,
                     north,
-                    up,
+                    height,
                     lat,
                     lon,
                     psi,
@@ -463,7 +463,7 @@ class _FlightLoop:
         t: float,
         east: float,
         north: float,
-        up: float,
+        height: float,
         lat: float,
         lon: float,
         psi: float,
@@ -493,7 +493,7 @@ class _FlightLoop:
             t,
             east,
             north,
-            up,
+            height,
             lat,
             lon,
             psi % math.tau,

@@ -14,11 +14,11 @@ import math
 import os
 
 from ... import __version__
-from ...airframe import G_MPS2, card_keys
+from ...airframe import G_MPS2, Airframe, card_keys
 from .records import Measurement, TrimPoint
 
 _AUTOPILOT_FIXED = {  # the c172x's values, kept: not derived from the plant
-    "l1_period_s": (18.0, "the c172x's L1 period (the roll loop is ≥ 10× faster)"),
+    "l1_period_s": (Airframe.l1_period_s, "the c172x's L1 period (≥ 6× the roll-in: gains.py)"),
     "l1_damping": (0.75, "Park, Deyst & How's damping, as on the c172x"),
     "alt_kp": (0.25, "climb rate per metre of altitude error, as on the c172x"),
     "max_pitch_deg": (15.0, "as on the c172x"),

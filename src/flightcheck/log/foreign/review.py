@@ -118,7 +118,7 @@ def foreign_trace(
     frame = LocalFrame.at(scenario.origin)
     amsl = np.where(np.isfinite(log.amsl_m), log.amsl_m, scenario.origin.alt_m)
     east, north, _ = frame.to_enu_arrays(log.lat_deg, log.lon_deg, amsl)
-    up = frame.height_m(amsl)  # height above the origin's (frame.py)
+    height = frame.height_m(amsl)  # above the origin's height (frame.py)
     t_log = log.t_s
     if log.vel_north_mps is not None and log.vel_east_mps is not None:
         vn, ve = log.vel_north_mps, log.vel_east_mps
@@ -150,7 +150,7 @@ def foreign_trace(
         t_s=t,
         east_m=east,
         north_m=north,
-        alt_m=up,
+        alt_m=height,
         lat_deg=log.lat_deg,
         lon_deg=log.lon_deg,
         heading_rad=heading,
