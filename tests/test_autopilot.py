@@ -283,6 +283,74 @@ def test_speed_before_height_at_full_power() -> None:
     assert power.state.climb_cmd_mps == pytest.approx(0.0, abs=1e-9)
 
 
+def test_speed_before_height_at_idle_and_the_throttle_integrator_reaches_idle() -> None:
+    """Above its airspeed with the motor off (an updraft held at height), the autopilot climbs
+    at k·(excess − deadband): the mirror of the full-power case. The speed integrator is in
+    throttle units over the whole throttle range about the trim, so it can take the throttle to
+    idle (the c172x's old bound of 20 m/s·s stopped it at 0.4 below the trim)."""
+    from flightcheck.flight import autopilot
+
+    fast = Sensors(alt_m=1000.0, v_north_mps=58.0, airspeed_mps=58.0)  # 3 m/s over 55
+    ap = _autopilot()
+    for _ in range(4000):  # 100 s: the integrator winds to −trim, the low-pass follows
+        cmd = ap.step(fast)
+    assert cmd.throttle == 0.0
+    assert ap.state.speed_int == pytest.approx(-ap.trim.throttle)
+    assert ap.state.throttle_lp <= autopilot.IDLE_POWER
+    af = ap.airframe
+    want = min(af.energy_kv * (3.0 - autopilot.UNDERSPEED_DEADBAND_MPS), af.max_climb_mps)
+    assert ap.state.climb_cmd_mps == pytest.approx(want, rel=1e-6)
+    high = _autopilot()  # as high as the energy band allows: the height is held again
+    high.energy_band_m = 10.0
+    for _ in range(4000):
+        high.step(dataclasses.replace(fast, alt_m=1010.0))
+    assert high.state.climb_cmd_mps == pytest.approx(af.alt_kp * -10.0)
+
+
+def test_a_gust_is_flown_through_and_the_mean_airspeed_held() -> None:
+    """The speed loop holds a complementary filter of the airspeed: the speed through the
+    forecast air mass carries the fast part, so a 5 m/s gust (airspeed up, ground velocity
+    unchanged) enters it at k = dt·V/L_u a step — v = 60 − 5·(1 − k)^n — while a change of the
+    aircraft's own speed through the air enters at once."""
+    from flightcheck.flight import autopilot
+
+    wind = SteadyWind.blowing_from(speed_mps=8.0, from_deg=180.0)  # a tailwind on a north leg
+    ap = _autopilot(wind=wind)
+    calm = Sensors(alt_m=1000.0, v_north_mps=63.0, airspeed_mps=55.0)
+    for _ in range(10):
+        ap.step(calm)
+    assert ap.state.speed_est_mps == pytest.approx(55.0)
+    gust = dataclasses.replace(calm, airspeed_mps=60.0)
+    k = ap.dt_s * 60.0 / autopilot.GUST_LENGTH_M
+    for n in range(1, 401):
+        ap.step(gust)
+        assert ap.state.speed_est_mps == pytest.approx(60.0 - 5.0 * (1.0 - k) ** n, rel=1e-9)
+    before = ap.state.speed_est_mps
+    ap.step(dataclasses.replace(gust, v_north_mps=64.0, airspeed_mps=61.0))  # 1 m/s faster
+    assert ap.state.speed_est_mps - before == pytest.approx(1.0, abs=0.05)
+
+
+def test_below_the_band_the_measured_airspeed_rules_the_speed_loop() -> None:
+    """A tailwind gust that takes the airspeed below the card's minimum is not flown through:
+    the loop holds the lower of the filtered and the measured airspeed (the stall margin)."""
+    v0 = get_airframe("c172x").min_speed_mps + 1.0
+    ap = _autopilot(plan_speed_mps=v0)
+    af = ap.airframe
+    calm = Sensors(alt_m=1000.0, v_north_mps=v0, airspeed_mps=v0)
+    for _ in range(10):
+        ap.step(calm)
+    above = ap.step(dataclasses.replace(calm, airspeed_mps=v0 - 0.5)).throttle
+    ap2 = _autopilot(plan_speed_mps=v0)
+    for _ in range(10):
+        ap2.step(calm)
+    below = ap2.step(dataclasses.replace(calm, airspeed_mps=v0 - 2.0)).throttle
+    # the gust above the floor barely moves the throttle; the one below it is answered in full
+    assert below == pytest.approx(
+        ap2.trim.throttle + af.speed_kp * 2.0 + ap2.state.speed_int, rel=1e-9
+    )
+    assert abs(above - ap.trim.throttle) < 0.1 * abs(below - ap2.trim.throttle)
+
+
 def test_the_gain_schedule_is_the_reference_over_the_dynamic_pressure() -> None:
     """k = q̄_ref/q̄ within [¼, 4]; 1 when either is unknown (an unscheduled card, no sensor)."""
     assert schedule_factor(500.0, 1000.0) == pytest.approx(0.5)

@@ -10,7 +10,7 @@ pressure from the card's ``qbar_ref_pa`` (``schedule_factor``). Altitude is held
 (altitude → climb rate → pitch → elevator), airspeed through throttle, and the airspeed command
 comes from the time-of-arrival law (with the plan's forecast wind, when given, for the legs
 still ahead; a schedule error made up within ``toa_catch_up_s``); at full power and short of
-airspeed, height gives way to speed. Everything is SI and scalar ``math``: it runs once per
+airspeed, or at idle and above it, height gives way to speed. Everything is SI and scalar ``math``: it runs once per
 control step inside the flight loop.
 """
 
@@ -74,7 +74,8 @@ POWER_TAU_S = 2.0  # low-pass of the throttle and airspeed shortfall the energy 
 GUST_LENGTH_M = 533.4
 GUST_FILTER_S = 5.0  # the time-of-arrival law's estimate of the gust now: low-passed this long
 FULL_POWER = 0.95  # low-passed throttle at or above which the aircraft has no power left
-UNDERSPEED_DEADBAND_MPS = 0.5  # shortfall at full power left to the throttle loop alone
+IDLE_POWER = 0.05  # low-passed throttle at or below which it has no power left to take off
+UNDERSPEED_DEADBAND_MPS = 0.5  # shortfall at full power (excess at idle) left to the throttle
 # the integrators' bounds in surface units (the c172x's, whose gains were tuned with them:
 # 0.5 rad·s × roll_ki 0.5, 0.2 rad·s × yaw_kibeta 2.0)
 AILERON_INT_MAX = 0.25
@@ -209,7 +210,9 @@ class LoopState:
     rudder_int: float = 0.0  # the sideslip loop's, in rudder (starts at the trim's)
     pitch_int: float = 0.0
     climb_int: float = 0.0
-    speed_int: float = 0.0
+    speed_int: float = 0.0  # throttle
+    speed_est_mps: float = 0.0  # the airspeed with the gusts filtered out (the speed loop's)
+    through_air_mps: float = 0.0  # |v − forecast wind| of the last step (0: not yet read)
     airspeed_cmd_mps: float = 0.0
     tailwind_mps: float = 0.0  # measured along-track wind minus the forecast's, low-passed
     load_factor: float = 1.0  # n_z, low-passed (LOAD_FACTOR_TAU_S)
@@ -451,11 +454,30 @@ class Autopilot:
         )
         rudder = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
 
+        # --- the airspeed the speed loop holds: gusts rejected (a complementary filter) ---
+        # the speed through the forecast air mass |v − w| carries the fast part, the measured
+        # airspeed the slow part: a gust shorter than the along-track gust's correlation time
+        # (GUST_LENGTH_M / V) is flown through at the aircraft's inertial speed instead of being
+        # fought with the throttle (which costs the time of arrival a gust's worth of distance,
+        # the gust's energy thrown away), while the air mass's mean airspeed is held. Below the
+        # band's minimum the measured airspeed rules, so a gust never takes the stall margin.
+        wind = self.wind
+        un = vn - wind.speed_mps * math.cos(wind.to_course_rad)
+        ue = ve - wind.speed_mps * math.sin(wind.to_course_rad)
+        through_air = math.sqrt(un * un + ue * ue + s.v_down_mps * s.v_down_mps)
+        if st.through_air_mps == 0.0:
+            st.speed_est_mps = va
+        else:
+            k = dt * va / GUST_LENGTH_M
+            st.speed_est_mps += (through_air - st.through_air_mps) + (va - st.speed_est_mps) * k
+        st.through_air_mps = through_air
+        v_held = st.speed_est_mps if va >= af.min_speed_mps else min(st.speed_est_mps, va)
+
         # --- time of arrival → airspeed command ---
         time_to_go = self.eta_s - s.t_s
         if math.isfinite(time_to_go) and time_to_go > af.toa_min_time_s:
             along = vn * math.cos(tp.course_rad) + ve * math.sin(tp.course_rad)
-            measured = along - va * math.cos(s.beta_rad)
+            measured = along - v_held * math.cos(s.beta_rad)
             # the forecast's tailwind here; the measured excess over it is low-passed and added
             # to the forecast for the rest of the path, whose legs may meet the wind at other
             # angles than this one. Without a forecast the filter (20 s) starts from the first
@@ -510,6 +532,16 @@ class Autopilot:
             cap = -af.energy_kv * (short - UNDERSPEED_DEADBAND_MPS)
             x = cap if x > cap else x
             sink = ENERGY_SINK_FACTOR * max_climb
+        elif (
+            st.throttle_lp <= IDLE_POWER
+            and short < -UNDERSPEED_DEADBAND_MPS
+            and s.alt_m < self.alt_cmd_m + self.energy_band_m
+        ):
+            # and the mirror at idle (TECS's overspeed): an updraft held at height, or a gust,
+            # feeds the aircraft more energy than its drag takes with the motor off; it climbs
+            # with the air at ≥ k·(excess − deadband) until the airspeed is back
+            floor = af.energy_kv * (-short - UNDERSPEED_DEADBAND_MPS)
+            x = floor if x < floor else x
         climb_cmd = -sink if x < -sink else max_climb if x > max_climb else x
         st.climb_cmd_mps = climb_cmd
         trim = self.trim
@@ -535,10 +567,13 @@ class Autopilot:
             )
         elevator = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
         # airspeed → throttle (PI around the trimmed throttle, integrator clamped)
-        e_v = st.airspeed_cmd_mps - va
-        x = st.speed_int + e_v * dt
-        st.speed_int = -20.0 if x < -20.0 else 20.0 if x > 20.0 else x
-        x = trim.throttle + af.speed_kp * e_v + af.speed_ki * st.speed_int
+        e_v = st.airspeed_cmd_mps - v_held
+        # the integrator in throttle units, bounded to the throttle's range about the trim: it
+        # may supply anything the throttle can (an updraft held at height can need idle), no more
+        x = st.speed_int + af.speed_ki * e_v * dt
+        lo, hi = -trim.throttle, 1.0 - trim.throttle
+        st.speed_int = lo if x < lo else hi if x > hi else x
+        x = trim.throttle + af.speed_kp * e_v + st.speed_int
         throttle = 0.0 if x < 0.0 else 1.0 if x > 1.0 else x
         st.throttle_lp += (throttle - st.throttle_lp) * k
         return Command(
