@@ -1,16 +1,16 @@
 """Every shipped airframe card flies paper-fig14: pass/fail calm, light and moderate, with its
 cross-track error, arrival error and real-time factor.
 
-Each card flies both of fig14's vehicles. A card whose planning turn radius is larger than the
-c172x's flies the field scaled by the ratio (``scenario.scale.scaled_field``: positions, ranges
-and the capture radius; the jets turn in 7–16 km at their planning speeds, the c172x in 0.8 km),
-so its circles and gaps fit its turns as fig14's fit the c172x's. A card whose field is scaled
-×``JET_SCALE`` or more (the A4, T38 and f16) flies it at ``JET_ALT_M``: its routes are 450–700
-km, and at fig14's 1000 m and 300 m/s an A4 or f16 burns its fuel in about 25 minutes (both
-ran dry and crashed after ~1550 s there). "calm" is still air; "light"
-and "moderate" add an 8 m/s steady wind from 270° (the issue's "8 m/s light turbulence") with
-that turbulence, ``--seeds`` seeds each. The runs go through the batch engine like
-bench_verdicts; on the shared 2-core machine run it niced:
+Each card flies both of fig14's vehicles, with the default speed reserve (``BASE``). A card
+whose planning turn radius is larger than the c172x's flies the field scaled by the ratio
+(``scenario.scale.scaled_field``: positions, ranges and the capture radius; the jets turn in
+7–16 km at their planning speeds, the c172x in 0.8 km), so its circles and gaps fit its turns as
+fig14's fit the c172x's. A card whose field is scaled ×``JET_SCALE`` or more (the A4, T38 and
+f16) flies it at ``JET_ALT_M``: its routes are 450–700 km, and at fig14's 1000 m and 300 m/s an
+A4 or f16 burns its fuel in about 25 minutes (both ran dry and crashed after ~1550 s there).
+"calm" is still air; "light" and "moderate" add an 8 m/s steady wind from 270° (the issue's "8
+m/s light turbulence") with that turbulence, ``--seeds`` seeds each. The runs go through the
+batch engine like bench_verdicts; on the shared 2-core machine run it niced:
 
     nice -n 10 .venv/bin/python benchmarks/bench_airframes.py --jobs 2 [--seeds 2] [--cards a,b]
 
@@ -38,7 +38,9 @@ from flightcheck.scenario.model import Scenario, Turbulence, Wind
 from flightcheck.scenario.scale import scaled_field
 
 REPO = Path(__file__).resolve().parents[1]
-BASE = "paper-fig14"
+# fig14 with the default speed reserve (18 % of each card's band): the c172x copy, whose field the
+# scaling refers to (paper-fig14 itself keeps half the Aerosonde's band in reserve)
+BASE = "paper-fig14-c172x"
 REFERENCE = "c172x"  # the card fig14's field was drawn for
 WIND_MPS, WIND_FROM_DEG = 8.0, 270.0
 JET_SCALE = 10.0

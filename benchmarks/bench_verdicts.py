@@ -1,21 +1,23 @@
 """Verdict quality: the false-alarm rate of each check, the catch rate of the must-fail scenarios.
 
-**False alarms.** paper-fig13, fig14 and fig15 are flown as planned — correct flights by
-construction: the plan keeps every margin and the autopilot flies within its limits — in a
-steady wind of ``--wind`` m/s from each of ``--directions``, with turbulence none ("calm"),
-light and moderate, ``--seeds`` seeds each (a calm flight is the same for every seed: it is
-flown once per direction), and in still air. Every check a run fails is a false alarm; the
-table gives, per weather, the share of runs failing each check (targets: ≤ 1 % in light and
-≤ 2 % in moderate turbulence, for every check). It also gives the time-of-arrival figures of
-the rendezvous missions (fig14, fig15): the largest |arrival − ETA| and rendezvous spread, and
-the share of runs with every arrival within ±3 s (moderate) / ±2 s (light) and a spread ≤ 3 s.
+**False alarms.** paper-fig13, fig14 and fig15 — flown by the Aerosonde (the default files) and
+by the c172x (their ``-c172x`` copies) — are flown as planned — correct flights by construction:
+the plan keeps every margin and the autopilot flies within its limits — in a steady wind of
+``--wind`` m/s from each of ``--directions``, with turbulence none ("calm"), light and moderate,
+``--seeds`` seeds each (a calm flight is the same for every seed: it is flown once per
+direction), and in still air. Every check a run fails is a false alarm; the table gives, per
+airframe and weather, the share of runs failing each check (targets: ≤ 1 % in light and ≤ 2 % in
+moderate turbulence, for every check). It also gives the time-of-arrival figures of the
+rendezvous missions (fig14, fig15): the largest |arrival − ETA| and rendezvous spread, and the
+share of runs with every arrival within ±3 s (moderate) / ±2 s (light) and a spread ≤ 3 s.
 
 **Catches.** Every ``scenarios/fail-*.toml`` (each with its turbulent twins) is flown over
 ``--seeds`` seeds (once when it has no turbulence); a run catches when every check its
 ``[expect]`` names fails, and matches when exactly those fail. Target: 100 %.
 
 The runs go through the batch engine (Dask, ``--jobs`` single-threaded workers, each run in its
-own process). A full pass is about 300 flights; on the shared 2-core machine run it niced:
+own process). A full pass is about 470 flights (20–30 min); on the shared 2-core machine run
+it niced:
 
     nice -n 10 .venv/bin/python benchmarks/bench_verdicts.py --jobs 2 [--seeds 8] [--json out.json]
 
@@ -41,7 +43,8 @@ from flightcheck.scenario.model import Scenario, Turbulence, Wind
 from flightcheck.verdict import CHECK_NAMES
 
 REPO = Path(__file__).resolve().parents[1]
-PAPER = ("paper-fig13", "paper-fig14", "paper-fig15")
+PAPER = ("paper-fig13", "paper-fig14", "paper-fig15")  # the Aerosonde (the default airframe)
+PAPER_C172X = tuple(f"{name}-c172x" for name in PAPER)  # the same missions flown by the c172x
 LEVELS: dict[str, Turbulence] = {"calm": "none", "light": "light", "moderate": "moderate"}
 TOA_TARGET_S = {"light": 2.0, "moderate": 3.0}  # issue 10 §3; spread ≤ 3 s for both
 SPREAD_TARGET_S = 3.0
@@ -53,9 +56,14 @@ class Case:
     group: str  # "false-alarm" or "catch"
     scenario: Scenario
     file: str  # the scenario file's stem
+    airframe: str  # the vehicles' airframes, ","-joined
     weather: str  # "still", "calm", "light", "moderate" (false alarms); the file's (catches)
     from_deg: float | None
     seed: int
+
+
+def _airframes(scenario: Scenario) -> str:
+    return ",".join(sorted({v.airframe for v in scenario.vehicles}))
 
 
 def weather_cases(
@@ -68,13 +76,13 @@ def weather_cases(
     cases = []
     for name in names:
         base = load_scenario(REPO / "scenarios" / f"{name}.toml")
-        cases.append(Case("false-alarm", base, name, "still", None, 0))
+        cases.append(Case("false-alarm", base, name, _airframes(base), "still", None, 0))
         for level in levels:
             for d in directions:
                 for k in range(1 if level == "calm" else seeds):
                     w = Wind(speed_mps=wind, from_deg=d, turbulence=LEVELS[level], seed=1 + k)
                     sc = dataclasses.replace(base, wind=w, name=f"{name}-{level}-{d:g}-s{1 + k}")
-                    cases.append(Case("false-alarm", sc, name, level, d, 1 + k))
+                    cases.append(Case("false-alarm", sc, name, _airframes(sc), level, d, 1 + k))
     return cases
 
 
@@ -88,7 +96,9 @@ def catch_cases(seeds: int) -> list[Case]:
             seed = max(base.wind.seed, 1) + k
             w = dataclasses.replace(base.wind, seed=seed) if turbulent else None
             sc = dataclasses.replace(base, wind=w) if w is not None else base
-            cases.append(Case("catch", sc, path.stem, base.wind.turbulence, None, seed))
+            cases.append(
+                Case("catch", sc, path.stem, _airframes(sc), base.wind.turbulence, None, seed)
+            )
     return cases
 
 
@@ -97,21 +107,25 @@ def _pct(n: int, d: int) -> str:
 
 
 def false_alarm_table(rows: list[tuple[Case, RunSummary | None, str]]) -> str:
-    weathers = [
-        w for w in ("still", "calm", "light", "moderate") if any(c.weather == w for c, _, _ in rows)
-    ]
     checks = [c for c in CHECK_NAMES]
-    head = "| weather | runs | " + " | ".join(f"`{c}`" for c in checks) + " | any |"
-    lines = [head, "|" + "---|" * (len(checks) + 3)]
-    for w in weathers:
-        mine = [(c, s) for c, s, _ in rows if c.weather == w]
-        n = len(mine)
-        cells = []
-        for check in checks:
-            bad = sum(1 for _, s in mine if s is None or s.check_passed(check) is False)
-            cells.append(f"{bad} ({_pct(bad, n)})" if bad else "0")
-        anyf = sum(1 for _, s in mine if s is None or not s.passed)
-        lines.append(f"| {w} | {n} | " + " | ".join(cells) + f" | {anyf} ({_pct(anyf, n)}) |")
+    head = "| airframe | weather | runs | " + " | ".join(f"`{c}`" for c in checks) + " | any |"
+    lines = [head, "|" + "---|" * (len(checks) + 4)]
+    for airframe in sorted({c.airframe for c, _, _ in rows}):
+        for w in ("still", "calm", "light", "moderate"):
+            mine = [(c, s) for c, s, _ in rows if c.weather == w and c.airframe == airframe]
+            if not mine:
+                continue
+            n = len(mine)
+            cells = []
+            for check in checks:
+                bad = sum(1 for _, s in mine if s is None or s.check_passed(check) is False)
+                cells.append(f"{bad} ({_pct(bad, n)})" if bad else "0")
+            anyf = sum(1 for _, s in mine if s is None or not s.passed)
+            lines.append(
+                f"| {airframe} | {w} | {n} | "
+                + " | ".join(cells)
+                + f" | {anyf} ({_pct(anyf, n)}) |"
+            )
     return "\n".join(lines)
 
 
@@ -120,11 +134,13 @@ def toa_table(rows: list[tuple[Case, RunSummary | None, str]]) -> str:
         "| weather | scenario | runs | max \\|arrival − ETA\\| | max spread | within target |",
         "|---|---|---|---|---|---|",
     ]
+    names = sorted({c.file for c, _, _ in rows})
     for w in ("still", "calm", "light", "moderate"):
-        for name in PAPER:
+        for name in names:
             mine = [s for c, s, _ in rows if c.weather == w and c.file == name]
             if not mine:
                 continue
+            solo = not next(c for c, _, _ in rows if c.file == name).scenario.mission.rendezvous
             errs = [s.arrival_error_s if s is not None else math.nan for s in mine]
             spreads = [s.arrival_spread_s if s is not None else math.nan for s in mine]
             target = TOA_TARGET_S.get(w)
@@ -133,12 +149,12 @@ def toa_table(rows: list[tuple[Case, RunSummary | None, str]]) -> str:
                 ok = sum(
                     1
                     for e, sp in zip(errs, spreads, strict=True)
-                    if e <= target and (name == "paper-fig13" or sp <= SPREAD_TARGET_S)
+                    if e <= target and (solo or sp <= SPREAD_TARGET_S)
                 )
                 within = f"{ok}/{len(mine)} (±{target:g} s" + (
-                    ")" if name == "paper-fig13" else f", spread ≤ {SPREAD_TARGET_S:g} s)"
+                    ")" if solo else f", spread ≤ {SPREAD_TARGET_S:g} s)"
                 )
-            spread = "-" if name == "paper-fig13" else f"{_nanmax(spreads):.2f} s"
+            spread = "-" if solo else f"{_nanmax(spreads):.2f} s"
             lines.append(
                 f"| {w} | {name} | {len(mine)} | {_nanmax(errs):.2f} s | {spread} | {within} |"
             )
@@ -191,7 +207,7 @@ def main() -> None:
     ap.add_argument("--wind", type=float, default=10.0, help="steady wind speed, m/s")
     ap.add_argument("--directions", default="0,90,180,270")
     ap.add_argument("--levels", default="calm,light,moderate")
-    ap.add_argument("--scenarios", default=",".join(PAPER))
+    ap.add_argument("--scenarios", default=",".join(PAPER + PAPER_C172X))
     ap.add_argument("--only", choices=("false-alarms", "catches"))
     ap.add_argument("--json", help="write every run's outcome here")
     args = ap.parse_args()
@@ -242,6 +258,7 @@ def main() -> None:
                         "name": c.scenario.name,
                         "group": c.group,
                         "file": c.file,
+                        "airframe": c.airframe,
                         "weather": c.weather,
                         "from_deg": c.from_deg,
                         "seed": c.seed,

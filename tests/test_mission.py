@@ -354,7 +354,7 @@ def test_more_vehicles_than_targets_all_fly_and_all_targets_served() -> None:
 
 
 def test_rendezvous_all_arrive_at_T_within_speed_range() -> None:
-    s, plan = planned(SCENARIOS_DIR / "paper-fig15.toml")
+    s, plan = planned(SCENARIOS_DIR / "paper-fig15-c172x.toml")
     assert s.mission.rendezvous and len(plan.vehicles) == 6
     # the default: a share of each vehicle's band, the c172x's 4 m/s of its 40–62 m/s
     assert s.mission.speed_reserve_mps is None
@@ -567,7 +567,7 @@ def test_without_rendezvous_the_cruise_eta_is_wind_aware() -> None:
 
 
 def test_replan_in_wind_keeps_T_with_wind_aware_timing() -> None:
-    s = windy("paper-fig14.toml", speed_mps=10.0, from_deg=180.0)
+    s = windy("paper-fig14-c172x.toml", speed_mps=10.0, from_deg=180.0)
     plan = plan_mission(s)
     T = plan.rendezvous_time_s
     assert T is not None

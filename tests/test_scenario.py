@@ -572,6 +572,9 @@ OWN = {
     "paper-fig13.toml": (1, 1, 6, 5),
     "paper-fig14.toml": (2, 2, 7, 4),
     "paper-fig15.toml": (6, 6, 8, 4),
+    "paper-fig13-c172x.toml": (1, 1, 6, 5),
+    "paper-fig14-c172x.toml": (2, 2, 7, 4),
+    "paper-fig15-c172x.toml": (6, 6, 8, 4),
     "direct-line.toml": (1, 1, 2, 1),
     "wall.toml": (1, 1, 5, 1),
     "heading-away.toml": (1, 1, 2, 1),
@@ -584,11 +587,14 @@ def test_the_issue_scenarios_have_their_shape(name: str) -> None:
     s = load_scenario(SCENARIOS_DIR / name)
     counts = (len(s.vehicles), len(s.targets), len(s.sams), len(s.radars))
     assert counts == OWN[name]
-    assert all(v.airframe == "c172x" and v.altitude_m == 1000.0 for v in s.vehicles)
+    # the paper's figures fly the UAV (issue 12), their -c172x copies and the edge cases the c172x
+    uav = name.startswith("paper-") and "c172x" not in name
+    airframe = "aerosonde" if uav else "c172x"
+    assert all(v.airframe == airframe and v.altitude_m == 1000.0 for v in s.vehicles)
     assert (s.origin.lat_deg, s.origin.lon_deg) == (31.25, 32.30)
     margin = s.planner.safety_margin
     assert all(sam.safe_radius_m(margin) >= 1500.0 for sam in s.sams)  # easy for a c172x
-    if name == "paper-fig14.toml":  # two of its safe circles overlap
+    if name.startswith("paper-fig14"):  # two of its safe circles overlap
         pairs = [
             (a, b)
             for i, a in enumerate(s.sams)

@@ -93,8 +93,8 @@ def test_calm_flight_separation_as_planned(path: Path, name: str) -> None:
         assert "west–east" in row.detail and "lost separation 1 time(s)" in row.detail
 
 
-def test_the_demo_keeps_the_pair_it_layered_apart_vertically() -> None:
-    run = flown(SCENARIOS_DIR / "paper-fig15.toml")
+def test_fig15_on_the_c172x_keeps_the_pair_it_layered_apart_vertically() -> None:
+    run = flown(SCENARIOS_DIR / "paper-fig15-c172x.toml")
     assert run.plan.conflicts == ()
     moved = [vp for vp in run.plan.vehicles if vp.deconfliction]
     assert [vp.vehicle_id for vp in moved] == ["uav4"]
@@ -166,7 +166,9 @@ def turbulent() -> dict[str, RunResult]:
     return {
         "fail-separation": _fly(text, "fail-separation"),
         "fail-separation+deconflict": _fly(text.replace("deconflict = false\n", ""), "on"),
-        "paper-fig15": _fly((SCENARIOS_DIR / "paper-fig15.toml").read_text(), "paper-fig15"),
+        "paper-fig15-c172x": _fly(
+            (SCENARIOS_DIR / "paper-fig15-c172x.toml").read_text(), "paper-fig15-c172x"
+        ),
     }
 
 
@@ -179,7 +181,7 @@ def test_in_turbulence_the_must_fail_still_fails_and_only_on_separation(
     assert_prediction_holds(run.scenario, run.plan, run.traces, TURBULENT_BOUND_M)
 
 
-@pytest.mark.parametrize("name", ["fail-separation+deconflict", "paper-fig15"])
+@pytest.mark.parametrize("name", ["fail-separation+deconflict", "paper-fig15-c172x"])
 def test_in_turbulence_deconflicted_missions_pass(
     turbulent: dict[str, RunResult], name: str
 ) -> None:

@@ -239,10 +239,10 @@ def test_a_declared_limit_below_the_flown_turn_fails_and_above_passes() -> None:
 
 @pytest.mark.slow
 def test_time_of_arrival_holds_in_moderate_turbulence() -> None:
-    """paper-fig14 in 10 m/s from the east (a headwind) with moderate turbulence, the seed of
-    the hardest case of bench_verdicts: every arrival within 3 s of the ETA, the rendezvous
+    """paper-fig14 (the c172x) in 10 m/s from the east (a headwind), moderate turbulence, the seed
+    of the hardest case of bench_verdicts: every arrival within 3 s of the ETA, the rendezvous
     within 3 s, and every check passes."""
-    text = (SCENARIOS / "paper-fig14.toml").read_text()
+    text = (SCENARIOS / "paper-fig14-c172x.toml").read_text()
     text += '\n[wind]\nspeed_mps = 10.0\nfrom_deg = 90.0\nturbulence = "moderate"\nseed = 5\n'
     sc = parse_scenario(text, "fig14-moderate")
     plan = plan_mission(sc)

@@ -10,8 +10,8 @@ pressure from the card's ``qbar_ref_pa`` (``schedule_factor``). Altitude is held
 (altitude → climb rate → pitch → elevator), airspeed through throttle, and the airspeed command
 comes from the time-of-arrival law (with the plan's forecast wind, when given, for the legs
 still ahead; a schedule error made up within ``toa_catch_up_s``); at full power and short of
-airspeed, or at idle and above it, height gives way to speed. Everything is SI and scalar ``math``: it runs once per
-control step inside the flight loop.
+airspeed, or at idle and above it, height gives way to speed. Everything is SI and scalar
+``math``: it runs once per control step inside the flight loop.
 """
 
 from __future__ import annotations
