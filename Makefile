@@ -51,7 +51,7 @@ bench: venv
 	$(BIN)/python benchmarks/bench_separation.py
 	$(BIN)/python benchmarks/bench_startup.py
 
-# verdict quality: ~260 flights on 2 Dask workers (about 8-15 min), niced for a shared machine
+# verdict quality: ~470 flights (the Aerosonde and the c172x) on 2 Dask workers (about 25-35 min), niced
 bench-verdicts: venv
 	nice -n 10 $(BIN)/python benchmarks/bench_verdicts.py --jobs 2
 

@@ -487,6 +487,43 @@ def windy(path: str, *, speed_mps: float, from_deg: float) -> Scenario:
     return with_tables(path, f"[wind]\nspeed_mps = {speed_mps}\nfrom_deg = {from_deg}\n")
 
 
+@pytest.mark.parametrize("from_deg", [None, 0.0, 90.0, 180.0, 270.0])
+def test_the_rendezvous_keeps_the_reserve_at_the_bottom_of_the_band_too(
+    from_deg: float | None,
+) -> None:
+    """No vehicle is planned below min speed + the reserve (paper-fig15's Aerosondes: half the
+    band, so the floor is the top speed, 25 m/s): one with more time to lose loiters, and one
+    with less to lose than a minimum-radius turn takes flies slower instead, never below min."""
+    name = "paper-fig15.toml"
+    s = planned(SCENARIOS_DIR / name)[0]
+    if from_deg is not None:
+        s = windy(name, speed_mps=10.0, from_deg=from_deg)
+    plan = plan_mission(s)
+    T = plan.rendezvous_time_s
+    assert T is not None
+    wind = steady_wind(s)
+    loitering = 0
+    for v in plan.vehicles:
+        af = vehicle_airframe(s, s.vehicle(v.vehicle_id))
+        top = top_speed(s, v.vehicle_id)
+        reserve = af.max_speed_mps - top
+        floor = min(af.min_speed_mps + reserve, top)
+        assert math.isclose(v.eta_s, T, rel_tol=1e-12)
+        if v.loiter_m > 0.0:
+            loitering += 1
+            assert floor - 1e-9 <= v.speed_mps <= top + 1e-9
+        elif v.speed_mps < floor - 1e-9:  # less to lose than one loiter turn
+            assert v.speed_mps >= af.min_speed_mps - 1e-9
+            r_min = planning_turn_radius_m(af, wind.speed_mps)
+            one_turn = r_min * circle_time_s(radius_m=1.0, airspeed_mps=top, wind=wind)
+            assert T - path_time_s(v.segments, airspeed_mps=top, wind=wind) < one_turn
+        else:
+            assert floor - 1e-9 <= v.speed_mps <= top + 1e-9
+        flown = path_time_s(v.segments, airspeed_mps=v.speed_mps, wind=wind)
+        assert math.isclose(flown, T, rel_tol=1e-9)
+    assert loitering >= 3  # fig15's six paths differ by more than a turn
+
+
 @pytest.mark.parametrize("from_deg", [0.0, 90.0, 180.0, 270.0, 45.0])
 @pytest.mark.parametrize("name", ["paper-fig14.toml", "paper-fig15.toml"])
 def test_rendezvous_in_wind_all_arrive_at_T(name: str, from_deg: float) -> None:
@@ -656,7 +693,7 @@ def _state(vp: VehiclePlan, fraction: float) -> tuple[Vec2, float, float]:
 
 
 def test_replan_mid_flight_avoids_the_new_sam_and_keeps_T() -> None:
-    s, plan = planned(SCENARIOS_DIR / "paper-fig15.toml")
+    s, plan = planned(SCENARIOS_DIR / "paper-fig15-c172x.toml")  # a vehicle below its top speed
     T = plan.rendezvous_time_s
     assert T is not None
     old = min(plan.vehicles, key=lambda v: v.speed_mps)  # the one with time to spare

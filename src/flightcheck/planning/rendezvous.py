@@ -1,7 +1,9 @@
 """Rendezvous timing: each vehicle's airspeed, ETA and loiter turns for its path.
 
 A vehicle with an arrival time to meet flies at the airspeed whose wind-aware flight time equals
-it (``timing.airspeed_for_time``); one that cannot fly that slowly flies loiter circles (full
+it (``timing.airspeed_for_time``), within its planning speeds (the band less the mission's speed
+reserve at both ends: ``PlanningVehicle``; below the floor only when less time is left to lose
+than one loiter turn takes); one that cannot fly that slowly flies loiter circles (full
 turns, radius ≥ its minimum turn radius, tangent to one of its straight legs, clear of every
 safe circle and away from the target) at a speed within its range. Without an arrival time it
 cruises. ``timed_plan`` makes the ``VehiclePlan`` of one path.
@@ -60,9 +62,16 @@ def timed_plan(
             if not late_ok:  # plan_mission sets T so this cannot happen there
                 raise InfeasibleError(f"{flyer.label(scenario)}: cannot arrive by {arrival_s} s")
             speed, eta = af.max_speed_mps, t0_s + timer.time_s(af.max_speed_mps)
-        elif timer.time_s(af.min_speed_mps) >= time_left:
+        elif timer.time_s(flyer.floor_speed_mps) >= time_left * (1 - 1e-12):
             speed = airspeed_for_time(
-                time_left, timer, min_mps=af.min_speed_mps, max_mps=flyer.top_speed_mps
+                time_left, timer, min_mps=flyer.floor_speed_mps, max_mps=flyer.top_speed_mps
+            )
+            eta = arrival_s
+        elif timer.time_s(af.min_speed_mps) >= time_left and not _a_turn_fits(
+            flyer, timer, time_left
+        ):  # less to lose than one loiter turn takes: into the reserve, not round a circle
+            speed = airspeed_for_time(
+                time_left, timer, min_mps=af.min_speed_mps, max_mps=flyer.floor_speed_mps
             )
             eta = arrival_s
         else:
@@ -91,6 +100,13 @@ def timed_plan(
         eta_s=eta,
         loiter_m=loiter_m,
     )
+
+
+def _a_turn_fits(flyer: PlanningVehicle, timer: PathTimer, time_left_s: float) -> bool:
+    """Whether the time to lose at the planning top speed holds one minimum-radius loiter turn."""
+    top = flyer.top_speed_mps
+    turn_s = flyer.turn_radius_m * circle_time_s(radius_m=1.0, airspeed_mps=top, wind=timer.wind)
+    return time_left_s - timer.time_s(top) >= turn_s
 
 
 def _loiter(
@@ -129,10 +145,10 @@ def _loiter(
 
     if room_s(top) < 0.0:
         raise InfeasibleError(
-            f"{flyer.label(scenario)}: cannot lose {surplus_s(af.min_speed_mps):.1f} s"
+            f"{flyer.label(scenario)}: cannot lose {surplus_s(flyer.floor_speed_mps):.1f} s"
             f" for the rendezvous: one loiter turn (radius {r_min:.0f} m) takes longer"
         )
-    lo = af.min_speed_mps
+    lo = flyer.floor_speed_mps
     if room_s(lo) < 0.0:
         lo = float(brentq(room_s, lo, top, xtol=1e-12, rtol=1e-13))
     prefer = af.min_speed_mps + LOITER_SPEED_FRACTION * (af.cruise_mps - af.min_speed_mps)

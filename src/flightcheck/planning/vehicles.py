@@ -42,6 +42,10 @@ class PlanningVehicle:
     airframe: Airframe
     turn_radius_m: float
     top_speed_mps: float  # planning top speed: maximum speed − the mission's speed reserve
+    # planning floor: minimum speed + the same reserve (at most the top speed): a vehicle that
+    # must lose more time than flying this slowly loses flies loiter turns, so the time-of-arrival
+    # law keeps room to slow down as well as to speed up
+    floor_speed_mps: float
 
     @property
     def start_course_rad(self) -> float | None:
@@ -60,7 +64,8 @@ def planning_vehicles(scenario: Scenario) -> tuple[PlanningVehicle, ...]:
         af = vehicle_airframe(scenario, v)
         reserve = scenario.mission.speed_reserve_for(af.min_speed_mps, af.max_speed_mps)
         radius = planning_turn_radius_m(af, wind)
-        f = PlanningVehicle(i, v, af, radius, af.max_speed_mps - reserve)
+        top = af.max_speed_mps - reserve
+        f = PlanningVehicle(i, v, af, radius, top, min(af.min_speed_mps + reserve, top))
         if not 0.0 <= reserve < af.max_speed_mps - af.min_speed_mps:
             raise InfeasibleError(
                 f"{f.label(scenario)}: a speed reserve of {reserve:g} m/s leaves no "
