@@ -21,6 +21,7 @@ from flightcheck.geometry import Arc, Line, Segment, Vec2
 from flightcheck.plan import VehiclePlan
 from flightcheck.planning.graph import TangentGraph
 from flightcheck.planning.mission import assign_targets, plan_mission, replan_vehicle
+from flightcheck.planning.rendezvous import LOITER_RADIUS_FACTOR
 from flightcheck.planning.paths import zones_for
 from flightcheck.planning.timing import (
     PathTimer,
@@ -492,8 +493,10 @@ def test_the_rendezvous_keeps_the_reserve_at_the_bottom_of_the_band_too(
     from_deg: float | None,
 ) -> None:
     """No vehicle is planned below min speed + the reserve (paper-fig15's Aerosondes: half the
-    band, so the floor is the top speed, 25 m/s): one with more time to lose loiters, and one
-    with less to lose than a minimum-radius turn takes flies slower instead, never below min."""
+    band, so the floor is the top speed, 25 m/s): one with more time to lose loiters. One with
+    less to lose than a loiter turn takes pays from the reserve — slower than the floor with no
+    loiter, or one loiter turn faster than the top — never outside [min, max], and whichever
+    leaves more speed in hand both ways."""
     name = "paper-fig15.toml"
     s = planned(SCENARIOS_DIR / name)[0]
     if from_deg is not None:
@@ -509,18 +512,28 @@ def test_the_rendezvous_keeps_the_reserve_at_the_bottom_of_the_band_too(
         reserve = af.max_speed_mps - top
         floor = min(af.min_speed_mps + reserve, top)
         assert math.isclose(v.eta_s, T, rel_tol=1e-12)
-        if v.loiter_m > 0.0:
-            loitering += 1
-            assert floor - 1e-9 <= v.speed_mps <= top + 1e-9
-        elif v.speed_mps < floor - 1e-9:  # less to lose than one loiter turn
-            assert v.speed_mps >= af.min_speed_mps - 1e-9
-            r_min = planning_turn_radius_m(af, wind.speed_mps)
-            one_turn = r_min * circle_time_s(radius_m=1.0, airspeed_mps=top, wind=wind)
-            assert T - path_time_s(v.segments, airspeed_mps=top, wind=wind) < one_turn
-        else:
-            assert floor - 1e-9 <= v.speed_mps <= top + 1e-9
         flown = path_time_s(v.segments, airspeed_mps=v.speed_mps, wind=wind)
         assert math.isclose(flown, T, rel_tol=1e-9)
+        loitering += v.loiter_m > 0.0
+        if floor - 1e-9 <= v.speed_mps <= top + 1e-9:
+            continue
+        # paid from the reserve: less to lose at the top speed than one loiter turn takes
+        assert af.min_speed_mps - 1e-9 <= v.speed_mps <= af.max_speed_mps + 1e-9
+        r_loiter = LOITER_RADIUS_FACTOR * planning_turn_radius_m(af, wind.speed_mps)
+        one_turn = r_loiter * circle_time_s(radius_m=1.0, airspeed_mps=top, wind=wind)
+        original = [g for g in v.segments if not (isinstance(g, Arc) and g.sweep_rad >= 6.28)]
+        at_top = path_time_s(tuple(original), airspeed_mps=top, wind=wind)
+        assert T - at_top < one_turn
+        if v.speed_mps > top:  # one turn, faster: flying slower instead would leave less
+            slower = airspeed_for_time(
+                T,
+                PathTimer.of(tuple(original), wind),
+                min_mps=af.min_speed_mps,
+                max_mps=floor,
+            )
+            assert min(slower - af.min_speed_mps, af.max_speed_mps - slower) <= min(
+                v.speed_mps - af.min_speed_mps, af.max_speed_mps - v.speed_mps
+            )
     assert loitering >= 3  # fig15's six paths differ by more than a turn
 
 
@@ -543,7 +556,9 @@ def test_rendezvous_in_wind_all_arrive_at_T(name: str, from_deg: float) -> None:
     for v in plan.vehicles:
         af = vehicle_airframe(s, s.vehicle(v.vehicle_id))
         assert v.eta_s == T
-        assert af.min_speed_mps - 1e-9 <= v.speed_mps <= top_speed(s, v.vehicle_id) + 1e-9
+        assert af.min_speed_mps - 1e-9 <= v.speed_mps <= af.max_speed_mps + 1e-9
+        # above the planning top speed only to fly one loiter turn (the reserve pays for it)
+        assert v.speed_mps <= top_speed(s, v.vehicle_id) + 1e-9 or v.loiter_m > 0.0
         flown = path_time_s(v.segments, airspeed_mps=v.speed_mps, wind=wind)
         assert math.isclose(flown, T, rel_tol=1e-9)
         assert_clear(v.segments, s.sams, s.planner.safety_margin)

@@ -2,11 +2,11 @@
 
 A vehicle with an arrival time to meet flies at the airspeed whose wind-aware flight time equals
 it (``timing.airspeed_for_time``), within its planning speeds (the band less the mission's speed
-reserve at both ends: ``PlanningVehicle``; below the floor only when less time is left to lose
-than one loiter turn takes); one that cannot fly that slowly flies loiter circles (full
-turns, radius ≥ its minimum turn radius, tangent to one of its straight legs, clear of every
-safe circle and away from the target) at a speed within its range. Without an arrival time it
-cruises. ``timed_plan`` makes the ``VehiclePlan`` of one path.
+reserve at both ends: ``PlanningVehicle``). One that is early even at its planning floor flies
+loiter circles (full turns, radius ≥ ``LOITER_RADIUS_FACTOR`` × its planning turn radius,
+tangent to one of its straight legs, clear of every safe circle and away from the target); with
+less time to lose than one such turn takes, the reserve pays instead (``_lose_time``). Without
+an arrival time it cruises. ``timed_plan`` makes the ``VehiclePlan`` of one path.
 """
 
 from __future__ import annotations
@@ -32,6 +32,11 @@ from .vehicles import PlanningVehicle, steady_wind
 LOITER_SPEED_FRACTION = 0.5
 # Candidate tangent points per straight leg when placing loiter circles.
 LOITER_SAMPLES_PER_LEG = 41
+# A loiter circle is flown for minutes, not the seconds of a planned arc: its radius is at least
+# this × the planning turn radius, so gusts on top of its turn rate stay within the limit (the
+# Aerosonde on minimum-radius loiters in a 10 m/s wind and light turbulence exceeded its
+# turn-rate limit in 4 of 32 paper-fig15 runs: 11 °/s against 11.4 at a gust's airspeed).
+LOITER_RADIUS_FACTOR = 1.5
 # Loiter circles keep this many capture radii between themselves and the target.
 LOITER_TARGET_CLEARANCE = 3.0
 
@@ -67,15 +72,8 @@ def timed_plan(
                 time_left, timer, min_mps=flyer.floor_speed_mps, max_mps=flyer.top_speed_mps
             )
             eta = arrival_s
-        elif timer.time_s(af.min_speed_mps) >= time_left and not _a_turn_fits(
-            flyer, timer, time_left
-        ):  # less to lose than one loiter turn takes: into the reserve, not round a circle
-            speed = airspeed_for_time(
-                time_left, timer, min_mps=af.min_speed_mps, max_mps=flyer.floor_speed_mps
-            )
-            eta = arrival_s
         else:
-            speed, segments, added_threat = _loiter(
+            speed, segments, added_threat = _lose_time(
                 scenario, flyer, segments, timer=timer, time_left_s=time_left, zones=zones
             )
             loiter_m = math.fsum(s.length_m for s in segments) - length
@@ -102,11 +100,59 @@ def timed_plan(
     )
 
 
-def _a_turn_fits(flyer: PlanningVehicle, timer: PathTimer, time_left_s: float) -> bool:
-    """Whether the time to lose at the planning top speed holds one minimum-radius loiter turn."""
+def _reserve_left_mps(flyer: PlanningVehicle, speed_mps: float) -> float:
+    af = flyer.airframe
+    return min(speed_mps - af.min_speed_mps, af.max_speed_mps - speed_mps)
+
+
+def _lose_time(
+    scenario: Scenario,
+    flyer: PlanningVehicle,
+    segments: tuple[Segment, ...],
+    *,
+    timer: PathTimer,
+    time_left_s: float,
+    zones: Sequence[Zone],
+) -> tuple[float, tuple[Segment, ...], float]:
+    """Speed, segments and added threat of a vehicle that is early even at its planning floor.
+
+    Loiter turns within [floor, top] when one fits in the time to lose at the top speed. When
+    less is left to lose than a loiter turn takes, the reserve pays for it: either flying slower
+    than the floor (down to the minimum speed, no loiter) or one turn flown faster than the top
+    (up to the maximum speed) — whichever leaves the more speed in hand either way.
+    """
+    af = flyer.airframe
     top = flyer.top_speed_mps
-    turn_s = flyer.turn_radius_m * circle_time_s(radius_m=1.0, airspeed_mps=top, wind=timer.wind)
-    return time_left_s - timer.time_s(top) >= turn_s
+    per_m = circle_time_s(radius_m=1.0, airspeed_mps=top, wind=timer.wind)
+    if time_left_s - timer.time_s(top) >= _loiter_radius_m(flyer) * per_m:
+        return _loiter(scenario, flyer, segments, timer=timer, time_left_s=time_left_s, zones=zones)
+    options: list[tuple[float, tuple[Segment, ...], float]] = []
+    if timer.time_s(af.min_speed_mps) >= time_left_s:
+        slower = airspeed_for_time(
+            time_left_s, timer, min_mps=af.min_speed_mps, max_mps=flyer.floor_speed_mps
+        )
+        options.append((slower, segments, 0.0))
+    try:
+        options.append(
+            _loiter(
+                scenario,
+                flyer,
+                segments,
+                timer=timer,
+                time_left_s=time_left_s,
+                zones=zones,
+                top_mps=af.max_speed_mps,
+            )
+        )
+    except InfeasibleError:
+        if not options:
+            raise
+    return max(options, key=lambda o: _reserve_left_mps(flyer, o[0]))
+
+
+def _loiter_radius_m(flyer: PlanningVehicle) -> float:
+    """The least loiter radius: the planning turn radius × ``LOITER_RADIUS_FACTOR``."""
+    return LOITER_RADIUS_FACTOR * flyer.turn_radius_m
 
 
 def _loiter(
@@ -117,13 +163,15 @@ def _loiter(
     timer: PathTimer,
     time_left_s: float,
     zones: Sequence[Zone],
+    top_mps: float | None = None,
 ) -> tuple[float, tuple[Segment, ...], float]:
     """Airspeed, segments with one loiter arc (n full turns) inserted, and the threat it adds.
 
     At airspeed v the path takes t(v) (wind-aware), leaving a surplus S = time_left − t(v). A
     full turn of radius r takes r·c(v) in the wind (``timing.circle_time_s``: linear in r and
     independent of where the turn starts; 2πr/v in calm air), so S is absorbed by
-    ``n = ⌊S / (r_min·c(v))⌋`` full turns on a circle of radius ``S / (n·c(v))`` ∈ [r_min, 2 r_min),
+    ``n = ⌊S / (r_min·c(v))⌋`` full turns on a circle of radius ``S / (n·c(v))`` ∈ [r_min, 2 r_min)
+    (r_min: ``_loiter_radius_m``),
     tangent to a straight leg (so the joints stay G1; splitting a leg does not change its
     time), clear of every safe circle and away from the target. Of the clear places the one with
     the least added radar threat is taken (the first, nearest the start, among equals). The
@@ -131,8 +179,8 @@ def _loiter(
     speed (hence other radii) are tried, nearest first.
     """
     af = flyer.airframe
-    r_min = flyer.turn_radius_m
-    top = flyer.top_speed_mps
+    r_min = _loiter_radius_m(flyer)
+    top = flyer.top_speed_mps if top_mps is None else top_mps
 
     def surplus_s(v: float) -> float:
         return time_left_s - timer.time_s(v)
