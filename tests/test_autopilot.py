@@ -286,8 +286,8 @@ def test_speed_before_height_at_full_power() -> None:
 def test_speed_before_height_at_idle_and_the_throttle_integrator_reaches_idle() -> None:
     """Above its airspeed with the motor off (an updraft held at height), the autopilot climbs
     at k·(excess − deadband): the mirror of the full-power case. The speed integrator is in
-    throttle units over the whole throttle range about the trim, so it can take the throttle to
-    idle (the c172x's old bound of 20 m/s·s stopped it at 0.4 below the trim)."""
+    throttle units and can take the throttle to idle (the old bound of 20 m/s·s × ki stopped the
+    Aerosonde's 0.22 short of it), but winds no further than idle needs."""
     from flightcheck.flight import autopilot
 
     fast = Sensors(alt_m=1000.0, v_north_mps=58.0, airspeed_mps=58.0)  # 3 m/s over 55
@@ -295,7 +295,8 @@ def test_speed_before_height_at_idle_and_the_throttle_integrator_reaches_idle() 
     for _ in range(4000):  # 100 s: the integrator winds to −trim, the low-pass follows
         cmd = ap.step(fast)
     assert cmd.throttle == 0.0
-    assert ap.state.speed_int == pytest.approx(-ap.trim.throttle)
+    af = ap.airframe  # wound no further than idle needs (clamping anti-wind-up)
+    assert ap.state.speed_int == pytest.approx(-(ap.trim.throttle + af.speed_kp * -3.0))
     assert ap.state.throttle_lp <= autopilot.IDLE_POWER
     af = ap.airframe
     want = min(af.energy_kv * (3.0 - autopilot.UNDERSPEED_DEADBAND_MPS), af.max_climb_mps)

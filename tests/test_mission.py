@@ -21,8 +21,8 @@ from flightcheck.geometry import Arc, Line, Segment, Vec2
 from flightcheck.plan import VehiclePlan
 from flightcheck.planning.graph import TangentGraph
 from flightcheck.planning.mission import assign_targets, plan_mission, replan_vehicle
-from flightcheck.planning.rendezvous import LOITER_RADIUS_FACTOR
 from flightcheck.planning.paths import zones_for
+from flightcheck.planning.rendezvous import LOITER_RADIUS_FACTOR
 from flightcheck.planning.timing import (
     PathTimer,
     SteadyWind,

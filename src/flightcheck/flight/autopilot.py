@@ -521,7 +521,8 @@ class Autopilot:
         # ``energy_band_m`` below the command at most: below that, height comes first again (a
         # vehicle on an altitude layer keeps the vertical separation)
         k = dt / POWER_TAU_S
-        short = st.underspeed_mps + (st.airspeed_cmd_mps - va - st.underspeed_mps) * k
+        # (judged on the airspeed the speed loop holds: a gust is no energy to trade height for)
+        short = st.underspeed_mps + (st.airspeed_cmd_mps - v_held - st.underspeed_mps) * k
         st.underspeed_mps = short
         sink = max_climb
         if (
@@ -530,6 +531,12 @@ class Autopilot:
             and s.alt_m > self.alt_cmd_m - self.energy_band_m
         ):
             cap = -af.energy_kv * (short - UNDERSPEED_DEADBAND_MPS)
+            x = cap if x > cap else x
+            sink = ENERGY_SINK_FACTOR * max_climb
+        if va < af.min_speed_mps and s.alt_m > self.alt_cmd_m - self.energy_band_m:
+            # below the band (a gust reversing, faster than the throttle): the stall margin
+            # before height at once, without waiting for the throttle's low-pass to say full
+            cap = -af.energy_kv * (af.min_speed_mps - va)
             x = cap if x > cap else x
             sink = ENERGY_SINK_FACTOR * max_climb
         elif (
@@ -568,12 +575,15 @@ class Autopilot:
         elevator = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
         # airspeed → throttle (PI around the trimmed throttle, integrator clamped)
         e_v = st.airspeed_cmd_mps - v_held
-        # the integrator in throttle units, bounded to the throttle's range about the trim: it
-        # may supply anything the throttle can (an updraft held at height can need idle), no more
+        # the integrator in throttle units, bounded to what the throttle has left beyond the
+        # proportional term (clamping anti-wind-up: it may take the throttle to idle or full —
+        # an updraft held at height can need idle — and no further, so it has nothing to unwind
+        # when the airspeed comes back, as it does when a long gust reverses)
+        p = trim.throttle + af.speed_kp * e_v
         x = st.speed_int + af.speed_ki * e_v * dt
-        lo, hi = -trim.throttle, 1.0 - trim.throttle
+        lo, hi = -p if p > 0.0 else 0.0, 1.0 - p if p < 1.0 else 0.0
         st.speed_int = lo if x < lo else hi if x > hi else x
-        x = trim.throttle + af.speed_kp * e_v + st.speed_int
+        x = p + st.speed_int
         throttle = 0.0 if x < 0.0 else 1.0 if x > 1.0 else x
         st.throttle_lp += (throttle - st.throttle_lp) * k
         return Command(
