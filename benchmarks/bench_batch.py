@@ -1,12 +1,12 @@
 """Batch throughput on Dask: 1 worker against 2, and the scheduling overhead.
 
-Flies the same ≥ 8 runs (scenarios/paper-fig13.toml, one run per seed) on a local cluster of 1
-and then 2 worker processes and prints, for each: wall time of the batch (cluster already up and
-its run processes started), the sum of the in-worker run times, throughput, and the overhead
-1 − Σ run time / (wall × workers); then the same runs on a plain process pool of 1 and 2
-processes, a reference for what the cores gave at the time. Targets (issue 6 §5): 2 workers
-≥ 1.7 × the throughput of 1, overhead ≤ 5 %. The machine must be otherwise idle for the figures
-to mean anything (the last line, run wall / run CPU, says how busy it was).
+Flies the same ≥ 8 runs (scenarios/paper-fig13-c172x.toml, one run per seed) on a local cluster
+of 1 and then 2 worker processes and prints, for each: wall time of the batch (cluster already
+up and its run processes started), the sum of the in-worker run times, throughput, and the
+overhead 1 − Σ run time / (wall × workers); then the same runs on a plain process pool of 1 and
+2 processes, a reference for what the cores gave at the time. Targets (issue 6 §5): 2 workers ≥
+1.7 × the throughput of 1, overhead ≤ 5 %. The machine must be otherwise idle for the figures to
+mean anything (the last line, run wall / run CPU, says how busy it was).
 
     .venv/bin/python benchmarks/bench_batch.py [--runs 8] [--scenario PATH]
 """
@@ -72,7 +72,7 @@ def bare(tasks: list[Task], jobs: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=8)
-    ap.add_argument("--scenario", default=str(REPO / "scenarios/paper-fig13.toml"))
+    ap.add_argument("--scenario", default=str(REPO / "scenarios/paper-fig13-c172x.toml"))
     args = ap.parse_args()
     base = load_scenario(args.scenario)
     tasks = fly_tasks([with_seed(base, i) for i in range(args.runs)])

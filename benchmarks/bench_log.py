@@ -3,12 +3,12 @@
 Targets (issue 4 §5): logging adds ≤ 15 % to the time of ``fly``; ≤ 120 bytes per vehicle state
 sample on disk; ``review`` of a 6-vehicle 30-minute log ≤ 5 s.
 
-1. Overhead: each scenario (one vehicle: wall.toml; six: paper-fig15.toml) is flown with and
-   without a log, alternately, ``--repeat`` times; the fastest wall time of each is compared (the
-   machine is shared, the minimum is the least disturbed), and so is the CPU time of the parent
-   and its worker processes together (steadier on a loaded machine: what logging costs in work,
-   whatever the other jobs take of the cores). The writer's own CPU time and the number of chunks
-   it was handed are printed too (the rest of the difference is the chunks' transport).
+1. Overhead: each scenario (one vehicle: wall.toml; six: paper-fig15-c172x.toml) is flown with
+   and without a log, alternately, ``--repeat`` times; the fastest wall time of each is compared
+   (the machine is shared, the minimum is the least disturbed), and so is the CPU time of the
+   parent and its worker processes together (steadier on a loaded machine: what logging costs in
+   work, whatever the other jobs take of the cores). The writer's own CPU time and the number of
+   chunks it was handed are printed too (the rest of the difference is the chunks' transport).
 2. A real 6-vehicle, 30-simulated-minute mission (about 99 km each, a few SAM sites on the way)
    is flown with a log; its bytes per sample, and the time of ``review`` on it: in process
    (``read_run`` + ``check_run``) and as the command (a fresh interpreter, imports included).
@@ -36,7 +36,7 @@ from flightcheck.scenario.load import load_scenario
 from flightcheck.scenario.model import Scenario
 
 REPO = Path(__file__).resolve().parents[1]
-OVERHEAD_SCENARIOS = ("wall.toml", "paper-fig15.toml")
+OVERHEAD_SCENARIOS = ("wall.toml", "paper-fig15-c172x.toml")
 
 
 def big_scenario_toml(n_vehicles: int = 6, length_m: float = 112_000.0) -> str:
