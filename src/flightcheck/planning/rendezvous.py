@@ -101,6 +101,7 @@ def timed_plan(
 
 
 def _reserve_left_mps(flyer: PlanningVehicle, speed_mps: float) -> float:
+    """The speed in hand at ``speed_mps`` on the tighter side: to the minimum or the maximum."""
     af = flyer.airframe
     return min(speed_mps - af.min_speed_mps, af.max_speed_mps - speed_mps)
 
