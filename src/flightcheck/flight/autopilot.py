@@ -525,18 +525,16 @@ class Autopilot:
         short = st.underspeed_mps + (st.airspeed_cmd_mps - v_held - st.underspeed_mps) * k
         st.underspeed_mps = short
         sink = max_climb
-        if (
-            st.throttle_lp >= FULL_POWER
-            and short > UNDERSPEED_DEADBAND_MPS
-            and s.alt_m > self.alt_cmd_m - self.energy_band_m
-        ):
-            cap = -af.energy_kv * (short - UNDERSPEED_DEADBAND_MPS)
-            x = cap if x > cap else x
-            sink = ENERGY_SINK_FACTOR * max_climb
-        if va < af.min_speed_mps and s.alt_m > self.alt_cmd_m - self.energy_band_m:
-            # below the band (a gust reversing, faster than the throttle): the stall margin
-            # before height at once, without waiting for the throttle's low-pass to say full
-            cap = -af.energy_kv * (af.min_speed_mps - va)
+        shortfall = 0.0  # of airspeed, that height gives way to
+        if s.alt_m > self.alt_cmd_m - self.energy_band_m:
+            if st.throttle_lp >= FULL_POWER and short > UNDERSPEED_DEADBAND_MPS:
+                shortfall = short - UNDERSPEED_DEADBAND_MPS
+            if va < af.min_speed_mps:
+                # below the band (a gust reversing, faster than the throttle): the stall margin
+                # before height at once, without waiting for the throttle's low-pass to say full
+                shortfall = max(shortfall, af.min_speed_mps - va)
+        if shortfall > 0.0:
+            cap = -af.energy_kv * shortfall
             x = cap if x > cap else x
             sink = ENERGY_SINK_FACTOR * max_climb
         elif (

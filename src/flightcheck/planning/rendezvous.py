@@ -123,9 +123,7 @@ def _lose_time(
     (up to the maximum speed) — whichever leaves the more speed in hand either way.
     """
     af = flyer.airframe
-    top = flyer.top_speed_mps
-    per_m = circle_time_s(radius_m=1.0, airspeed_mps=top, wind=timer.wind)
-    if time_left_s - timer.time_s(top) >= _loiter_radius_m(flyer) * per_m:
+    if _room_after_a_turn_s(flyer, timer, time_left_s, flyer.top_speed_mps) >= 0.0:
         return _loiter(scenario, flyer, segments, timer=timer, time_left_s=time_left_s, zones=zones)
     options: list[tuple[float, tuple[Segment, ...], float]] = []
     if timer.time_s(af.min_speed_mps) >= time_left_s:
@@ -154,6 +152,15 @@ def _lose_time(
 def _loiter_radius_m(flyer: PlanningVehicle) -> float:
     """The least loiter radius: the planning turn radius × ``LOITER_RADIUS_FACTOR``."""
     return LOITER_RADIUS_FACTOR * flyer.turn_radius_m
+
+
+def _room_after_a_turn_s(
+    flyer: PlanningVehicle, timer: PathTimer, time_left_s: float, airspeed_mps: float
+) -> float:
+    """Time to lose at ``airspeed_mps`` less one least-radius loiter turn (rises with speed)."""
+    turn_s_per_m = circle_time_s(radius_m=1.0, airspeed_mps=airspeed_mps, wind=timer.wind)
+    surplus_s = time_left_s - timer.time_s(airspeed_mps)
+    return surplus_s - _loiter_radius_m(flyer) * turn_s_per_m
 
 
 def _loiter(
@@ -189,8 +196,8 @@ def _loiter(
     def turn_s_per_m(v: float) -> float:
         return circle_time_s(radius_m=1.0, airspeed_mps=v, wind=timer.wind)
 
-    def room_s(v: float) -> float:  # rises with v: what is left after one r_min turn
-        return surplus_s(v) - r_min * turn_s_per_m(v)
+    def room_s(v: float) -> float:
+        return _room_after_a_turn_s(flyer, timer, time_left_s, v)
 
     if room_s(top) < 0.0:
         raise InfeasibleError(
