@@ -68,8 +68,8 @@ def peak_mb(fn: Callable[[], object]) -> float:
 
 def scenario_planner(sc: Scenario) -> Callable[[], object]:
     try:
-        from flightcheck.airframe import vehicle_airframe
         from flightcheck.planning.vehicles import planning_turn_radius_m
+        from flightcheck.scenario.airframes import vehicle_airframe
 
         radii = [planning_turn_radius_m(vehicle_airframe(sc, v)) for v in sc.vehicles]
     except ImportError:
@@ -147,7 +147,7 @@ def one_field(n: int, cover: float, budget: int) -> None:
         zones, radars, start, goal, settings = _random_field(n, 0, cover)
         g = TangentGraph(zones, radars, settings, min_turn_radius_m=C172_TURN_RADIUS_M)
         path = g.shortest(start, goal, start_course_rad=math.radians(270.0))
-        result = f"planned, {path.length_m / 1000:.0f} km, {len(g.bitangents.length_m)} legs"
+        result = f"planned, {path.length_m / 1000:.0f} km, {len(g.base.bitangents.length_m)} legs"
     except FieldTooLarge as exc:
         result = "refused: " + str(exc).split(", over")[0].split("make ")[-1]
     wall = time.perf_counter() - t0

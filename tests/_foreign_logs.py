@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 
-from flightcheck.frame import LocalFrame
 from flightcheck.scenario.model import Origin
 
 G = 9.80665
@@ -81,7 +80,7 @@ def write_tlog(
     from pymavlink.dialects.v20 import common as mavlink
 
     mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=1)
-    frame = LocalFrame.at(origin)
+    frame = origin.local_frame()
     lat, lon, h = frame.geodetic_arrays(fl.east_m, fl.north_m, fl.up_m)
     out = bytearray()
 
@@ -181,7 +180,7 @@ def write_dataflash(
     imu_hz: float = 0.0,
 ) -> None:
     """``fl`` as an ArduPilot DataFlash log (TimeUS from ``boot_s`` on; GPS week 2300)."""
-    frame = LocalFrame.at(origin)
+    frame = origin.local_frame()
     lat, lon, h = frame.geodetic_arrays(fl.east_m, fl.north_m, fl.up_m)
     packers = {k: _packer(f) for k, (_, f, _) in _FORMATS.items()}
     out = bytearray()

@@ -2,7 +2,8 @@
 that import only what they need.
 
 Which stage may import which (and the pure core's ban on edge libraries, and the ban on import
-cycles) is the import-linter contract in pyproject.toml, run by ``make test`` (``lint-imports``).
+cycles) is the import-linter contract in pyproject.toml, run by ``make test`` (``lint-imports``);
+here, that the contract counts the imports made for types only.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import ast
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -39,6 +41,13 @@ def test_every_module_is_short_and_says_what_it_owns(path: Path) -> None:
     text = path.read_text()
     assert ast.get_docstring(ast.parse(text)), f"{path.name} has no module docstring"
     assert len(text.splitlines()) <= 650, f"{path.name} is too long to read in one sitting"
+
+
+def test_the_import_contract_counts_imports_made_for_types() -> None:
+    """A ``TYPE_CHECKING`` import is a dependency like any other: hidden there, a cycle or an
+    import of a higher layer would pass ``lint-imports`` unseen."""
+    pyproject = tomllib.loads((REPO_DIR / "pyproject.toml").read_text(encoding="utf-8"))
+    assert pyproject["tool"]["importlinter"]["exclude_type_checking_imports"] is False
 
 
 def _loaded_by(*argv: str) -> set[str]:

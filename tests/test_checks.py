@@ -9,11 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from flightcheck.airframe import vehicle_airframe
 from flightcheck.checks.common import TOLERANCE
 from flightcheck.checks.suite import check_run
 from flightcheck.geometry import Line
 from flightcheck.plan import MissionPlan, VehiclePlan
+from flightcheck.scenario.airframes import vehicle_airframe
 from flightcheck.scenario.model import (
     Mission,
     PlannerSettings,

@@ -19,7 +19,6 @@ from pymavlink import mavwp
 from conftest import SCENARIOS_DIR, planned, scenario_files
 from flightcheck.cli import main
 from flightcheck.export.mission import is_loiter
-from flightcheck.frame import LocalFrame
 from flightcheck.geometry import Arc, arc_point_distance, segment_point_distance, segments_clear
 from flightcheck.plan import plan_to_dict
 from flightcheck.planning.timing import PathTimer
@@ -61,7 +60,7 @@ def test_export_round_trips_and_keeps_out_of_every_sam_range(
     scenario, plan = planned(scenario_path)
     files = _export(scenario_path, tmp_path)
     assert set(files) == {v.vehicle_id for v in plan.vehicles}
-    frame = LocalFrame.at(scenario.origin)
+    frame = scenario.origin.local_frame()
     centres = np.array([s.position_m for s in scenario.sams]).reshape(-1, 2)
     ranges = np.array([s.range_m for s in scenario.sams])
     for vp in plan.vehicles:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flightcheck.airframe import G_MPS2, vehicle_airframe
+from flightcheck.airframe import G_MPS2
 from flightcheck.cli import main
 from flightcheck.flight import autopilot
 from flightcheck.flight.fleet import fly_mission
@@ -16,6 +16,7 @@ from flightcheck.flight.vehicle import fly_vehicle
 from flightcheck.geometry import Arc, Line, Segment
 from flightcheck.plan import MissionPlan, VehiclePlan
 from flightcheck.planning.mission import plan_mission
+from flightcheck.scenario.airframes import vehicle_airframe
 from flightcheck.scenario.load import load_scenario, parse_scenario
 from flightcheck.scenario.model import Scenario, Target, Vehicle, Wind
 from flightcheck.trace import EndReason, Trace

@@ -15,7 +15,6 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from conftest import SCENARIOS_DIR, planned
-from flightcheck.airframe import vehicle_airframe
 from flightcheck.errors import InfeasibleError
 from flightcheck.geometry import Arc, Line, Segment, Vec2
 from flightcheck.plan import VehiclePlan
@@ -33,6 +32,7 @@ from flightcheck.planning.timing import (
     path_time_s,
 )
 from flightcheck.planning.vehicles import planning_turn_radius_m, steady_wind
+from flightcheck.scenario.airframes import vehicle_airframe
 from flightcheck.scenario.load import ScenarioError, parse_scenario
 from flightcheck.scenario.model import Sam, Scenario
 

@@ -16,7 +16,6 @@ from scipy.sparse.csgraph import dijkstra
 from flightcheck.geometry import Arc, Line, circumscribed_vertices
 from flightcheck.planning.graph import TangentGraph, plan_path
 from flightcheck.planning.paths import NoPathError, Path, Zone, turning_waypoints, zones_for
-from flightcheck.planning.query import Query
 from flightcheck.planning.search import range_constrained_route
 from flightcheck.scenario.model import PlannerSettings, Radar, Sam
 
@@ -511,9 +510,10 @@ def test_range_constrained_search_matches_dijkstra_when_loose():
     radars = [Radar("r", (16000.0, 0.0), 8000.0), Radar("q", (30000.0, 5000.0), 6000.0)]
     g = TangentGraph(zones, radars, PlannerSettings(threat_weight=0.6), min_turn_radius_m=0.0)
     best = g.shortest((0.0, 0.0), (42000.0, 0.0))
-    q = Query(g, (0.0, 0.0), [(42000.0, 0.0)], None)
+    q = g.query((0.0, 0.0), [(42000.0, 0.0)], None)
     e = q.edges
-    cost = g.k * (e.radar + e.sam) + (1 - g.k) * e.length
+    k = g.field.threat_weight
+    cost = k * (e.radar + e.sam) + (1 - k) * e.length
     route = range_constrained_route(e.u, e.v, cost, e.length, q.n_nodes, 0, 1, best.length_m + 1.0)
     assert route.edges is not None
     assert float(np.sum(cost[list(route.edges)])) == pytest.approx(best.cost, rel=1e-9)
@@ -607,9 +607,10 @@ def test_range_constrained_search_against_enumeration():
     zones = zones_for(sams, 0.1)
     radars = [Radar("r", (9000.0, 4500.0), 3000.0), Radar("q", (15000.0, -4500.0), 2500.0)]
     g = TangentGraph(zones, radars, PlannerSettings(threat_weight=0.8), min_turn_radius_m=0.0)
-    q = Query(g, (0.0, 0.0), [(23000.0, 0.0)], None)
+    q = g.query((0.0, 0.0), [(23000.0, 0.0)], None)
     e = q.edges
-    cost = g.k * (e.radar + e.sam) + (1 - g.k) * e.length
+    k = g.field.threat_weight
+    cost = k * (e.radar + e.sam) + (1 - k) * e.length
     out: dict[int, list[int]] = {}
     for i, u in enumerate(e.u):
         out.setdefault(int(u), []).append(i)

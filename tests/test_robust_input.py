@@ -21,10 +21,8 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from flightcheck.airframe import vehicle_airframe
 from flightcheck.cli import main
 from flightcheck.flight.vehicle import fly_vehicle, initial_condition, make_tracker
-from flightcheck.frame import LocalFrame
 from flightcheck.geometry import Line
 from flightcheck.plan import MissionPlan, VehiclePlan
 from flightcheck.planning import budget, field, threat
@@ -32,6 +30,7 @@ from flightcheck.planning.budget import FieldTooLarge, graph_bytes, parse_size
 from flightcheck.planning.graph import TangentGraph
 from flightcheck.planning.mission import plan_mission
 from flightcheck.planning.paths import zones_for
+from flightcheck.scenario.airframes import vehicle_airframe
 from flightcheck.scenario.load import parse_scenario
 from flightcheck.scenario.model import (
     PlannerSettings,
@@ -166,7 +165,7 @@ def test_random_scenario_edits_plan_or_are_refused_in_one_line(
     assert code == 0 and out.exists(), captured.err
     scenario = parse_scenario(text, str(path))
     plan = plan_mission(scenario)
-    frame = LocalFrame.at(scenario.origin)
+    frame = scenario.origin.local_frame()
     for vp in plan.vehicles:  # and the flight loop can start on every planned path
         vehicle = scenario.vehicle(vp.vehicle_id)
         assert make_tracker(scenario, vp).segments
@@ -274,13 +273,13 @@ def test_the_bound_holds_on_a_sparse_field() -> None:
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    m = len(g.live_circles)
-    assert len(g.bitangents.length_m) > 0.7 * 4 * m * (m - 1)  # (both ways) mostly clear
+    m = len(g.field.live_circles)
+    assert len(g.base.bitangents.length_m) > 0.7 * 4 * m * (m - 1)  # (both ways) mostly clear
     assert (
         peak - budget.BYTES_FIXED
-        < graph_bytes(m, len(g.overlap_markers.circle)) - budget.BYTES_FIXED
+        < graph_bytes(m, len(g.base.overlap_markers.circle)) - budget.BYTES_FIXED
     )
-    assert g.bound_bytes == graph_bytes(m, len(g.overlap_markers.circle))
+    assert g.bound_bytes == graph_bytes(m, len(g.base.overlap_markers.circle))
 
 
 @pytest.mark.parametrize("model", ["exact", "paper"])
@@ -306,11 +305,11 @@ def test_the_blockwise_graph_is_the_graph_made_in_one_block(
     monkeypatch.setattr(field, "KD_FROM", 10)  # the k-d tree route to the live circles
     monkeypatch.setattr(threat, "_BLOCK", 5)
     blocks, again = build()
-    np.testing.assert_array_equal(blocks.live_circles, whole.live_circles)
-    got = (*blocks.overlap_markers, *blocks.bitangents, *blocks.base_arcs)
-    want = (*whole.overlap_markers, *whole.bitangents, *whole.base_arcs)
+    np.testing.assert_array_equal(blocks.field.live_circles, whole.field.live_circles)
+    got = (*blocks.base.overlap_markers, *blocks.base.bitangents, *blocks.base.base_arcs)
+    want = (*whole.base.overlap_markers, *whole.base.bitangents, *whole.base.base_arcs)
     for a, b in zip(got, want, strict=True):
         np.testing.assert_array_equal(a, b)
     assert again == path
     monkeypatch.setattr(field, "KD_PAIRS", 3)  # too many close pairs: the dense route again
-    np.testing.assert_array_equal(build()[0].live_circles, whole.live_circles)
+    np.testing.assert_array_equal(build()[0].field.live_circles, whole.field.live_circles)

@@ -20,7 +20,6 @@ from mcap.stream_reader import StreamReader
 
 from _runs import flown
 from conftest import SCENARIOS_DIR
-from flightcheck.airframe import vehicle_airframe
 from flightcheck.cli import main
 from flightcheck.log.reader import LogError, read_run
 from flightcheck.log.scan import scan
@@ -33,6 +32,7 @@ from flightcheck.log.schema import (
     state_size,
 )
 from flightcheck.plan import plan_to_dict
+from flightcheck.scenario.airframes import vehicle_airframe
 from flightcheck.trace import Trace
 from flightcheck.verdict import verdict_to_dict
 

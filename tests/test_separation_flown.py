@@ -132,7 +132,9 @@ def test_the_log_carries_the_separation_channel_and_events() -> None:
 
 def test_rerun_shows_the_separation_and_marks_the_closest_approach(tmp_path: Path) -> None:
     run = flown(FAIL)
-    rec = rerun_view.recording_from_result(run)
+    rec = rerun_view.recording_from_run(
+        run.scenario, run.plan, run.traces, run.verdict, log_path=run.log_path
+    )
     path = tmp_path / "sep.rrd"
     rerun_view.save_rrd(rec, path)
     rrd = Rrd(path)

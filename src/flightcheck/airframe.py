@@ -12,8 +12,9 @@ docs/airframes.md describes every key.
 
 Cards are looked up in the directories of ``$FLIGHTCHECK_AIRCRAFT_PATH`` (``os.pathsep``
 separated), then in the repository's ``aircraft/``. ``get_airframe`` caches what it read;
-``vehicle_airframe`` is the one rule that gives a scenario's vehicle its card. ``G_MPS2`` is the
-package's one value of gravity.
+``resolve_airframe`` applies a scenario's ``[airframe]`` overrides (which card a scenario's
+vehicle flies is ``scenario.airframes.vehicle_airframe``). ``G_MPS2`` is the package's one value
+of gravity.
 """
 
 from __future__ import annotations
@@ -26,12 +27,9 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from .errors import InputError
-
-if TYPE_CHECKING:
-    from .scenario.model import Scenario, Vehicle
 
 G_MPS2 = 9.80665
 _REPO_AIRCRAFT = Path(__file__).resolve().parents[2] / "aircraft"
@@ -413,12 +411,3 @@ def airframe_from_record(record: Mapping[str, Any]) -> Airframe:
     values["startup"] = tuple((str(p), float(v)) for p, v in values.get("startup", ()))
     values["engines"] = tuple(EngineSetup(**e) for e in values.get("engines", ()))
     return Airframe(**values)
-
-
-def vehicle_airframe(scenario: Scenario, vehicle: Vehicle) -> Airframe:
-    """The one vehicle → airframe rule: the vehicle's card, the scenario's ``[airframe]``
-    overrides, and the vehicle's own ``turn_rate_limit_dps`` over the card's."""
-    card = resolve_airframe(vehicle.airframe, dict(scenario.airframe_overrides))
-    if vehicle.turn_rate_limit_dps is not None:
-        card = dataclasses.replace(card, turn_rate_limit_dps_given=vehicle.turn_rate_limit_dps)
-    return card

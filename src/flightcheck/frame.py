@@ -17,19 +17,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-
-if TYPE_CHECKING:
-    from .scenario.model import Origin
 
 FloatArray = npt.NDArray[np.float64]
 
 
 class LocalFrame:
-    """WGS-84 geodetic ↔ local ENU around the scenario origin.
+    """WGS-84 geodetic ↔ local ENU around an origin at ``lat_deg``, ``lon_deg`` and ellipsoid
+    height ``alt_m`` (a scenario's is ``scenario.model.Origin.local_frame()``).
 
     Initial conditions use pymap3d; the per-step conversion is the same closed form (geodetic →
     ECEF → ENU rotation) written with ``math`` because it runs 40 times per simulated second.
@@ -129,11 +127,6 @@ class LocalFrame:
             )
 
         return to_enu
-
-    @classmethod
-    def at(cls, origin: Origin) -> LocalFrame:
-        """The frame around a scenario's ``[origin]``."""
-        return cls(origin.lat_deg, origin.lon_deg, origin.alt_m)
 
     def to_geodetic(self, east_m: float, north_m: float, up_m: float) -> tuple[float, float, float]:
         """(latitude, longitude, altitude) of one local point."""

@@ -14,7 +14,6 @@ import dataclasses
 import os
 from dataclasses import dataclass
 
-from .airframe import vehicle_airframe
 from .checks.suite import check_run
 from .errors import UsageError
 from .flight.fdm import check_model
@@ -23,6 +22,7 @@ from .log.schema import as_logged
 from .log.writer import RunLogWriter
 from .plan import MissionPlan
 from .planning.mission import plan_mission
+from .scenario.airframes import vehicle_airframe
 from .scenario.load import parse_scenario
 from .scenario.model import Scenario
 from .trace import Trace

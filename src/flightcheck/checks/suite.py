@@ -21,9 +21,10 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from ..airframe import Airframe, vehicle_airframe
+from ..airframe import Airframe
 from ..plan import MissionPlan
 from ..planning.vehicles import steady_wind
+from ..scenario.airframes import vehicle_airframe
 from ..scenario.model import Scenario
 from ..trace import Trace
 from ..verdict import CheckResult, Verdict, not_applicable

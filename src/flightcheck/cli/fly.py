@@ -80,9 +80,9 @@ def flight_rows(
     the flight path against the steady air, limit + tolerance), min true-SAM clearance."""
     import numpy as np
 
-    from ..airframe import vehicle_airframe
     from ..checks.turn import check_turn_rate
     from ..planning.vehicles import steady_wind
+    from ..scenario.airframes import vehicle_airframe
 
     rows: list[tuple[object, ...]] = []
     for tr in traces:
@@ -208,6 +208,13 @@ def run(args: argparse.Namespace) -> int:
     if args.rrd:
         from ..view import recording  # Rerun is imported only when a recording is asked for
 
-        recording.save_rrd(recording.recording_from_result(result), args.rrd)
+        rec = recording.recording_from_run(
+            result.scenario,
+            result.plan,
+            result.traces,
+            result.verdict,
+            log_path=result.log_path,
+        )
+        recording.save_rrd(rec, args.rrd)
         print(f"rerun: {args.rrd}")
     return EXIT_OK if result.verdict.passed else EXIT_CHECK_FAILED

@@ -33,7 +33,6 @@ from typing import Literal
 
 import numpy as np
 
-from ..frame import LocalFrame
 from ..geometry import Arc, Segment, Vec2
 from ..plan import MissionPlan, VehiclePlan
 from ..planning.paths import Zone, turning_waypoints, zones_for
@@ -145,7 +144,7 @@ def vehicle_mission(
     """The mission of one vehicle of ``plan`` (see the module docstring)."""
     vplan = plan.vehicle(vehicle_id)
     vehicle = scenario.vehicle(vehicle_id)
-    frame = LocalFrame.at(scenario.origin)
+    frame = scenario.origin.local_frame()
     zones = zones_for(scenario.sams, scenario.planner.safety_margin)
     step = math.radians(scenario.planner.turn_step_deg)
     route = _route(vplan, step, zones, steady_wind(scenario))

@@ -59,9 +59,8 @@ def _simple_item(item: MissionItem, jump_id: int) -> dict[str, Any]:
 
 def plan_document(mission: VehicleMission, scenario: Scenario) -> dict[str, Any]:
     """The ``.plan`` JSON document of one vehicle's mission (keys as QGroundControl writes)."""
-    from ..frame import LocalFrame
 
-    frame = LocalFrame.at(scenario.origin)
+    frame = scenario.origin.local_frame()
     margin = scenario.planner.safety_margin
     circles = []
     for sam in scenario.sams:

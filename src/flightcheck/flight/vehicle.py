@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..airframe import G_MPS2, Airframe, vehicle_airframe
+from ..airframe import G_MPS2, Airframe
 from ..errors import InfeasibleError
 from ..frame import LocalFrame
 from ..geometry import Arc, Line
@@ -31,6 +31,7 @@ from ..plan import AltitudeProfile, MissionPlan, VehiclePlan
 from ..planning.mission import replan_vehicle
 from ..planning.timing import air_course_rad, air_turn_rate_rps
 from ..planning.vehicles import planning_turn_radius_m, steady_wind
+from ..scenario.airframes import vehicle_airframe
 from ..scenario.model import Sam, Scenario, Vehicle
 from ..trace import TRACE_COLUMNS, End, EndReason, Event, Trace
 from . import jsbsim_props as jp
@@ -199,7 +200,7 @@ def fly_vehicle_blocks(
     vehicle = scenario.vehicle(vehicle_id)
     vp = plan.vehicle(vehicle_id)
     airframe = vehicle_airframe(scenario, vehicle)
-    frame = LocalFrame.at(scenario.origin)
+    frame = scenario.origin.local_frame()
     sim = scenario.sim
     try:  # a plan the loop cannot start on (e.g. nothing of non-zero length) is a failed run
         ic = initial_condition(scenario, vehicle, vp, frame, airframe)

@@ -53,10 +53,9 @@ from foxglove import messages as fm
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from .. import __version__
-from ..airframe import vehicle_airframe
-from ..frame import LocalFrame
 from ..palette import vehicle_rgb
 from ..plan import MissionPlan, plan_to_dict
+from ..scenario.airframes import vehicle_airframe
 from ..scenario.model import Scenario
 from ..trace import TRACE_COLUMNS, End, Trace
 from ..verdict import MISSION_ID, Verdict, verdict_to_dict
@@ -212,7 +211,7 @@ class RunLogWriter:
         self._ids = [v.id for v in self.scenario.vehicles]
 
     def _log_static(self, plan: MissionPlan) -> None:
-        frame = LocalFrame.at(self.scenario.origin)
+        frame = self.scenario.origin.local_frame()
         ts = fm.Timestamp(EPOCH_NS // 10**9, 0)
         self.zones.log(fm.GeoJson(geojson=zones_geojson(self.scenario, frame)), log_time=EPOCH_NS)
         self.zones_scene.log(zones_scene(self.scenario, ts), log_time=EPOCH_NS)

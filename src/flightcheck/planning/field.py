@@ -1,5 +1,7 @@
-"""The field-level part of the tangent graph, built blockwise: which circles count, where they
-overlap, and the clear bitangents between them.
+"""The field-level part of the tangent graph: the field itself (``Field``: contact circles,
+radars, the cost model) and what is built from it once, before any query (``BaseGraph``: the
+clear bitangents, the overlap markers, the arcs between bitangent ends). ``graph.TangentGraph``
+builds them; ``legs`` and ``query`` read them.
 
 A field of n circles has n² pairs; nothing here holds an n × n array. Pairs are taken a block
 of rows at a time (``BLOCK_ELEMENTS`` pair entries, ``BLOCK_PAIRS`` circle pairs), so the
@@ -12,17 +14,128 @@ markers and the bitangents are made.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
-from ..geometry import directed_tangents
+from ..geometry import CLEARANCE_TOL_M, consecutive_arcs, directed_tangents, segments_clear
+from ..scenario.model import PlannerSettings, Radar, ThreatModel
+from .paths import Zone
+from .threat import radar_exposure_arcs, radar_exposure_lines, sam_threat_arcs
 
 BLOCK_ELEMENTS = 1 << 21  # circle × circle entries per block (a few 16 MB temporaries)
 BLOCK_PAIRS = 1 << 16  # circle pairs per bitangent block (4 tangents each)
 KD_FROM = 2048  # circles from which the live ones are found with a k-d tree …
 KD_PAIRS = 1 << 22  # … unless more pairs than this are close enough to contain one another
+
+
+@dataclass(frozen=True, eq=False)
+class Field:
+    """The field a tangent graph is built on: each SAM zone's contact circle (its safe circle,
+    enlarged concentrically to ``min_turn_radius_m`` where smaller), the radars, and the cost
+    model (``threat_weight`` k of J = k·threat + (1 − k)·length, the threat model and turning
+    step). Arrays are per zone (``centers``, ``radii`` …) or per radar; ``live_circles`` are the
+    indices of the contact circles not inside another one."""
+
+    zones: tuple[Zone, ...]
+    min_turn_radius_m: float
+    threat_weight: float
+    threat_model: ThreatModel
+    turn_step_rad: float
+    centers: np.ndarray  # (n, 2)
+    safe_radii: np.ndarray
+    ranges: np.ndarray
+    radii: np.ndarray  # the contact circles
+    live_circles: np.ndarray
+    radar_pos: np.ndarray  # (n_radars, 2)
+    radar_range: np.ndarray
+
+    @classmethod
+    def of(
+        cls,
+        zones: Sequence[Zone],
+        radars: Sequence[Radar],
+        settings: PlannerSettings,
+        min_turn_radius_m: float,
+    ) -> Field:
+        """The field of ``zones`` and ``radars`` for a minimum turn radius."""
+        zones = tuple(zones)
+        n = len(zones)
+        centers = np.array([z.center_m for z in zones], float).reshape(n, 2)
+        safe_radii = np.array([z.safe_radius_m for z in zones], float)
+        radii = np.maximum(safe_radii, float(min_turn_radius_m))
+        return cls(
+            zones=zones,
+            min_turn_radius_m=float(min_turn_radius_m),
+            threat_weight=float(settings.threat_weight),
+            threat_model=settings.threat_model,
+            turn_step_rad=math.radians(settings.turn_step_deg),
+            centers=centers,
+            safe_radii=safe_radii,
+            ranges=np.array([z.range_m for z in zones], float),
+            radii=radii,
+            live_circles=live_circles(centers, radii),
+            radar_pos=np.array([r.position_m for r in radars], float).reshape(-1, 2),
+            radar_range=np.array([r.range_m for r in radars], float),
+        )
+
+    def clear_segments(
+        self, p: np.ndarray, q: np.ndarray, near: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Segments that enter no contact circle. With ``near`` (per segment, a few circle
+        indices into the live circles likely to block it) those are tested first, which rejects
+        most blocked tangents cheaply; the survivors are then tested against all circles."""
+        live = self.live_circles
+        c, r = self.centers[live], self.radii[live]
+        if near is None:
+            return segments_clear(p, q, c, r)
+        pv = (q - p)[:, None, :]
+        w = c[near] - p[:, None, :]
+        vv = np.maximum(np.sum(pv * pv, axis=2), 1e-300)
+        tt = np.clip(np.sum(w * pv, axis=2) / vv, 0.0, 1.0)
+        e = w - tt[..., None] * pv
+        lim = np.maximum(r[near] - CLEARANCE_TOL_M, 0.0)
+        ok = ~np.any(e[..., 0] ** 2 + e[..., 1] ** 2 < lim * lim, axis=1)
+        idx = np.nonzero(ok)[0]
+        ok[idx] = segments_clear(p[idx], q[idx], c, r)
+        return ok
+
+    def radar_exposure_lines(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Radar exposure of straight legs ``p`` → ``q`` (rows)."""
+        return radar_exposure_lines(p, q, self.radar_pos, self.radar_range, model=self.threat_model)
+
+    def radar_exposure_arcs(
+        self,
+        center: np.ndarray,
+        radius: np.ndarray,
+        start_angle: np.ndarray,
+        sweep: np.ndarray,
+        sign: np.ndarray,
+    ) -> np.ndarray:
+        """Radar exposure of arcs (rows), on any circle."""
+        return radar_exposure_arcs(
+            center,
+            radius,
+            start_angle,
+            sweep,
+            sign,
+            self.radar_pos,
+            self.radar_range,
+            model=self.threat_model,
+            turn_step_rad=self.turn_step_rad,
+        )
+
+    def arc_costs(
+        self, circle: np.ndarray, sign: np.ndarray, start_angle: np.ndarray, sweep: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Length, radar exposure and SAM threat of arcs on contact circles."""
+        r = self.radii[circle]
+        radar = self.radar_exposure_arcs(self.centers[circle], r, start_angle, sweep, sign)
+        sam = sam_threat_arcs(r, sweep, self.ranges[circle], self.safe_radii[circle])
+        return r * sweep, radar, sam
 
 
 def _row_blocks(n_rows: int, n_cols: int, elements: int = BLOCK_ELEMENTS) -> range:
@@ -180,3 +293,88 @@ def clear_bitangents(
         parts.append(block(*_pairs(m, first, last)))
         first = last
     return Tangents(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
+
+
+class Bitangents(NamedTuple):
+    """The clear directed tangents between the field's circles (rows), each pair both ways:
+    leave ``from_circle`` at ``start_m`` turning ``from_turn`` (+1 left, −1 right) at polar angle
+    ``from_angle_rad``, fly straight to ``end_m`` on ``to_circle``, join it turning ``to_turn``."""
+
+    from_circle: np.ndarray
+    from_turn: np.ndarray
+    from_angle_rad: np.ndarray
+    to_circle: np.ndarray
+    to_turn: np.ndarray
+    to_angle_rad: np.ndarray
+    start_m: np.ndarray
+    end_m: np.ndarray
+    length_m: np.ndarray
+    radar_exposure: np.ndarray
+
+
+class OverlapMarkers(NamedTuple):
+    """One marker per (circle, overlapping circle): the polar angle on ``circle`` of the other
+    one's centre; an arc between consecutive contact points is blocked when a marker lies
+    between them."""
+
+    circle: np.ndarray
+    angle_rad: np.ndarray
+
+
+class BaseArcs(NamedTuple):
+    """The arcs between bitangent ends alone, per bitangent node (both ends, departures first):
+    the node the arc runs to (−1: none), and its length, radar exposure and SAM threat."""
+
+    next_node: np.ndarray
+    length_m: np.ndarray
+    radar_exposure: np.ndarray
+    sam_threat: np.ndarray
+
+
+class BaseGraph(NamedTuple):
+    """The field's graph before any query: the bitangents, the overlap markers that block arcs,
+    and the arcs between bitangent ends (a query reuses every one its own nodes do not split)."""
+
+    bitangents: Bitangents
+    overlap_markers: OverlapMarkers
+    base_arcs: BaseArcs
+
+
+def field_overlap_markers(f: Field) -> OverlapMarkers:
+    """The overlap markers of the field's live circles."""
+    return OverlapMarkers(*overlap_markers(f.centers, f.radii, f.live_circles))
+
+
+def field_bitangents(f: Field) -> Bitangents:
+    """The clear bitangents of the field's live circles, each both ways, with radar exposure."""
+    t = clear_bitangents(f.centers, f.radii, f.live_circles, f.clear_segments)
+    p1, p2 = t.p1_m, t.p2_m
+    radar = f.radar_exposure_lines(p1, p2)
+    # each line both ways: reversing the travel flips the direction on both circles
+    return Bitangents(
+        from_circle=np.concatenate([t.i4, t.j4]),
+        from_turn=np.concatenate([t.s1, -t.s2]),
+        from_angle_rad=np.concatenate([t.angle1_rad, t.angle2_rad]),
+        to_circle=np.concatenate([t.j4, t.i4]),
+        to_turn=np.concatenate([t.s2, -t.s1]),
+        to_angle_rad=np.concatenate([t.angle2_rad, t.angle1_rad]),
+        start_m=np.concatenate([p1, p2]),
+        end_m=np.concatenate([p2, p1]),
+        length_m=np.concatenate([t.length_m, t.length_m]),
+        radar_exposure=np.concatenate([radar, radar]),
+    )
+
+
+def field_base_arcs(f: Field, bt: Bitangents, mk: OverlapMarkers) -> BaseArcs:
+    """Arcs between bitangent ends alone, with their costs; a query reuses every one that
+    none of its start/goal contact points splits."""
+    node_c = np.concatenate([bt.from_circle, bt.to_circle])
+    node_s = np.concatenate([bt.from_turn, bt.to_turn])
+    node_a = np.concatenate([bt.from_angle_rad, bt.to_angle_rad])
+    u, v, sw = consecutive_arcs(node_c, node_s, node_a, mk.circle, mk.angle_rad)
+    n = len(node_c)
+    arcs = BaseArcs(np.full(n, -1, int), np.zeros(n), np.zeros(n), np.zeros(n))
+    arcs.next_node[u] = v
+    ln, rad, sam = f.arc_costs(node_c[u], node_s[u], node_a[u], sw)
+    arcs.length_m[u], arcs.radar_exposure[u], arcs.sam_threat[u] = ln, rad, sam
+    return arcs

@@ -1,8 +1,8 @@
-"""Start and goal legs of ``graph.TangentGraph`` queries: the clear directed tangents from
-a start (its point, or its two Dubins start turn circles) to every circle and goal, and from
-every circle into a goal, with their lengths and radar exposure. Vectorised over several
-starts or goals at once (``prepare_legs``: a mission's vehicles), each start's and goal's legs
-in the row order of one made alone, so the result does not depend on the batching.
+"""Start and goal legs of tangent-graph queries in a ``field.Field``: the clear directed
+tangents from a start (its point, or its two Dubins start turn circles) to every circle and
+goal, and from every circle into a goal, with their lengths and radar exposure. Vectorised over
+several starts or goals at once (``prepare_legs``: a mission's vehicles), each start's and
+goal's legs in the row order of one made alone, so the result does not depend on the batching.
 ``LegCache`` keeps the legs of a graph's recent starts and goals.
 """
 
@@ -10,15 +10,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..geometry import Vec2, arcs_clear, directed_tangents
-from .threat import radar_exposure_arcs, radar_exposure_lines
-
-if TYPE_CHECKING:
-    from .graph import TangentGraph
+from .field import Field
 
 
 class LegCache:
@@ -82,12 +79,12 @@ class Terminals(NamedTuple):
     dubins: bool
 
 
-def start_terminals(g: TangentGraph, start: Vec2, course_rad: float | None) -> Terminals:
+def start_terminals(f: Field, start: Vec2, course_rad: float | None) -> Terminals:
     """The start's terminals: with a course (and a turn radius), its two start turn circles."""
     s_pt = np.array(start)
-    if course_rad is None or g.min_turn_radius_m <= 0:
+    if course_rad is None or f.min_turn_radius_m <= 0:
         return Terminals(s_pt[None, :], np.array([1.0]), np.array([0.0]), np.array([0.0]), False)
-    R = g.min_turn_radius_m
+    R = f.min_turn_radius_m
     left_n = np.array([-math.cos(course_rad), math.sin(course_rad)])
     return Terminals(
         center=np.array([s_pt + R * left_n, s_pt - R * left_n]),
@@ -99,7 +96,7 @@ def start_terminals(g: TangentGraph, start: Vec2, course_rad: float | None) -> T
 
 
 def start_legs(
-    g: TangentGraph,
+    f: Field,
     starts: Sequence[Terminals],
     codes: np.ndarray,
     c2: np.ndarray,
@@ -109,8 +106,8 @@ def start_legs(
     """Clear legs from every terminal of each start (all Dubins, or all points) to the targets
     (circles or goals), with the start turn before each: geometry, length, radar exposure.
     One vectorised pass; rows start-major, so each start's legs are as if made alone."""
-    live = g.live_circles
-    cl, rl = g.centers[live], g.radii[live]
+    live = f.live_circles
+    cl, rl = f.centers[live], f.radii[live]
     dubins = starts[0].dubins
     center = np.concatenate([t.center for t in starts])
     sign = np.concatenate([t.sign for t in starts])
@@ -132,23 +129,12 @@ def start_legs(
         j = si[idx]
         ok[idx] = arcs_clear(center[j], r[j], a0[j], sweep[idx], sign[j], cl, rl)
     idx = np.nonzero(ok)[0]
-    ok[idx] = g.clear_segments(ts.p1_m[idx], ts.p2_m[idx])
+    ok[idx] = f.clear_segments(ts.p1_m[idx], ts.p2_m[idx])
     k = np.nonzero(ok)[0]
     si, sweep = si[k], sweep[k]
-    model = g.settings.threat_model
-    radar = radar_exposure_lines(ts.p1_m[k], ts.p2_m[k], g.radar_pos, g.radar_range, model=model)
+    radar = f.radar_exposure_lines(ts.p1_m[k], ts.p2_m[k])
     if dubins:
-        radar = radar + radar_exposure_arcs(
-            center[si],
-            r[si],
-            a0[si],
-            sweep,
-            sign[si],
-            g.radar_pos,
-            g.radar_range,
-            model=model,
-            turn_step_rad=g.turn_step_rad,
-        )
+        radar = radar + f.radar_exposure_arcs(center[si], r[si], a0[si], sweep, sign[si])
     length = ts.length_m[k] + r[si] * sweep
     owner = np.repeat(np.arange(len(starts)), n_of)[si]
     cut = np.searchsorted(owner, np.arange(len(starts) + 1))
@@ -171,24 +157,22 @@ def start_legs(
     return out
 
 
-def goal_legs(g: TangentGraph, goals: Sequence[Vec2]) -> list[GoalLegs]:
+def goal_legs(f: Field, goals: Sequence[Vec2]) -> list[GoalLegs]:
     """Clear legs from every live circle (both directions) into each goal (one vectorised
     pass over all goals; rows goal-major, so each goal's legs are as if made alone)."""
-    live = g.live_circles
+    live = f.live_circles
     nl, ng = len(live), len(goals)
     gi = np.tile(np.repeat(np.arange(nl), 2), ng)
     gs1 = np.tile([1.0, -1.0], nl * ng)
     row_goal = np.repeat(np.arange(ng), 2 * nl)
     gp = np.array(goals, float).reshape(ng, 2)[row_goal]
     z = np.zeros(len(gi))
-    tg = directed_tangents(g.centers[live][gi], g.radii[live][gi], gs1, gp, z, z + 1.0)
+    tg = directed_tangents(f.centers[live][gi], f.radii[live][gi], gs1, gp, z, z + 1.0)
     ok = tg.valid.copy()
     idx = np.nonzero(ok)[0]
-    ok[idx] = g.clear_segments(tg.p1_m[idx], tg.p2_m[idx])
+    ok[idx] = f.clear_segments(tg.p1_m[idx], tg.p2_m[idx])
     k = np.nonzero(ok)[0]
-    radar = radar_exposure_lines(
-        tg.p1_m[k], tg.p2_m[k], g.radar_pos, g.radar_range, model=g.settings.threat_model
-    )
+    radar = f.radar_exposure_lines(tg.p1_m[k], tg.p2_m[k])
     cut = np.searchsorted(row_goal[k], np.arange(ng + 1))
     out = []
     for n in range(ng):
@@ -210,21 +194,20 @@ def goal_legs(g: TangentGraph, goals: Sequence[Vec2]) -> list[GoalLegs]:
 
 
 def prepare_legs(
-    g: TangentGraph, queries: Sequence[tuple[Vec2, float | None, Sequence[Vec2]]]
+    f: Field, cache: LegCache, queries: Sequence[tuple[Vec2, float | None, Sequence[Vec2]]]
 ) -> None:
     """Make the start legs (to circles and to the goals) and goal legs of several coming
-    queries (start, course, goals) in one vectorised pass each and keep them in the graph's
-    cache, where each query finds them: the same legs as made one query at a time."""
+    queries (start, course, goals) in one vectorised pass each and keep them in the field's
+    ``cache``, where each query finds them: the same legs as made one query at a time."""
     todo: dict[tuple[tuple[Vec2, float | None], tuple[Vec2, ...]], Terminals] = {}
     for start, course, goals in queries:
-        terms = start_terminals(g, start, course)
+        terms = start_terminals(f, start, course)
         todo.setdefault(((start, course if terms.dubins else None), tuple(goals)), terms)
     all_goals = list(dict.fromkeys(x for _, gs in todo for x in gs))
-    cache = g.leg_cache
     if 2 * len(todo) + len(all_goals) > cache.capacity // 2:  # would not stay in the cache
         return
     missing = [x for x in all_goals if ("goal", x) not in cache]
-    for x, legs in zip(missing, goal_legs(g, missing) if missing else [], strict=True):
+    for x, legs in zip(missing, goal_legs(f, missing) if missing else [], strict=True):
         cache.remember(("goal", x), legs)
     for dubins in (False, True):
         by_goals: dict[tuple[Vec2, ...], list[tuple[Vec2, float | None]]] = {}
@@ -236,7 +219,7 @@ def prepare_legs(
             only = [key for key in group if ("start", key) in cache]
             for keys, with_circles in ((both, True), (only, False)):
                 if keys:
-                    made = legs_to(g, [todo[key, goals] for key in keys], goals, with_circles)
+                    made = legs_to(f, [todo[key, goals] for key in keys], goals, with_circles)
                     for key, (circ, to_goals) in zip(keys, made, strict=True):
                         if with_circles:
                             cache.remember(("start", key), circ)
@@ -244,25 +227,25 @@ def prepare_legs(
 
 
 def legs_to(
-    g: TangentGraph, starts: Sequence[Terminals], goals: Sequence[Vec2], with_circles: bool
+    f: Field, starts: Sequence[Terminals], goals: Sequence[Vec2], with_circles: bool
 ) -> list[tuple[Legs | None, Legs]]:
     """Start legs of each start to the goals and, ``with_circles``, to every live circle (both
     directions, target code t: circle t // 2; goal n: 2·nl + n), made in one call; each
     start's legs to circles then to goals, in the row order of separate calls."""
-    live = g.live_circles
+    live = f.live_circles
     nl, G = len(live), len(goals)
     gp = np.array(goals, float).reshape(G, 2)
     goal_codes = 2 * nl + np.arange(G)
     if not with_circles:
-        made = start_legs(g, starts, goal_codes, gp, np.zeros(G), np.ones(G))
+        made = start_legs(f, starts, goal_codes, gp, np.zeros(G), np.ones(G))
         return [(None, legs) for legs in made]
     codes = np.arange(2 * nl)
     made = start_legs(
-        g,
+        f,
         starts,
         np.concatenate([codes, goal_codes]),
-        np.concatenate([g.centers[live][codes // 2], gp]),
-        np.concatenate([g.radii[live][codes // 2], np.zeros(G)]),
+        np.concatenate([f.centers[live][codes // 2], gp]),
+        np.concatenate([f.radii[live][codes // 2], np.zeros(G)]),
         np.concatenate([np.where(codes % 2 == 0, 1.0, -1.0), np.ones(G)]),
     )
     out: list[tuple[Legs | None, Legs]] = []

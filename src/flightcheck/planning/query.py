@@ -1,6 +1,6 @@
-"""One query of a ``graph.TangentGraph``: a start (point or Dubins start circles) and its
-goals. Adds the start and goal legs and the arcs they split to the field's graph, searches it
-(``search``) and turns the cheapest routes into ``paths.Path`` records.
+"""One query of a tangent graph: a start (point or Dubins start circles) and its goals. Adds
+the start and goal legs and the arcs they split to the field's base graph (``field.BaseGraph``),
+searches it (``search``) and turns the cheapest routes into ``paths.Path`` records.
 """
 
 from __future__ import annotations
@@ -8,17 +8,15 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from ..geometry import Arc, Line, Segment, Turn, Vec2, consecutive_arcs
-from .legs import GoalLegs, Legs, goal_legs, legs_to, start_terminals
+from .field import BaseGraph, Field
+from .legs import GoalLegs, LegCache, Legs, goal_legs, legs_to, start_terminals
 from .paths import MIN_PIECE_M, NoPathError, Path, turning_waypoints, weighted_cost
 from .search import cheapest_routes
-
-if TYPE_CHECKING:
-    from .graph import TangentGraph
 
 
 @dataclass(frozen=True)
@@ -35,33 +33,41 @@ class _Edges:
 
 
 class Query:
-    """One start and its goals: adds the start and goal legs and the arcs, then searches.
+    """One start and its goals in a field: adds the start and goal legs (kept in ``cache``) and
+    the arcs to the field's ``base`` graph, then searches.
 
     Node numbering: 0 a virtual source, 1..G the goals, then the start nodes (the start point,
     or the two Dubins start circles), then the contact points on circles."""
 
     def __init__(
-        self, g: TangentGraph, start: Vec2, goals: Sequence[Vec2], start_course_rad: float | None
+        self,
+        field: Field,
+        base: BaseGraph,
+        cache: LegCache,
+        start: Vec2,
+        goals: Sequence[Vec2],
+        start_course_rad: float | None,
     ) -> None:
-        self.g, self.start, self.goals = g, start, tuple(goals)
+        self.field, self.base, self.cache = field, base, cache
+        self.start, self.goals = start, tuple(goals)
         self.notes: list[list[str]] = [[] for _ in goals]
-        self.dubins = start_course_rad is not None and g.min_turn_radius_m > 0
+        self.dubins = start_course_rad is not None and field.min_turn_radius_m > 0
         self.course = start_course_rad
         self._build()
 
     def _build(self) -> None:
-        g = self.g
-        live = g.live_circles
+        f = self.field
+        live = f.live_circles
         nl = len(live)
-        bt, cache = g.bitangents, g.leg_cache
+        bt, cache = self.base.bitangents, self.cache
         G = len(self.goals)
         g_pts = np.array(self.goals, float).reshape(G, 2)
 
         # start circles (Dubins) or the start point: terminals with radius, orientation
-        self.terms = terms = start_terminals(g, self.start, self.course if self.dubins else None)
+        self.terms = terms = start_terminals(f, self.start, self.course if self.dubins else None)
         if self.dubins:
             for k, side in enumerate(("left", "right")):
-                inside = np.hypot(*(g_pts - terms.center[k]).T) < g.min_turn_radius_m
+                inside = np.hypot(*(g_pts - terms.center[k]).T) < f.min_turn_radius_m
                 for n in np.nonzero(inside)[0]:
                     self.notes[n].append(f"the goal lies inside the {side} start turn circle")
         ns = len(terms.sign)
@@ -73,7 +79,7 @@ class Query:
         to_circles = cache.get(("start", key))
         to_goals = cache.get(("start-goals", key, self.goals))
         if to_circles is None or to_goals is None:
-            ((circ, to_goals),) = legs_to(g, [terms], self.goals, to_circles is None)
+            ((circ, to_goals),) = legs_to(f, [terms], self.goals, to_circles is None)
             if circ is not None:
                 to_circles = circ
                 cache.remember(("start", key), circ)
@@ -90,7 +96,7 @@ class Query:
                 x: cache.get(("goal", x)) for x in dict.fromkeys(self.goals)
             }
             missing = [x for x, legs in legs_of.items() if legs is None]
-            for x, made in zip(missing, goal_legs(g, missing) if missing else [], strict=True):
+            for x, made in zip(missing, goal_legs(f, missing) if missing else [], strict=True):
                 legs_of[x] = made
                 cache.remember(("goal", x), made)
             parts = []
@@ -131,7 +137,7 @@ class Query:
 
         # arcs between consecutive nodes of one circle and direction, unless a marker between
         first = first_circle_node
-        markers = g.overlap_markers
+        markers = self.base.overlap_markers
         lu, lv, arc_sw = consecutive_arcs(
             node_c[first:], node_s[first:], node_a[first:], markers.circle, markers.angle_rad
         )
@@ -140,7 +146,7 @@ class Query:
         # arcs between two bitangent nodes that no start/goal node splits: cost from the field
         nb = 2 * E
         known = (lu < nb) & (lv < nb)
-        base = g.base_arcs
+        base = self.base.base_arcs
         known[known] = base.next_node[lu[known]] == lv[known]
         arc_len = np.zeros(len(lu))
         arc_radar = np.zeros(len(lu))
@@ -149,7 +155,7 @@ class Query:
         arc_radar[known] = base.radar_exposure[lu[known]]
         arc_sam[known] = base.sam_threat[lu[known]]
         new = np.nonzero(~known)[0]
-        nl_, nr_, ns_ = g.arc_costs(
+        nl_, nr_, ns_ = f.arc_costs(
             node_c[arc_u[new]], node_s[arc_u[new]], node_a[arc_u[new]], arc_sw[new]
         )
         arc_len[new], arc_radar[new], arc_sam[new] = nl_, nr_, ns_
@@ -194,12 +200,12 @@ class Query:
     def _reason(self, n: int) -> str:
         why = "no path from start to goal stays clear of the safe circles"
         notes = list(self.notes[n])
-        g = self.g
-        grown = [z.sam_id for z, r in zip(g.zones, g.radii, strict=True) if r > z.safe_radius_m]
+        f = self.field
+        grown = [z.sam_id for z, r in zip(f.zones, f.radii, strict=True) if r > z.safe_radius_m]
         if grown:
             notes.append(
                 f"{len(grown)} safe circle(s) enlarged to the minimum turn radius "
-                f"{g.min_turn_radius_m:.0f} m: "
+                f"{f.min_turn_radius_m:.0f} m: "
                 + ", ".join(f'"{i}"' for i in grown[:5])
                 + (", …" if len(grown) > 5 else "")
             )
@@ -208,9 +214,9 @@ class Query:
         return why
 
     def solve(self, max_length_m: float) -> list[Path | NoPathError]:
-        g, e = self.g, self.edges
-        cost = weighted_cost(g.k, e.radar + e.sam, e.length)
-        if g.k == 1.0:  # length has no weight: among equally threatening paths take the shortest
+        k, e = self.field.threat_weight, self.edges
+        cost = weighted_cost(k, e.radar + e.sam, e.length)
+        if k == 1.0:  # length has no weight: among equally threatening paths take the shortest
             cost = cost + 1e-9 * e.length
         # an edge over a radar (infinite exposure) is no candidate unless threat has no weight
         use = np.nonzero(np.isfinite(cost))[0]
@@ -248,16 +254,16 @@ class Query:
     def _paths(self, routes: list[np.ndarray], goals: list[int]) -> dict[int, Path]:
         """The ``Path`` of each route (edge ids), to goal index ``goals[n]``; what the pieces
         need is gathered for all routes at once, per kind, as Python floats."""
-        g, e = self.g, self.edges
+        f, e = self.field, self.edges
         ids = np.concatenate(routes) if routes else np.zeros(0, int)
         kinds, refs = e.kind[ids], e.ref[ids]
         r0, r1, r2, r4 = (refs[kinds == k] for k in (0, 1, 2, 4))
-        bt, st, gl = g.bitangents, self.start_legs, self.goal_legs
+        bt, st, gl = self.base.bitangents, self.start_legs, self.goal_legs
         lines = iter(zip(bt.start_m[r0].tolist(), bt.end_m[r0].tolist(), strict=True))
         goal_lines = iter(zip(gl.start_m[r4].tolist(), gl.end_m[r4].tolist(), strict=True))
         au = self.arc_u[r1]
         ac = self.node_c[au]
-        arc_cols = (g.centers[ac], g.radii[ac], self.node_a[au], self.arc_sw[r1], self.node_s[au])
+        arc_cols = (f.centers[ac], f.radii[ac], self.node_a[au], self.arc_sw[r1], self.node_s[au])
         arcs = iter(zip(*(c.tolist() for c in arc_cols), strict=True))
         sk = st.terminal[r2]
         tm = self.terms
@@ -287,7 +293,7 @@ class Query:
     ) -> Path:
         """One path from its edges' kinds (in order), taking each piece's data from the
         iterators of its kind."""
-        g = self.g
+        f = self.field
         segs: list[Segment] = []
 
         def add_arc(center: Vec2, r: float, a0: float, sweep: float, sign: float) -> None:
@@ -326,10 +332,10 @@ class Query:
         length = math.fsum(s.length_m for s in segs)
         radar = math.fsum(radar_l)
         sam = math.fsum(sam_l)
-        kw = g.k
+        kw = f.threat_weight
         return Path(
             segments=tuple(segs),
-            waypoints_m=turning_waypoints(segs, g.turn_step_rad, clear_of=g.zones),
+            waypoints_m=turning_waypoints(segs, f.turn_step_rad, clear_of=f.zones),
             length_m=length,
             radar_threat=radar,
             sam_threat=sam,

@@ -13,8 +13,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..airframe import Airframe, vehicle_airframe
+from ..airframe import Airframe
 from ..errors import InfeasibleError
+from ..scenario.airframes import vehicle_airframe
 from ..scenario.model import Scenario, Vehicle
 from .timing import SteadyWind
 

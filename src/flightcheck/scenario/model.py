@@ -12,6 +12,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Literal
 
+from ..frame import LocalFrame
 from ..geometry import Vec2
 
 ThreatModel = Literal["paper", "exact"]
@@ -35,7 +36,11 @@ def is_safe_id(text: str) -> bool:
 class Origin:
     lat_deg: float = 0.0
     lon_deg: float = 0.0
-    alt_m: float = 0.0
+    alt_m: float = 0.0  # height above the WGS-84 ellipsoid
+
+    def local_frame(self) -> LocalFrame:
+        """The scenario's local east/north/up frame around this origin."""
+        return LocalFrame(self.lat_deg, self.lon_deg, self.alt_m)
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,6 @@ import numpy.typing as npt
 import rerun as rr
 
 from .. import __version__
-from ..airframe import vehicle_airframe
 from ..checks.separation import describe, flown_tracks, separation_series
 from ..encounters import closest
 from ..errors import InputError
@@ -27,6 +26,7 @@ from ..frame import LocalFrame
 from ..geometry import Vec2
 from ..palette import REPLAN_RGB, SAM_RANGE_RGB, VIOLATION_RGB
 from ..plan import MissionPlan
+from ..scenario.airframes import vehicle_airframe
 from ..scenario.model import Scenario
 from ..trace import Event, Trace
 from ..verdict import MISSION_ID, Verdict

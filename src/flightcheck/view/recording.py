@@ -88,7 +88,6 @@ from .layout import (
 if TYPE_CHECKING:  # the readers' records, for types only (no MCAP import at run time here)
     from ..log.foreign.review import ForeignReview
     from ..log.reader import RunLog
-    from ..run import RunResult
 
 APP_ID = "flightcheck"
 
@@ -153,7 +152,7 @@ def build_recording(
     colours = {v.vehicle_id: vehicle_rgb(i) for i, v in enumerate(plan.vehicles)}
     for tr in traces:
         colours.setdefault(tr.vehicle_id, vehicle_rgb(len(colours)))
-    geo = LocalFrame.at(scenario.origin)
+    geo = scenario.origin.local_frame()
     limits = limits_for(scenario, plan, verdict)
     extent = extent_of(scenario, plan, traces)
 
@@ -269,17 +268,25 @@ def recording_from_foreign(review: ForeignReview) -> rr.RecordingStream:
     )
 
 
-def recording_from_result(result: RunResult) -> rr.RecordingStream:
-    """``build_recording`` over a ``run.RunResult`` (what ``fly --rrd`` writes at the end)."""
+def recording_from_run(
+    scenario: Scenario,
+    plan: MissionPlan,
+    traces: Sequence[Trace],
+    verdict: Verdict,
+    *,
+    log_path: str | None = None,
+) -> rr.RecordingStream:
+    """``build_recording`` over what a run just made (what ``fly --rrd`` writes at the end):
+    its scenario, plan, traces and verdict, and the log it wrote, if any."""
     props: dict[str, dict[str, Any]] = {"verdict": {"source": "written by the run"}}
-    if result.log_path:
-        props["run"] = {"log": str(result.log_path)}
+    if log_path:
+        props["run"] = {"log": str(log_path)}
     return build_recording(
-        result.scenario,
-        result.plan,
-        tuple(result.traces),
-        verdict=result.verdict,
-        replans=replans_from_events(result.scenario, result.plan, result.traces),
+        scenario,
+        plan,
+        tuple(traces),
+        verdict=verdict,
+        replans=replans_from_events(scenario, plan, traces),
         properties=props,
     )
 

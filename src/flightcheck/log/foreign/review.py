@@ -30,7 +30,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import UsageError
-from ...frame import LocalFrame
 from ...geometry import segment_point_distance, segment_points
 from ...plan import MissionPlan, VehiclePlan
 from ...planning.vehicles import steady_wind
@@ -115,7 +114,7 @@ def foreign_trace(
     t_shift_s: float,
 ) -> Trace:
     """The ``Trace`` of ``log`` in the scenario's frame, time ``log.t_s + t_shift_s``."""
-    frame = LocalFrame.at(scenario.origin)
+    frame = scenario.origin.local_frame()
     amsl = np.where(np.isfinite(log.amsl_m), log.amsl_m, scenario.origin.alt_m)
     east, north, _ = frame.to_enu_arrays(log.lat_deg, log.lon_deg, amsl)
     height = frame.height_m(amsl)  # above the origin's height (frame.py)
