@@ -1,5 +1,5 @@
-"""The house rules that code review alone would miss: small modules with docstrings, and commands
-that import only what they need.
+"""The house rules that code review alone would miss: small modules with docstrings, short
+functions, and commands that import only what they need.
 
 Which stage may import which (and the pure core's ban on edge libraries, and the ban on import
 cycles) is the import-linter contract in pyproject.toml, run by ``make test`` (``lint-imports``);
@@ -41,6 +41,47 @@ def test_every_module_is_short_and_says_what_it_owns(path: Path) -> None:
     text = path.read_text()
     assert ast.get_docstring(ast.parse(text)), f"{path.name} has no module docstring"
     assert len(text.splitlines()) <= 650, f"{path.name} is too long to read in one sitting"
+
+
+MAX_FUNCTION_LINES = 80
+# Functions over the limit whose owners are splitting them this round (as the per-file ignores
+# of C901/PLR0915 in pyproject.toml); the lead removes each entry when its branch lands.
+BEING_SPLIT = {
+    ("flight/autopilot.py", "step"),  # by the autopilot/flight-loop engineer
+    ("flight/vehicle.py", "_loop"),  # by the autopilot/flight-loop engineer
+    ("cli/review.py", "run"),  # by the foreign-log engineer
+    ("log/foreign/dataflash.py", "read_dataflash"),  # by the foreign-log engineer
+    ("log/foreign/tlog.py", "read_tlog"),  # by the foreign-log engineer
+}
+
+
+def _long_functions(text: str, where: str) -> list[str]:
+    """``name (n lines)`` of each function or method of module ``where`` (its path under src/)
+    longer than ``MAX_FUNCTION_LINES`` (from its ``def`` to its last line), nested ones too."""
+    return [
+        f"{node.name} ({node.end_lineno - node.lineno + 1} lines)"
+        for node in ast.walk(ast.parse(text))
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
+        and node.end_lineno is not None
+        and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES
+        and (where, node.name) not in BEING_SPLIT
+    ]
+
+
+@pytest.mark.parametrize("path", MODULES, ids=[str(p.relative_to(SRC)) for p in MODULES])
+def test_no_function_is_longer_than_a_screenful(path: Path) -> None:
+    where = str(path.relative_to(SRC))
+    assert _long_functions(path.read_text(encoding="utf-8"), where) == [], "split it in steps"
+
+
+def test_the_function_length_rule_bites() -> None:
+    def source(name: str, n_lines: int) -> str:
+        body = "".join(f"        x{i} = {i}\n" for i in range(n_lines - 1))
+        return f"class C:\n    def {name}(self) -> None:\n{body}"
+
+    assert _long_functions(source("fits", MAX_FUNCTION_LINES), "x.py") == []
+    assert _long_functions(source("long", MAX_FUNCTION_LINES + 1), "x.py") == ["long (81 lines)"]
+    assert _long_functions(source("step", MAX_FUNCTION_LINES + 1), "flight/autopilot.py") == []
 
 
 def test_the_import_contract_counts_imports_made_for_types() -> None:

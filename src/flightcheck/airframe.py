@@ -265,34 +265,47 @@ def parse_card(text: str, path: Path, name: str) -> Airframe:
             raise AirframeError(f"{path}: {section}: expected a table")
         if section == "startup":
             values.update(_startup(path, table))
-            continue
-        for key, value in table.items():
-            if key not in _SECTIONS[section]:
-                raise AirframeError(f"{path}: {section}.{key}: unknown key")
-            if (section, key) == ("autopilot", "loop"):
-                if value not in LOOPS:
-                    raise AirframeError(
-                        f"{path}: autopilot.loop: expected one of {', '.join(LOOPS)}, got {value!r}"
-                    )
-                values["loop"] = value
-            elif section == "model":
-                if not isinstance(value, str) or (key == "jsbsim" and not value):
-                    raise AirframeError(f"{path}: model.{key}: expected a non-empty string")
-                if key == "jsbsim":
-                    values["model"] = value
-                else:
-                    folder = (path.parent / value).resolve()
-                    if not folder.is_dir():
-                        raise AirframeError(f"{path}: model.dir: no folder {folder}")
-                    values["model_dir"] = str(folder)
-            else:
-                values[_ALIASES.get(str(key), str(key))] = _number(path, f"{section}.{key}", value)
+        else:
+            values.update(_section(path, section, table))
     for key in _REQUIRED:
         if key not in values:
             raise AirframeError(f"{path}: {key}: missing")
     card = Airframe(**values)
     _validate(card, str(path))
     return card
+
+
+def _section(path: Path, section: str, table: dict[str, Any]) -> dict[str, Any]:
+    """The ``Airframe`` fields one plain table of a card gives (``[model]``, ``[performance]``,
+    ``[limits]``, ``[tracking]``, ``[autopilot]``), each checked."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        if key not in _SECTIONS[section]:
+            raise AirframeError(f"{path}: {section}.{key}: unknown key")
+        if (section, key) == ("autopilot", "loop"):
+            if value not in LOOPS:
+                raise AirframeError(
+                    f"{path}: autopilot.loop: expected one of {', '.join(LOOPS)}, got {value!r}"
+                )
+            out["loop"] = value
+        elif section == "model":
+            out.update(_model_key(path, key, value))
+        else:
+            out[_ALIASES.get(str(key), str(key))] = _number(path, f"{section}.{key}", value)
+    return out
+
+
+def _model_key(path: Path, key: str, value: Any) -> dict[str, str]:
+    """``[model]``: the JSBSim model's name (``jsbsim``) or its folder (``dir``, relative to the
+    card, which must exist)."""
+    if not isinstance(value, str) or (key == "jsbsim" and not value):
+        raise AirframeError(f"{path}: model.{key}: expected a non-empty string")
+    if key == "jsbsim":
+        return {"model": value}
+    folder = (path.parent / value).resolve()
+    if not folder.is_dir():
+        raise AirframeError(f"{path}: model.dir: no folder {folder}")
+    return {"model_dir": str(folder)}
 
 
 def _startup(path: Path, table: dict[str, Any]) -> dict[str, Any]:

@@ -93,6 +93,34 @@ def save_paths(save: str, logs: list[str]) -> list[Path]:
 
 
 def run(args: argparse.Namespace) -> int:
+    bind = _checked_bind(args)
+    if not (args.save or args.serve or args.screenshot) and not has_display():
+        print(
+            "error: no display ($DISPLAY and $WAYLAND_DISPLAY unset): "
+            "use --save OUT.rrd to write a file or --serve for the web viewer",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+
+    from ..view import recording as rerun_view
+
+    recs = _recordings(args)
+    if args.screenshot:
+        return _screenshot(args, recs)
+    if args.save:
+        for rec, out in zip(recs, save_paths(args.save, args.logs), strict=True):
+            rerun_view.save_rrd(rec, out)
+            print(f"wrote {out}")
+        return EXIT_OK
+    if args.serve:
+        return _serve(recs, bind, args.port, args.grpc_port)
+    for rec in recs:
+        rerun_view.spawn_viewer(rec, bind=bind, port=args.grpc_port)
+    return EXIT_OK
+
+
+def _checked_bind(args: argparse.Namespace) -> str:
+    """The address to listen on, once the options are known to fit together (else one line)."""
     from ..view.servers import check_bind
 
     bind = check_bind(args.bind)
@@ -103,14 +131,12 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--screenshot takes one run log and no --serve")
     if args.save and not args.save.endswith(".rrd"):
         raise UsageError(f"{args.save}: --save wants a .rrd file name")
-    if not (args.save or args.serve or args.screenshot) and not has_display():
-        print(
-            "error: no display ($DISPLAY and $WAYLAND_DISPLAY unset): "
-            "use --save OUT.rrd to write a file or --serve for the web viewer",
-            file=sys.stderr,
-        )
-        return EXIT_BAD_INPUT
+    return bind
 
+
+def _recordings(args: argparse.Namespace) -> list[Any]:
+    """One recording per run log, or one of all the foreign logs (then ``args.logs`` keeps
+    only the first, so that ``--save`` writes one file)."""
     from ..log.reader import read_run
     from ..view import recording as rerun_view
 
@@ -120,53 +146,45 @@ def run(args: argparse.Namespace) -> int:
         review = foreign_review(args)
         for vid, lg in review.logs:
             print(log_line(vid, lg))
-        recs = [rerun_view.recording_from_foreign(review)]
         args.logs = args.logs[:1]  # one recording: one file for --save
-    else:
-        if args.plan or args.vehicle:
-            raise UsageError("--plan and --vehicle go with --scenario (foreign logs)")
-        # Read every log first: a bad one is reported before anything is written or opened.
-        runs = [read_run(p) for p in args.logs]
-        recs = [
-            rerun_view.recording_from_log(r, recording_id=rerun_view.log_recording_id(r.path))
-            for r in runs
-        ]
-        for r in runs:
-            if r.truncated:
-                print(
-                    f"{r.path}: truncated log (the run did not finish writing); "
-                    "showing what is there"
-                )
-
-    if args.screenshot:
-        from ..view.screenshot import ScreenshotError, screenshot, vulkan_available
-
-        if not vulkan_available():
-            raise UsageError(
-                "--screenshot: no Vulkan driver for the headless viewer "
-                "(Debian: apt-get install mesa-vulkan-drivers)"
+        return [rerun_view.recording_from_foreign(review)]
+    if args.plan or args.vehicle:
+        raise UsageError("--plan and --vehicle go with --scenario (foreign logs)")
+    # Read every log first: a bad one is reported before anything is written or opened.
+    runs = [read_run(p) for p in args.logs]
+    recs = [
+        rerun_view.recording_from_log(r, recording_id=rerun_view.log_recording_id(r.path))
+        for r in runs
+    ]
+    for r in runs:
+        if r.truncated:
+            print(
+                f"{r.path}: truncated log (the run did not finish writing); showing what is there"
             )
-        with tempfile.TemporaryDirectory() as tmp:
-            rrd = Path(args.save) if args.save else Path(tmp) / "run.rrd"
-            rerun_view.save_rrd(recs[0], rrd)
-            try:
-                screenshot(rrd, args.screenshot)
-            except ScreenshotError as exc:
-                print(f"error: --screenshot: {exc}", file=sys.stderr)
-                return EXIT_BAD_INPUT
-        for out in (args.save, args.screenshot):
-            if out:
-                print(f"wrote {out}")
-        return EXIT_OK
-    if args.save:
-        for rec, out in zip(recs, save_paths(args.save, args.logs), strict=True):
-            rerun_view.save_rrd(rec, out)
+    return recs
+
+
+def _screenshot(args: argparse.Namespace, recs: list[Any]) -> int:
+    """``--screenshot``: the first recording rendered headless (and kept with ``--save``)."""
+    from ..view import recording as rerun_view
+    from ..view.screenshot import ScreenshotError, screenshot, vulkan_available
+
+    if not vulkan_available():
+        raise UsageError(
+            "--screenshot: no Vulkan driver for the headless viewer "
+            "(Debian: apt-get install mesa-vulkan-drivers)"
+        )
+    with tempfile.TemporaryDirectory() as tmp:
+        rrd = Path(args.save) if args.save else Path(tmp) / "run.rrd"
+        rerun_view.save_rrd(recs[0], rrd)
+        try:
+            screenshot(rrd, args.screenshot)
+        except ScreenshotError as exc:
+            print(f"error: --screenshot: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    for out in (args.save, args.screenshot):
+        if out:
             print(f"wrote {out}")
-        return EXIT_OK
-    if args.serve:
-        return _serve(recs, bind, args.port, args.grpc_port)
-    for rec in recs:
-        rerun_view.spawn_viewer(rec, bind=bind, port=args.grpc_port)
     return EXIT_OK
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -30,6 +30,27 @@ class _Edges:
     sam: np.ndarray
     kind: np.ndarray  # 0 line, 1 arc on circle, 2 start arc (+ line)
     ref: np.ndarray  # index into the kind's own table
+
+
+class _Layout(NamedTuple):
+    """Where each block of circle nodes begins (bitangent departures, bitangent arrivals,
+    start-leg arrivals, goal-leg departures), and which start legs end on a circle."""
+
+    bt_dep: int
+    bt_arr: int
+    st_arr: int
+    gl_dep: int
+    st_circ: np.ndarray
+
+
+class _Arcs(NamedTuple):
+    """The query's arc edges (rows): from and to node, length, radar exposure, SAM threat."""
+
+    u: np.ndarray
+    v: np.ndarray
+    length: np.ndarray
+    radar: np.ndarray
+    sam: np.ndarray
 
 
 class Query:
@@ -56,95 +77,101 @@ class Query:
         self._build()
 
     def _build(self) -> None:
-        f = self.field
-        live = f.live_circles
-        nl = len(live)
-        bt, cache = self.base.bitangents, self.cache
-        G = len(self.goals)
-        g_pts = np.array(self.goals, float).reshape(G, 2)
-
         # start circles (Dubins) or the start point: terminals with radius, orientation
-        self.terms = terms = start_terminals(f, self.start, self.course if self.dubins else None)
+        self.terms = start_terminals(self.field, self.start, self.course if self.dubins else None)
         if self.dubins:
-            for k, side in enumerate(("left", "right")):
-                inside = np.hypot(*(g_pts - terms.center[k]).T) < f.min_turn_radius_m
-                for n in np.nonzero(inside)[0]:
-                    self.notes[n].append(f"the goal lies inside the {side} start turn circle")
-        ns = len(terms.sign)
-        first_circle_node = 1 + G + ns
+            self._note_goals_in_start_circles()
+        self.start_legs = self._start_legs()
+        self.goal_legs = self._goal_legs()
+        layout = self._nodes()
+        self.edges = self._edges(layout, self._arcs(layout.bt_dep))
 
-        # legs leaving the start to every live circle (both directions; target code t: circle
-        # t // 2, cached per start) and to every goal (target code 2·nl + goal index)
+    def _note_goals_in_start_circles(self) -> None:
+        g_pts = np.array(self.goals, float).reshape(len(self.goals), 2)
+        for k, side in enumerate(("left", "right")):
+            inside = np.hypot(*(g_pts - self.terms.center[k]).T) < self.field.min_turn_radius_m
+            for n in np.nonzero(inside)[0]:
+                self.notes[n].append(f"the goal lies inside the {side} start turn circle")
+
+    def _start_legs(self) -> Legs:
+        """Legs leaving the start to every live circle (both directions; target code t: circle
+        t // 2, cached per start) and to every goal (target code 2·nl + goal index)."""
+        cache = self.cache
         key = (self.start, self.course if self.dubins else None)
         to_circles = cache.get(("start", key))
         to_goals = cache.get(("start-goals", key, self.goals))
         if to_circles is None or to_goals is None:
-            ((circ, to_goals),) = legs_to(f, [terms], self.goals, to_circles is None)
+            ((circ, to_goals),) = legs_to(self.field, [self.terms], self.goals, to_circles is None)
             if circ is not None:
                 to_circles = circ
                 cache.remember(("start", key), circ)
         assert to_circles is not None
-        self.start_legs = st = Legs(
-            *(np.concatenate([a, b]) for a, b in zip(to_circles, to_goals, strict=True))
-        )
+        return Legs(*(np.concatenate([a, b]) for a, b in zip(to_circles, to_goals, strict=True)))
 
-        # legs into each goal from every live circle (both directions), cached per goal and,
-        # joined in this query's order, per goal list (a mission asks for one list many times)
+    def _goal_legs(self) -> GoalLegs:
+        """Legs into each goal from every live circle (both directions), cached per goal and,
+        joined in this query's order, per goal list (a mission asks for one list many times)."""
+        cache = self.cache
         gl = cache.get(("goal-list", self.goals))
-        if gl is None:
-            legs_of: dict[Vec2, GoalLegs | None] = {
-                x: cache.get(("goal", x)) for x in dict.fromkeys(self.goals)
-            }
-            missing = [x for x, legs in legs_of.items() if legs is None]
-            for x, made in zip(missing, goal_legs(f, missing) if missing else [], strict=True):
-                legs_of[x] = made
-                cache.remember(("goal", x), made)
-            parts = []
-            for gi, goal in enumerate(self.goals):
-                one = legs_of[goal]
-                assert one is not None
-                parts.append(one._replace(goal=np.full(len(one.circle), gi)))
-            gl = GoalLegs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
-            cache.remember(("goal-list", self.goals), gl)
-        self.goal_legs = gl
+        if gl is not None:
+            return gl
+        legs_of: dict[Vec2, GoalLegs | None] = {
+            x: cache.get(("goal", x)) for x in dict.fromkeys(self.goals)
+        }
+        missing = [x for x, legs in legs_of.items() if legs is None]
+        for x, made in zip(missing, goal_legs(self.field, missing) if missing else [], strict=True):
+            legs_of[x] = made
+            cache.remember(("goal", x), made)
+        parts = []
+        for gi, goal in enumerate(self.goals):
+            one = legs_of[goal]
+            assert one is not None
+            parts.append(one._replace(goal=np.full(len(one.circle), gi)))
+        gl = GoalLegs(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
+        cache.remember(("goal-list", self.goals), gl)
+        return gl
 
-        # circle nodes: bitangent ends, start-leg arrivals, goal-leg departures
+    def _nodes(self) -> _Layout:
+        """The circle nodes (``node_c``, ``node_s``, ``node_a``: circle, turn, polar angle):
+        bitangent departures and arrivals, start-leg arrivals, goal-leg departures, in blocks."""
+        bt, st, gl = self.base.bitangents, self.start_legs, self.goal_legs
+        live = self.field.live_circles
         E = len(bt.length_m)
-        st_circ = np.nonzero(st.target_code < 2 * nl)[0]
-        n_st_circ = len(st_circ)
-        base_bt_dep = first_circle_node
-        base_bt_arr = base_bt_dep + E
-        base_st_arr = base_bt_arr + E
-        base_gl_dep = base_st_arr + n_st_circ
-        n_nodes = base_gl_dep + len(gl.circle)
-        self.n_nodes = n_nodes
+        st_circ = np.nonzero(st.target_code < 2 * len(live))[0]
+        bt_dep = 1 + len(self.goals) + len(self.terms.sign)
+        layout = _Layout(bt_dep, bt_dep + E, bt_dep + 2 * E, bt_dep + 2 * E + len(st_circ), st_circ)
+        self.n_nodes = n_nodes = layout.gl_dep + len(gl.circle)
         node_c = np.full(n_nodes, -1, int)
         node_s = np.zeros(n_nodes)
         node_a = np.zeros(n_nodes)
-        node_c[base_bt_dep:base_bt_arr] = bt.from_circle
-        node_s[base_bt_dep:base_bt_arr] = bt.from_turn
-        node_a[base_bt_dep:base_bt_arr] = bt.from_angle_rad
-        node_c[base_bt_arr:base_st_arr] = bt.to_circle
-        node_s[base_bt_arr:base_st_arr] = bt.to_turn
-        node_a[base_bt_arr:base_st_arr] = bt.to_angle_rad
-        node_c[base_st_arr:base_gl_dep] = live[st.target_code[st_circ] // 2]
-        node_s[base_st_arr:base_gl_dep] = st.arrival_turn[st_circ]
-        node_a[base_st_arr:base_gl_dep] = st.arrival_angle_rad[st_circ]
-        node_c[base_gl_dep:] = gl.circle
-        node_s[base_gl_dep:] = gl.departure_turn
-        node_a[base_gl_dep:] = gl.departure_angle_rad
+        for lo, hi, circle, turn, angle in (
+            (layout.bt_dep, layout.bt_arr, bt.from_circle, bt.from_turn, bt.from_angle_rad),
+            (layout.bt_arr, layout.st_arr, bt.to_circle, bt.to_turn, bt.to_angle_rad),
+            (
+                layout.st_arr,
+                layout.gl_dep,
+                live[st.target_code[st_circ] // 2],
+                st.arrival_turn[st_circ],
+                st.arrival_angle_rad[st_circ],
+            ),
+            (layout.gl_dep, n_nodes, gl.circle, gl.departure_turn, gl.departure_angle_rad),
+        ):
+            node_c[lo:hi], node_s[lo:hi], node_a[lo:hi] = circle, turn, angle
         self.node_c, self.node_s, self.node_a = node_c, node_s, node_a
+        return layout
 
-        # arcs between consecutive nodes of one circle and direction, unless a marker between
-        first = first_circle_node
+    def _arcs(self, first: int) -> _Arcs:
+        """Arcs between consecutive nodes of one circle and direction, unless a marker lies
+        between; those between two bitangent nodes that no start/goal node splits take their
+        cost from the base graph, the others are costed here."""
+        node_c, node_s, node_a = self.node_c, self.node_s, self.node_a
         markers = self.base.overlap_markers
         lu, lv, arc_sw = consecutive_arcs(
             node_c[first:], node_s[first:], node_a[first:], markers.circle, markers.angle_rad
         )
         arc_u, arc_v = lu + first, lv + first
         self.arc_u, self.arc_sw = arc_u, arc_sw
-        # arcs between two bitangent nodes that no start/goal node splits: cost from the field
-        nb = 2 * E
+        nb = 2 * len(self.base.bitangents.length_m)
         known = (lu < nb) & (lv < nb)
         base = self.base.base_arcs
         known[known] = base.next_node[lu[known]] == lv[known]
@@ -155,34 +182,40 @@ class Query:
         arc_radar[known] = base.radar_exposure[lu[known]]
         arc_sam[known] = base.sam_threat[lu[known]]
         new = np.nonzero(~known)[0]
-        nl_, nr_, ns_ = f.arc_costs(
+        nl_, nr_, ns_ = self.field.arc_costs(
             node_c[arc_u[new]], node_s[arc_u[new]], node_a[arc_u[new]], arc_sw[new]
         )
         arc_len[new], arc_radar[new], arc_sam[new] = nl_, nr_, ns_
+        return _Arcs(arc_u, arc_v, arc_len, arc_radar, arc_sam)
 
-        # start legs end at a circle node or at a goal node
-        st_v = 1 + st.target_code - 2 * nl  # goal nodes (overwritten for circle targets)
-        st_v[st_circ] = base_st_arr + np.arange(n_st_circ)
+    def _edges(self, layout: _Layout, arcs: _Arcs) -> _Edges:
+        """Every edge of the query's graph, by kind: source → start terminals, bitangents,
+        start legs (to a circle node or a goal node), goal legs, arcs."""
+        bt, st, gl = self.base.bitangents, self.start_legs, self.goal_legs
+        G, ns = len(self.goals), len(self.terms.sign)
+        # a start leg ends at its goal's node, or, if it joins a circle, at its arrival node
+        st_v = 1 + st.target_code - 2 * len(self.field.live_circles)
+        st_v[layout.st_circ] = layout.st_arr + np.arange(len(layout.st_circ))
         z = np.zeros
-        n_bt, n_st, n_gl, n_arc = E, len(st.target_code), len(gl.circle), len(arc_u)
-        self.edges = _Edges(
+        n_bt, n_st, n_gl, n_arc = len(bt.length_m), len(st.target_code), len(gl.circle), len(arcs.u)
+        return _Edges(
             u=np.concatenate(
                 [
                     np.zeros(ns, int),
-                    base_bt_dep + np.arange(E),
+                    layout.bt_dep + np.arange(n_bt),
                     1 + G + st.terminal,
-                    base_gl_dep + np.arange(n_gl),
-                    arc_u,
+                    layout.gl_dep + np.arange(n_gl),
+                    arcs.u,
                 ]
             ),
             v=np.concatenate(
-                [1 + G + np.arange(ns), base_bt_arr + np.arange(E), st_v, 1 + gl.goal, arc_v]
+                [1 + G + np.arange(ns), layout.bt_arr + np.arange(n_bt), st_v, 1 + gl.goal, arcs.v]
             ),
-            length=np.concatenate([z(ns), bt.length_m, st.length_m, gl.length_m, arc_len]),
+            length=np.concatenate([z(ns), bt.length_m, st.length_m, gl.length_m, arcs.length]),
             radar=np.concatenate(
-                [z(ns), bt.radar_exposure, st.radar_exposure, gl.radar_exposure, arc_radar]
+                [z(ns), bt.radar_exposure, st.radar_exposure, gl.radar_exposure, arcs.radar]
             ),
-            sam=np.concatenate([z(ns + n_bt + n_st + n_gl), arc_sam]),
+            sam=np.concatenate([z(ns + n_bt + n_st + n_gl), arcs.sam]),
             kind=np.concatenate(
                 [
                     np.full(ns, 3),

@@ -170,15 +170,7 @@ def radar_exposure_arcs(
     m = len(c)
     if m == 0 or len(rp) == 0:
         return np.zeros(m)
-    if model == "paper":  # the 3-point rule on every turning step: steps × radars per block
-        step = min(turn_step_rad, math.pi / 2)
-        n = np.maximum(1, np.ceil(sw / step - 1e-12)).astype(int)
-        cum = np.cumsum(n) * len(rp)
-        cuts = np.searchsorted(cum, np.arange(1, int(cum[-1]) // _BLOCK + 1) * _BLOCK)
-        bounds = sorted({0, m, *(int(x) for x in cuts if 0 < x < m)})
-        blocks = list(itertools.pairwise(bounds))
-    else:
-        blocks = _blocks(m, len(rp))
+    blocks = _arc_blocks(sw, len(rp), model, turn_step_rad)
     if len(blocks) > 1:
         return np.concatenate(
             [
@@ -197,20 +189,67 @@ def radar_exposure_arcs(
             ]
         )
     if model == "paper":
-        step = min(turn_step_rad, math.pi / 2)
-        n = np.maximum(1, np.ceil(sw / step - 1e-12)).astype(int)
-        row = np.repeat(np.arange(m), n)
-        k = np.arange(len(row)) - np.repeat(np.cumsum(n) - n, n)
-        theta = sw[row] / n[row]
-        total = np.zeros(len(row))
-        for f in (1 / 6, 1 / 2, 5 / 6):
-            ang = a0[row] + sg[row] * theta * (k + f)
-            x = c[row] + r[row, None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-            d2 = (x[:, None, 0] - rp[None, :, 0]) ** 2 + (x[:, None, 1] - rp[None, :, 1]) ** 2
-            with np.errstate(divide="ignore"):
-                total += np.sum(r4[None, :] / (d2 * d2), axis=1)
-        piece = r[row] * theta / 3 * total
-        return np.bincount(row, weights=piece, minlength=m)
+        return _arcs_paper(c, r, a0, sw, sg, rp, r4, turn_step_rad)
+    return _arcs_exact(c, r, a0, sw, sg, rp, r4)
+
+
+def _paper_steps(sw: np.ndarray, turn_step_rad: float) -> np.ndarray:
+    """The paper's turning steps per arc: ceil(sweep/turn_step), at least one."""
+    step = min(turn_step_rad, math.pi / 2)
+    return np.maximum(1, np.ceil(sw / step - 1e-12)).astype(int)
+
+
+def _arc_blocks(
+    sw: np.ndarray, n_radars: int, model: ThreatModel, turn_step_rad: float
+) -> list[tuple[int, int]]:
+    """Row blocks of arcs computed together: about ``_BLOCK`` arcs × radars (the paper's rule:
+    turning steps × radars) each."""
+    m = len(sw)
+    if model != "paper":
+        return _blocks(m, n_radars)
+    cum = np.cumsum(_paper_steps(sw, turn_step_rad)) * n_radars
+    cuts = np.searchsorted(cum, np.arange(1, int(cum[-1]) // _BLOCK + 1) * _BLOCK)
+    bounds = sorted({0, m, *(int(x) for x in cuts if 0 < x < m)})
+    return list(itertools.pairwise(bounds))
+
+
+def _arcs_paper(
+    c: np.ndarray,
+    r: np.ndarray,
+    a0: np.ndarray,
+    sw: np.ndarray,
+    sg: np.ndarray,
+    rp: np.ndarray,
+    r4: np.ndarray,
+    turn_step_rad: float,
+) -> np.ndarray:
+    """The 3-point rule (eq. 44) on every turning step of each arc, summed per arc."""
+    m = len(c)
+    n = _paper_steps(sw, turn_step_rad)
+    row = np.repeat(np.arange(m), n)
+    k = np.arange(len(row)) - np.repeat(np.cumsum(n) - n, n)
+    theta = sw[row] / n[row]
+    total = np.zeros(len(row))
+    for f in (1 / 6, 1 / 2, 5 / 6):
+        ang = a0[row] + sg[row] * theta * (k + f)
+        x = c[row] + r[row, None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        d2 = (x[:, None, 0] - rp[None, :, 0]) ** 2 + (x[:, None, 1] - rp[None, :, 1]) ** 2
+        with np.errstate(divide="ignore"):
+            total += np.sum(r4[None, :] / (d2 * d2), axis=1)
+    piece = r[row] * theta / 3 * total
+    return np.bincount(row, weights=piece, minlength=m)
+
+
+def _arcs_exact(
+    c: np.ndarray,
+    r: np.ndarray,
+    a0: np.ndarray,
+    sw: np.ndarray,
+    sg: np.ndarray,
+    rp: np.ndarray,
+    r4: np.ndarray,
+) -> np.ndarray:
+    """The closed-form integral of each arc (``_arc_primitive``; its series close to a radar)."""
     vx = c[:, None, 0] - rp[None, :, 0]
     vy = c[:, None, 1] - rp[None, :, 1]
     D = np.hypot(vx, vy)

@@ -490,9 +490,16 @@ def _log_trace(
     limit: Limits | None,
     extent: Extent,
 ) -> None:
-    vid = tr.vehicle_id
     if tr.n_samples == 0:
         return
+    _log_track(rec, tr, rgb, extent)
+    _log_series(rec, tr, rgb)
+    _log_limit_lines(rec, tr, limit)
+
+
+def _log_track(rec: rr.RecordingStream, tr: Trace, rgb: Rgb, extent: Extent) -> None:
+    """The flown track on both maps, and the vehicle's position and heading at the cursor."""
+    vid = tr.vehicle_id
     en = np.column_stack((tr.east_m, tr.north_m))
     latlon = np.column_stack((tr.lat_deg, tr.lon_deg))
     times = [rr.TimeColumn(TIMELINE, duration=tr.t_s)]
@@ -533,8 +540,10 @@ def _log_trace(
         columns=rr.GeoPoints.columns(positions=latlon[::step]),
     )
 
-    # Time series, all in one entity per vehicle (one row id and time per sample, not six);
-    # each plot shows its own columns (blueprint ``visible_series``). Angles in degrees.
+
+def _log_series(rec: rr.RecordingStream, tr: Trace, rgb: Rgb) -> None:
+    """Time series, all in one entity per vehicle (one row id and time per sample, not six);
+    each plot shows its own columns (blueprint ``visible_series``). Angles in degrees."""
     deg = math.degrees(1.0)
     columns = {
         "turn_rate": (tr.turn_rate_rps * deg, tr.heading_rate_rps * deg),
@@ -546,7 +555,7 @@ def _log_trace(
     }
     values = np.column_stack([c for plot in PLOTS for c in columns[plot.key]])
     shades = [rgb, tint(rgb, 0.55), tint(rgb, 0.8)]
-    path = f"series/{vid}/samples"
+    path = f"series/{tr.vehicle_id}/samples"
     rec.log(
         path,
         rr.SeriesLines(
@@ -555,8 +564,12 @@ def _log_trace(
         ),
         static=True,
     )
+    times = [rr.TimeColumn(TIMELINE, duration=tr.t_s)]
     rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=values))
 
+
+def _log_limit_lines(rec: rr.RecordingStream, tr: Trace, limit: Limits | None) -> None:
+    """The limit lines of the plots (± a limit), over the flight's span."""
     t_ends = np.array([tr.t_s[0], tr.t_s[-1]])
     lines: list[tuple[str, str, float]] = [("clearance", "SAM range edge", 0.0)]
     if limit is not None and limit.turn_rate_dps is not None:
@@ -564,7 +577,7 @@ def _log_trace(
     if limit is not None and limit.bank_deg is not None:
         lines.append(("bank", "bank limit (deg)", limit.bank_deg))
     for name, label, value in lines:
-        path = f"series/{vid}/limits/{name}"
+        path = f"series/{tr.vehicle_id}/limits/{name}"
         both = value != 0.0
         rec.log(
             path,

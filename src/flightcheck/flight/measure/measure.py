@@ -368,17 +368,7 @@ def measure(
     spare = plant.speed_a2 * facts.mass_kg * (1.0 - u_c)
     gains = measure_gains(plant, spare, facts.mass_kg * G_MPS2, bank_deg)
     flying = _with_gains(card, gains.card_values(), max_bank_deg=min(bank_deg + 5.0, 85.0))
-    turns: list[TrimPoint] = []
-    turn_failures: list[tuple[float, str]] = []
-    for v, got in trimmed.items():
-        if isinstance(got, str):
-            flown = flown_turn(flying, _ic(alt_m, v, 0.0), DT_S, bank)
-            if isinstance(flown, str):
-                turn_failures.append((v, f"{got}; {flown}"))
-                continue
-            got = flown
-        if got.alpha_rad < alpha_stall and got.throttle <= 1.0:
-            turns.append(got)
+    turns, turn_failures = _steady_turns(trimmed, flying, alt_m, bank, alpha_stall)
     if not turns:
         raise CannotFly(
             f"{model}: no steady {bank_deg:.0f}° turn at any speed: {turn_failures[0][1]}"
@@ -406,6 +396,29 @@ def measure(
         plant=plant,
         gains=gains,
     )
+
+
+def _steady_turns(
+    trimmed: dict[float, TrimPoint | str],
+    flying: Airframe,
+    alt_m: float,
+    bank_rad: float,
+    alpha_stall: float,
+) -> tuple[list[TrimPoint], list[tuple[float, str]]]:
+    """The steady turns at each speed: the trimmed one, else one flown with the measured gains
+    (``flying``); those below the stall and within the throttle, and why the others failed."""
+    turns: list[TrimPoint] = []
+    turn_failures: list[tuple[float, str]] = []
+    for v, got in trimmed.items():
+        if isinstance(got, str):
+            flown = flown_turn(flying, _ic(alt_m, v, 0.0), DT_S, bank_rad)
+            if isinstance(flown, str):
+                turn_failures.append((v, f"{got}; {flown}"))
+                continue
+            got = flown
+        if got.alpha_rad < alpha_stall and got.throttle <= 1.0:
+            turns.append(got)
+    return turns, turn_failures
 
 
 def _drag_slope(level: list[TrimPoint], v: float) -> float:
