@@ -1,26 +1,26 @@
 """Our Aerosonde JSBSim model against Beard & McLain's published coefficients, and flown.
 
-The model (aircraft/aerosonde/aerosonde/aerosonde.xml) is probed at chosen alpha, beta, body
-rates and surface deflections with integration suspended (``run_ic``): its body-axis forces and
-moments about the CG, turned into the book's coefficients (lift and drag in the stability frame,
-side force along body y, moments in body axes, rates normalised by b/2V and c/2V), recover every
-published derivative within 5 % — a wrong frame (wind instead of stability: C_Yβ off by C_D),
-a sign or a unit slip would not. Then the model is measured once (``airframe measure``) and a
-short plan is flown with the card's measured gains.
+The model (``flightcheck/aircraft/aerosonde/aerosonde/aerosonde.xml``, shipped in the package) is
+probed at chosen alpha, beta, body rates and surface deflections with integration suspended
+(``run_ic``): its body-axis forces and moments about the CG, turned into the book's coefficients
+(lift and drag in the stability frame, side force along body y, moments in body axes, rates
+normalised by b/2V and c/2V), recover every published derivative within 5 % — a wrong frame
+(wind instead of stability: C_Yβ off by C_D), a sign or a unit slip would not. Then the model is
+measured once (``airframe measure``) and a short plan is flown with the card's measured gains.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from pathlib import Path
 
 import pytest
 
+from flightcheck.airframe import shipped_aircraft
 from flightcheck.flight import jsbsim_props as jp
 from flightcheck.flight.fdm import build_model, rerun_ic
 
-AIRCRAFT = Path(__file__).resolve().parents[1] / "aircraft" / "aerosonde"
+AIRCRAFT = shipped_aircraft() / "aerosonde"
 V_MPS = 25.0
 S_M2, B_M, C_M = 0.55, 2.8956, 0.18994
 

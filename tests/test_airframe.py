@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 import re
-from pathlib import Path
+import tomllib
+from pathlib import Path, PurePosixPath
 
 import pytest
 
+import flightcheck
 from conftest import REPO_DIR
 from flightcheck.airframe import (
     G_MPS2,
@@ -17,6 +19,8 @@ from flightcheck.airframe import (
     known_airframes,
     parse_card,
     resolve_airframe,
+    search_path,
+    shipped_aircraft,
 )
 
 GOOD = """
@@ -46,6 +50,22 @@ def test_shipped_c172x_card() -> None:
     assert af.model == "c172x" and af.model_path is None
     assert 0 < af.min_speed_mps <= af.cruise_mps <= af.max_speed_mps
     assert get_airframe("c172x") is af  # cached
+
+
+def test_every_shipped_card_and_model_file_is_package_data() -> None:
+    """A file under ``flightcheck/aircraft/`` that no package-data glob names would be missing
+    from a wheel, and only an install outside the checkout would show it."""
+    globs = tomllib.loads((REPO_DIR / "pyproject.toml").read_text(encoding="utf-8"))["tool"][
+        "setuptools"
+    ]["package-data"]["flightcheck"]
+    root = shipped_aircraft()
+    files = [p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
+    assert len(files) >= len(known_airframes()) + 2  # the cards and the aerosonde's model
+    for path in files:
+        rel = PurePosixPath("aircraft", *path.relative_to(root).parts)
+        assert any(rel.match(g) for g in globs), f"{rel}: not in the package data"
+    assert root == Path(flightcheck.__file__).parent / "aircraft"
+    assert search_path()[-1] == root  # after $FLIGHTCHECK_AIRCRAFT_PATH
 
 
 def test_derived_turn_rate_and_radius() -> None:
@@ -157,7 +177,7 @@ def test_bad_startup_or_engine_names_the_key(
 def test_a_fly_by_wire_card_names_its_fcs_gains(tmp_path: Path) -> None:
     """loop is "conventional" or "fbw"; an fbw card without its FCS's roll rate and g per unit
     is refused in one line."""
-    base = (REPO_DIR / "aircraft" / "c172x" / "airframe.toml").read_text()
+    base = (shipped_aircraft() / "c172x" / "airframe.toml").read_text()
     for extra, message in (
         ('loop = "rate"', "autopilot.loop: expected one of conventional, fbw, got 'rate'"),
         ('loop = "fbw"', 'autopilot.fbw_roll_rate_dps: must be > 0 for loop = "fbw"'),

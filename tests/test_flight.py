@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flightcheck.airframe import G_MPS2
+from flightcheck.airframe import G_MPS2, shipped_aircraft
 from flightcheck.cli import main
 from flightcheck.flight import autopilot
 from flightcheck.flight.fleet import fly_mission
@@ -464,9 +464,7 @@ def test_a_card_with_its_own_model_folder_flies(
     models = tmp_path / "mine" / "models"
     shutil.copytree(Path(jsbsim.get_default_root_dir()) / "aircraft" / "c172x", models / "mine")
     (models / "mine" / "c172x.xml").rename(models / "mine" / "mine.xml")
-    text = (
-        Path(__file__).resolve().parents[1] / "aircraft" / "c172x" / "airframe.toml"
-    ).read_text()
+    text = (shipped_aircraft() / "c172x" / "airframe.toml").read_text()
     text = text.replace('jsbsim = "c172x"', 'jsbsim = "mine"\ndir = "models"')
     (tmp_path / "mine" / "airframe.toml").write_text(text)
     monkeypatch.setenv("FLIGHTCHECK_AIRCRAFT_PATH", str(tmp_path))

@@ -14,7 +14,13 @@ from pathlib import Path
 
 import pytest
 
-from flightcheck.airframe import G_MPS2, AirframeError, get_airframe, parse_card
+from flightcheck.airframe import (
+    G_MPS2,
+    AirframeError,
+    get_airframe,
+    parse_card,
+    shipped_aircraft,
+)
 from flightcheck.cli import main
 from flightcheck.flight import jsbsim_props as jp
 from flightcheck.flight.fdm import InitialCondition, trim
@@ -34,7 +40,7 @@ from flightcheck.run import run_scenario
 from flightcheck.scenario.load import parse_scenario
 
 REPO = Path(__file__).resolve().parents[1]
-AEROSONDE_DIR = str(REPO / "aircraft" / "aerosonde")
+AEROSONDE_DIR = str(shipped_aircraft() / "aerosonde")
 
 
 @functools.cache
@@ -183,7 +189,7 @@ def test_list_shows_every_card_with_its_models_mass_and_span(
 ) -> None:
     mine = tmp_path / "c172x"  # a card on the path shadows the built-in one of the same name
     mine.mkdir()
-    text = (REPO / "aircraft" / "c172x" / "airframe.toml").read_text()
+    text = (shipped_aircraft() / "c172x" / "airframe.toml").read_text()
     (mine / "airframe.toml").write_text(text.replace("cruise_mps = 50.0", "cruise_mps = 51.0"))
     monkeypatch.setenv("FLIGHTCHECK_AIRCRAFT_PATH", str(tmp_path))
     assert main(["airframe", "list", "--json"]) == 0
@@ -225,7 +231,7 @@ def test_a_misspelt_startup_property_is_refused_before_anything_flies(
 ) -> None:
     folder = tmp_path / "bad"
     folder.mkdir()
-    text = (REPO / "aircraft" / "c172x" / "airframe.toml").read_text()
+    text = (shipped_aircraft() / "c172x" / "airframe.toml").read_text()
     text += '\n[startup.properties]\n"fcs/flap-cmd-nrom" = 0.0\n'
     (folder / "airframe.toml").write_text(text)
     monkeypatch.setenv("FLIGHTCHECK_AIRCRAFT_PATH", str(tmp_path))

@@ -1,4 +1,4 @@
-"""Airframe cards: ``aircraft/<name>/airframe.toml`` → ``Airframe`` records.
+"""Airframe cards: ``<name>/airframe.toml`` in an aircraft folder → ``Airframe`` records.
 
 A card names a JSBSim model (one bundled with the jsbsim package, or ``<name>/<name>.xml`` kept in
 the card's own folder, JSBSim's aircraft layout) and gives what the planner, the autopilot and
@@ -11,7 +11,8 @@ Parsing is strict: an unknown key or a bad value is an ``AirframeError`` naming 
 docs/airframes.md describes every key.
 
 Cards are looked up in the directories of ``$FLIGHTCHECK_AIRCRAFT_PATH`` (``os.pathsep``
-separated), then in the repository's ``aircraft/``. ``get_airframe`` caches what it read;
+separated), then among the cards shipped in the package (``flightcheck/aircraft/``, package data
+read through ``importlib.resources``). ``get_airframe`` caches what it read;
 ``resolve_airframe`` applies a scenario's ``[airframe]`` overrides (which card a scenario's
 vehicle flies is ``scenario.airframes.vehicle_airframe``). ``G_MPS2`` is the package's one value
 of gravity.
@@ -19,8 +20,11 @@ of gravity.
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import dataclasses
 import functools
+import importlib.resources
 import math
 import os
 import tomllib
@@ -32,7 +36,6 @@ from typing import Any
 from .errors import InputError
 
 G_MPS2 = 9.80665
-_REPO_AIRCRAFT = Path(__file__).resolve().parents[2] / "aircraft"
 
 
 class AirframeError(InputError):
@@ -207,11 +210,22 @@ LOOPS = ("conventional", "fbw")
 _NUMERIC = tuple(f.name for f in dataclasses.fields(Airframe) if f.name not in _NOT_NUMERIC)
 
 
+@functools.cache
+def shipped_aircraft() -> Path:
+    """The folder of the cards shipped in the package (``flightcheck/aircraft/``), on disk,
+    where JSBSim can load a card's own model: for an installed or an editable package, the
+    package data's own folder (``as_file`` would extract it from a zipped one, Python ≥ 3.12)."""
+    cards = importlib.resources.files(__package__ or "flightcheck") / "aircraft"
+    stack = contextlib.ExitStack()
+    atexit.register(stack.close)
+    return Path(stack.enter_context(importlib.resources.as_file(cards)))
+
+
 def search_path() -> tuple[Path, ...]:
     """Directories searched for ``<name>/airframe.toml``, in order."""
     env = os.environ.get("FLIGHTCHECK_AIRCRAFT_PATH", "")
     dirs = [Path(p) for p in env.split(os.pathsep) if p]
-    return (*dirs, _REPO_AIRCRAFT)
+    return (*dirs, shipped_aircraft())
 
 
 def card_paths() -> dict[str, Path]:
@@ -396,7 +410,7 @@ def _load(path: str, name: str) -> Airframe:
 
 
 def get_airframe(name: str) -> Airframe:
-    """The card ``aircraft/<name>/airframe.toml`` (cached)."""
+    """The card ``<name>/airframe.toml`` that wins on the search path (cached)."""
     return _load(str(card_path(name)), name)
 
 

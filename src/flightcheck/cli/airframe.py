@@ -1,11 +1,12 @@
 """``flightcheck airframe measure MODEL …`` and ``flightcheck airframe list [--json]``.
 
 ``measure`` measures any JSBSim fixed-wing model with no card (``flight.measure``): MODEL is a
-model bundled with jsbsim (``c182``) or a model file or folder (``aircraft/aerosonde/aerosonde``,
-JSBSim's ``<dir>/<name>/<name>.xml`` layout). It prints the speed band, the plant and the
-gains, and writes the commented draft card to ``--out`` (else prints it). A model it cannot fly
-is one line naming why, exit 1. ``list`` shows every card found (``$FLIGHTCHECK_AIRCRAFT_PATH``
-first, then the built-in ``aircraft/``), mass and span read from its JSBSim model.
+model bundled with jsbsim (``c182``) or a model file or folder
+(``src/flightcheck/aircraft/aerosonde/aerosonde``, JSBSim's ``<dir>/<name>/<name>.xml`` layout).
+It prints the speed band, the plant and the gains, and writes the commented draft card to
+``--out`` (else prints it). A model it cannot fly is one line naming why, exit 1. ``list`` shows
+every card found (``$FLIGHTCHECK_AIRCRAFT_PATH`` first, then the cards shipped in the package),
+mass and span read from its JSBSim model.
 """
 
 from __future__ import annotations
