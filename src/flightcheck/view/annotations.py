@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -21,87 +20,21 @@ import rerun as rr
 from .. import __version__
 from ..checks.separation import describe, flown_tracks, separation_series
 from ..encounters import closest
-from ..errors import InputError
 from ..frame import LocalFrame
 from ..geometry import Vec2
 from ..palette import REPLAN_RGB, SAM_RANGE_RGB, VIOLATION_RGB
-from ..plan import MissionPlan
-from ..scenario.airframes import vehicle_airframe
 from ..scenario.model import Scenario
 from ..trace import Event, Trace
 from ..verdict import MISSION_ID, Verdict
+from .content import ERROR, INFO, event_rows, position_at
 from .layout import ORDER_MARK, TIMELINE
 
-# Text-log levels (Rerun's standard level names).
-_ERROR, _WARN, _INFO, _DEBUG = "ERROR", "WARN", "INFO", "DEBUG"
-LOSS_EVENT = "loss of separation"  # the mission's text-log event at each loss of separation
 SEPARATION_SERIES = f"series/{MISSION_ID}/separation"
 SEPARATION_LIMIT = f"series/{MISSION_ID}/limits/separation"
 
 
-@dataclass(frozen=True)
-class Limits:
-    """A vehicle's turn-rate and bank limits (None: unknown, no line drawn)."""
-
-    turn_rate_dps: float | None
-    bank_deg: float | None
-
-
-def limits_for(scenario: Scenario, plan: MissionPlan, verdict: Verdict | None) -> dict[str, Limits]:
-    """Per-vehicle turn-rate and bank limits: the verdict's (what the check used), else the card."""
-    out: dict[str, Limits] = {}
-    from_verdict: dict[tuple[str, str], float] = {}
-    if verdict is not None:
-        for c in verdict.checks:
-            if (
-                c.vehicle is not None
-                and c.check in ("turn_rate", "bank")
-                and math.isfinite(c.limit)
-            ):
-                from_verdict.setdefault((c.vehicle, c.check), float(c.limit))
-    for v in scenario.vehicles:
-        turn = from_verdict.get((v.id, "turn_rate"))
-        bank = from_verdict.get((v.id, "bank"))
-        if turn is None or bank is None:
-            card_turn, card_bank = _card_limits(scenario, plan, v.id)
-            turn = turn if turn is not None else card_turn
-            bank = bank if bank is not None else card_bank
-        out[v.id] = Limits(turn_rate_dps=turn, bank_deg=bank)
-    return out
-
-
-def _card_limits(
-    scenario: Scenario, plan: MissionPlan, vehicle_id: str
-) -> tuple[float | None, float | None]:
-    """The limits from the airframe card (with the scenario's overrides), at the planned speed."""
-    v = scenario.vehicle(vehicle_id)
-    try:
-        af = vehicle_airframe(scenario, v)
-    except InputError:  # an unknown card only loses the limit lines, not the view
-        return (v.turn_rate_limit_dps, None)
-    if v.turn_rate_limit_dps is not None:
-        return (v.turn_rate_limit_dps, af.max_bank_deg)
-    try:
-        speed = plan.vehicle(vehicle_id).speed_mps
-    except StopIteration:
-        speed = af.cruise_mps
-    return (af.turn_rate_limit_dps(speed), af.max_bank_deg)
-
-
-def _runs(mask: npt.NDArray[np.bool_]) -> list[tuple[int, int]]:
-    """``[start, stop)`` index ranges where ``mask`` is true."""
-    d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(), strict=True))
-
-
 def _sparse(idx: npt.NDArray[np.intp], at_most: int = 2000) -> npt.NDArray[np.intp]:
     return idx if len(idx) <= at_most else idx[:: math.ceil(len(idx) / at_most)]
-
-
-def position_at(tr: Trace, t_s: float) -> Vec2:
-    if tr.n_samples == 0:
-        return (math.nan, math.nan)
-    return (float(np.interp(t_s, tr.t_s, tr.east_m)), float(np.interp(t_s, tr.t_s, tr.north_m)))
 
 
 def log_violations(
@@ -216,49 +149,18 @@ def log_separation(
     return True
 
 
-def _event_level(ev: Event) -> str:
-    if ev.kind == "end" and not ev.detail.startswith("arrived"):
-        return _ERROR
-    if ev.kind == LOSS_EVENT:
-        return _ERROR
-    if ev.kind == "replan_failed":  # the vehicle keeps a plan that crosses the new site
-        return _ERROR
-    if ev.kind in ("popup", "replan"):
-        return _WARN
-    if ev.kind == "segment":
-        return _DEBUG
-    return _INFO
-
-
 def log_text(
     rec: rr.RecordingStream,
     traces: Sequence[Trace],
     verdict: Verdict | None,
     events: Iterable[Event],
 ) -> None:
-    rows: dict[str, list[tuple[float, str, str]]] = {}
+    rows = event_rows(traces, events)
+    mission = rows[MISSION_ID]
     t_end = max((float(tr.t_s[-1]) for tr in traces if tr.n_samples), default=0.0)
-    for tr in traces:
-        vid = tr.vehicle_id
-        out = rows.setdefault(vid, [])
-        out += [(e.t_s, _event_level(e), f"{e.kind}: {e.detail}".rstrip(": ")) for e in tr.events]
-        if not any(e.kind == "end" for e in tr.events):  # the flight may log its end itself
-            level = _INFO if tr.end.ok else _ERROR
-            detail = f" ({tr.end.detail})" if tr.end.detail else ""
-            out.append((tr.end.t_s, level, f"end: {tr.end.reason.value}{detail}"))
-        if tr.n_samples == 0:
-            continue
-        # Violations as they happen, straight from the samples.
-        for a, b in _runs(tr.sam_clearance_m < 0.0):
-            depth = -float(np.min(tr.sam_clearance_m[a:b]))
-            dur = float(tr.t_s[b - 1] - tr.t_s[a])
-            msg = f"inside a SAM range for {dur:.1f} s, {depth:.0f} m deep at worst"
-            out.append((float(tr.t_s[a]), _ERROR, msg))
-    mission = rows.setdefault(MISSION_ID, [])
-    mission += [(e.t_s, _event_level(e), f"{e.kind}: {e.detail}".rstrip(": ")) for e in events]
     if verdict is not None:
         for c in verdict.checks:
-            level = _INFO if c.passed or not c.applicable else _ERROR
+            level = INFO if c.passed or not c.applicable else ERROR
             word = {"pass": "pass", "fail": "FAIL", "n/a": "not applicable"}[c.status]
             text = f"check {c.check} {word}: {c.value:.4g} (limit {c.limit:.4g}) {c.unit}"
             if not c.applicable:
@@ -267,7 +169,7 @@ def log_text(
                 text += f" — {c.detail}"
             key = c.vehicle if c.vehicle in rows else MISSION_ID
             rows[key].append((c.t_s if c.t_s is not None else t_end, level, text))
-        verdict_level = _INFO if verdict.passed else _ERROR
+        verdict_level = INFO if verdict.passed else ERROR
         word = "passed" if verdict.passed else "FAILED"
         trunc = " (log truncated)" if verdict.truncated else ""
         mission.append((t_end, verdict_level, f"verdict: {word}{trunc}"))

@@ -10,101 +10,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..geometry import Vec2, path_points
-from ..plan import MissionPlan
-from ..scenario.model import Scenario
-from ..trace import Trace
+from .content import PLOTS, Extent
 
 TIMELINE = "sim_time"
 
 FloatArray = npt.NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class Plot:
-    """One time-series plot per vehicle: its key, its title and the series it shows."""
-
-    key: str
-    title: str
-    series: tuple[str, ...]
-
-
-# In this order the columns of ``series/<id>/samples``; limit lines are ``limits/<key>``.
-PLOTS: tuple[Plot, ...] = (
-    Plot(
-        "turn_rate",
-        "turn rate (deg/s): ground track, heading; ±limit",
-        ("ground-track turn rate (deg/s)", "heading rate (deg/s)"),
-    ),
-    Plot("bank", "bank (deg): flown, command; ±limit", ("bank (deg)", "bank command (deg)")),
-    Plot(
-        "airspeed",
-        "speed (m/s): true airspeed, command, groundspeed",
-        ("true airspeed (m/s)", "airspeed command (m/s)", "groundspeed (m/s)"),
-    ),
-    Plot("altitude", "altitude (m): flown, command", ("altitude (m)", "altitude command (m)")),
-    Plot("xtrack", "cross-track error (m, + right of track)", ("cross-track error (m)",)),
-    Plot(
-        "clearance",
-        "clearance (m): to SAM range, to safe circle; 0",
-        ("clearance to nearest SAM range (m)", "clearance to nearest safe circle (m)"),
-    ),
-)
-
 # 2-D draw order: zones, then tracks, then the thinner plans on top (a deviation shows as the
 # plan's light line leaving the middle of the track), then markers.
 ORDER_ZONE, ORDER_TRACK, ORDER_PLAN, ORDER_MARK = 10.0, 20.0, 30.0, 40.0
-
-
-@dataclass(frozen=True)
-class Extent:
-    """The east/north box that holds every zone, plan and track."""
-
-    east_min: float
-    east_max: float
-    north_min: float
-    north_max: float
-
-    @property
-    def size_m(self) -> float:
-        return max(self.east_max - self.east_min, self.north_max - self.north_min, 1.0)
-
-
-def extent_of(scenario: Scenario, plan: MissionPlan, traces: Sequence[Trace]) -> Extent:
-    es: list[float] = []
-    ns: list[float] = []
-
-    def add_circle(c: Vec2, r: float) -> None:
-        es.extend((c[0] - r, c[0] + r))
-        ns.extend((c[1] - r, c[1] + r))
-
-    for s in scenario.sams:
-        add_circle(s.position_m, s.safe_radius_m(scenario.planner.safety_margin))
-    for p in scenario.popups:
-        add_circle(p.position_m, p.sam.safe_radius_m(scenario.planner.safety_margin))
-    for t in scenario.targets:
-        add_circle(t.position_m, 0.0)
-    for v in scenario.vehicles:
-        add_circle(v.position_m, 0.0)
-    for vp in plan.vehicles:
-        pts = path_points(vp.segments)
-        if len(pts):
-            es.extend((float(pts[:, 0].min()), float(pts[:, 0].max())))
-            ns.extend((float(pts[:, 1].min()), float(pts[:, 1].max())))
-    for tr in traces:
-        if tr.n_samples:
-            es.extend((float(np.nanmin(tr.east_m)), float(np.nanmax(tr.east_m))))
-            ns.extend((float(np.nanmin(tr.north_m)), float(np.nanmax(tr.north_m))))
-    if not es:
-        return Extent(-1000.0, 1000.0, -1000.0, 1000.0)
-    return Extent(min(es), max(es), min(ns), max(ns))
 
 
 def map_zoom(extent: Extent, lat_deg: float, view_px: float = 420.0) -> float:

@@ -36,7 +36,6 @@ import hashlib
 import math
 import uuid
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -44,7 +43,6 @@ import numpy as np
 import rerun as rr
 
 from ..checks.separation import describe, losses
-from ..errors import InfeasibleError
 from ..frame import LocalFrame
 from ..geometry import Vec2, circle_points, path_points
 from ..palette import (
@@ -58,32 +56,22 @@ from ..palette import (
     vehicle_rgb,
 )
 from ..plan import MissionPlan, VehiclePlan
-from ..planning.mission import replan_vehicle
 from ..scenario.model import Scenario
 from ..trace import Event, Trace
 from ..verdict import Verdict
-from .annotations import (
+from .annotations import log_properties, log_separation, log_text, log_violations, plain
+from .content import (
     LOSS_EVENT,
-    Limits,
-    limits_for,
-    log_properties,
-    log_separation,
-    log_text,
-    log_violations,
-    plain,
-    position_at,
-)
-from .layout import (
-    ORDER_MARK,
-    ORDER_PLAN,
-    ORDER_TRACK,
-    ORDER_ZONE,
     PLOTS,
-    TIMELINE,
     Extent,
+    Limits,
+    Replan,
     extent_of,
-    make_blueprint,
+    limits_for,
+    position_at,
+    replans_from_events,
 )
+from .layout import ORDER_MARK, ORDER_PLAN, ORDER_TRACK, ORDER_ZONE, TIMELINE, make_blueprint
 
 if TYPE_CHECKING:  # the readers' records, for types only (no MCAP import at run time here)
     from ..log.foreign.review import ForeignReview
@@ -103,15 +91,6 @@ GEO_MARKER_HZ = 5.0  # rate of the vehicle marker on the geographic map
 
 def _sample_dt(tr: Trace) -> float:
     return float(np.median(np.diff(tr.t_s))) if tr.n_samples > 1 else 1.0
-
-
-@dataclass(frozen=True)
-class Replan:
-    """A new plan a vehicle took up at ``t_s`` (drawn from that time on)."""
-
-    vehicle_id: str
-    t_s: float
-    plan: VehiclePlan
 
 
 def default_recording_id(scenario: Scenario, traces: Sequence[Trace]) -> str:
@@ -178,43 +157,6 @@ def build_recording(
     )
     rec.send_blueprint(bp)
     return rec
-
-
-def replans_from_events(
-    scenario: Scenario, plan: MissionPlan, traces: Sequence[Trace]
-) -> tuple[Replan, ...]:
-    """The re-planned paths, recomputed at each ``replan`` event from the logged state.
-
-    The log keeps the event, not the new path; the planner is deterministic, so the path is
-    planned again from the trace's position and course at that time, around the sites that had
-    popped up by then (as the flight did). A re-plan that fails now is left out.
-    """
-    out: list[Replan] = []
-    for tr in traces:
-        if tr.n_samples == 0 or not any(e.kind == "replan" for e in tr.events):
-            continue
-        try:
-            vp = plan.vehicle(tr.vehicle_id)
-        except StopIteration:
-            continue
-        for ev in sorted((e for e in tr.events if e.kind == "replan"), key=lambda e: e.t_s):
-            i = min(int(np.searchsorted(tr.t_s, ev.t_s)), tr.n_samples - 1)
-            try:
-                new = replan_vehicle(
-                    scenario,
-                    tr.vehicle_id,
-                    position_m=position_at(tr, ev.t_s),
-                    course_rad=float(tr.course_rad[i]) % math.tau,
-                    t_s=ev.t_s,
-                    extra_sams=tuple(p.sam for p in scenario.popups if p.t_s <= ev.t_s),
-                    arrival_time_s=vp.eta_s if scenario.mission.rendezvous else None,
-                    target_id=vp.target_id,
-                )
-            except InfeasibleError:
-                continue
-            out.append(Replan(tr.vehicle_id, ev.t_s, new))
-            vp = new
-    return tuple(out)
 
 
 def recording_from_log(run_log: RunLog, *, recording_id: str | None = None) -> rr.RecordingStream:
