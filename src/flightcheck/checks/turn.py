@@ -21,6 +21,7 @@ is judged the same way.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -77,7 +78,22 @@ def turn_rate_window_s(af: Airframe) -> float:
     return max(SMOOTH_WINDOW_S, af.max_bank_deg / af.roll_rate_limit_dps)
 
 
-def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWind) -> CheckResult:
+@dataclass(frozen=True, eq=False)
+class TurnRateSeries:
+    """What ``turn_rate`` judges at each sample: the flight path's turn rate over the window
+    (absolute, rad/s) and the threshold it is held to (the limit + ``TOLERANCE``, rad/s)."""
+
+    path_rps: FloatArray
+    threshold_rps: FloatArray
+    window_s: float
+    how: str  # where the limit comes from
+
+
+def turn_rate_series(
+    tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWind
+) -> TurnRateSeries:
+    """The flight path's turn rate and its threshold, sample by sample (the check's, and the
+    report's plot of it)."""
     t = tr.t_s
     window = turn_rate_window_s(af)
     va_e, va_n = air_velocity_mps(tr, wind)
@@ -92,7 +108,13 @@ def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWi
     else:
         lim = G_MPS2 * math.tan(math.radians(af.max_bank_deg)) / va
         how = f"g·tan({af.max_bank_deg:g}°)/V at each sample's speed through the air"
-    thr = lim * (1.0 + TOLERANCE)
+    return TurnRateSeries(path, lim * (1.0 + TOLERANCE), window, how)
+
+
+def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWind) -> CheckResult:
+    t = tr.t_s
+    series = turn_rate_series(tr, vehicle, af, wind=wind)
+    path, thr, window, how = series.path_rps, series.threshold_rps, series.window_s, series.how
     ratio = path / thr
     i = int(np.argmax(ratio))
     above = ratio > 1.0
