@@ -38,6 +38,7 @@ CHECK_NAMES = (
     "separation",
 )
 MISSION_ID = "mission"  # the name of a mission-level row (``vehicle=None``) where it is shown
+ABOVE_LIMIT = ("nfz_clearance", "separation")  # checks whose value must stay above the limit
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,14 @@ class CheckResult:
         if not self.applicable:
             return STATUS_NA
         return "pass" if self.passed else "fail"
+
+    @property
+    def margin(self) -> float:
+        """How far the value is on the passing side of the limit (negative: past it), in the
+        row's unit; NaN where either is unknown."""
+        if self.check in ABOVE_LIMIT:
+            return self.value - self.limit
+        return self.limit - self.value
 
     @property
     def subject(self) -> str:
