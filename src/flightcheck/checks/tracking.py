@@ -16,11 +16,30 @@ import numpy as np
 from ..airframe import Airframe
 from ..geometry import Arc
 from ..plan import MissionPlan
-from ..trace import Trace
+from ..trace import FloatArray, Trace
 from ..verdict import CheckResult
 from .common import place_of
 
 CAPTURE_TIMEOUT_S = 60.0
+
+
+def xtrack_limits_m(
+    tr: Trace, plan: MissionPlan, af: Airframe, *, follow_arcs: bool = True
+) -> FloatArray:
+    """The cross-track limit of each sample: the leg limit on a line of the flown plan, the arc
+    limit on an arc. After a re-plan the active segment belongs to a plan the log does not hold:
+    arc limit."""
+    leg_lim, arc_lim = af.max_xtrack_leg_m, af.max_xtrack_arc_m
+    vplan = plan.vehicle(tr.vehicle_id)
+    replans = sorted(ev.t_s for ev in tr.events if ev.kind == "replan")
+    seg = np.nan_to_num(tr.segment, nan=-1.0).astype(np.int64)
+    is_arc = np.array([isinstance(s, Arc) for s in vplan.segments] + [True])
+    lim = np.full(tr.t_s.shape, arc_lim)  # waypoint mode: legs of the turning polygon, arc limit
+    if follow_arcs:
+        lim = np.where(is_arc[np.clip(seg, -1, len(vplan.segments))], arc_lim, leg_lim)
+    if replans:
+        lim = np.where(tr.t_s >= replans[0], arc_lim, lim)
+    return lim
 
 
 def check_tracking(
@@ -29,17 +48,8 @@ def check_tracking(
     t = tr.t_s
     leg_lim, arc_lim = af.max_xtrack_leg_m, af.max_xtrack_arc_m
     e = np.abs(tr.xtrack_m)
-    vplan = plan.vehicle(tr.vehicle_id)
     replans = sorted(ev.t_s for ev in tr.events if ev.kind == "replan")
-    # The limit of each sample: the leg limit on a line of the flown plan, the arc limit on an
-    # arc. After a re-plan the active segment belongs to a plan the log does not hold: arc limit.
-    seg = np.nan_to_num(tr.segment, nan=-1.0).astype(np.int64)
-    is_arc = np.array([isinstance(s, Arc) for s in vplan.segments] + [True])
-    lim = np.full(t.shape, arc_lim)  # waypoint mode: legs of the turning polygon, arc limit
-    if follow_arcs:
-        lim = np.where(is_arc[np.clip(seg, -1, len(vplan.segments))], arc_lim, leg_lim)
-    if replans:
-        lim = np.where(t >= replans[0], arc_lim, lim)
+    lim = xtrack_limits_m(tr, plan, af, follow_arcs=follow_arcs)
     counted = np.ones(t.shape, dtype=bool)
     for t0 in [float(t[0]) if t.size else 0.0, *replans]:
         k0 = int(np.searchsorted(t, t0))
