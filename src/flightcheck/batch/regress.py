@@ -22,11 +22,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError, UsageError
 from ..scenario.load import load_scenario
 from ..scenario.model import Expect, Scenario
-from .flights import RunSummary
+from ..verdict import Verdict
+
+if TYPE_CHECKING:  # a run's summary, for types only: this module imports no flight
+    from .flights import RunSummary
 
 
 @dataclass(frozen=True)
@@ -62,7 +66,7 @@ class CaseResult:
 
     @property
     def met(self) -> bool:
-        return self.summary is not None and expectation_met(self.expect, self.summary)
+        return self.summary is not None and expectation_met(self.expect, self.summary.verdict)
 
     @property
     def status(self) -> str:
@@ -77,12 +81,11 @@ class CaseResult:
             return self.error
         if self.met:
             return ""
-        got = describe_outcome(self.summary)
+        got = describe_outcome(self.summary.verdict)
         return f"expected {describe_expect(self.expect)}, got {got}"
 
 
-def expectation_met(expect: Expect, summary: RunSummary) -> bool:
-    verdict = summary.verdict
+def expectation_met(expect: Expect, verdict: Verdict) -> bool:
     if expect.passed:
         return verdict.passed
     if verdict.passed:
@@ -96,8 +99,7 @@ def describe_expect(expect: Expect) -> str:
     return f"fail ({', '.join(expect.failing)})" if expect.failing else "fail"
 
 
-def describe_outcome(summary: RunSummary) -> str:
-    v = summary.verdict
+def describe_outcome(v: Verdict) -> str:
     if v.passed:
         return "pass"
     if not v.failing:
@@ -180,7 +182,7 @@ def junit_xml(
             failures += 1
             ET.SubElement(case, "failure", message=r.reason, type="expectation").text = r.reason
         else:
-            got = describe_outcome(r.summary)
+            got = describe_outcome(r.summary.verdict)
             ET.SubElement(
                 case, "system-out"
             ).text = f"{r.entry.path}: expected {describe_expect(r.expect)}, got {got}"
@@ -225,9 +227,34 @@ def summary_rows(results: Sequence[CaseResult]) -> list[list[object]]:
     """Rows of the printed table: scenario, expected, got, status, run s, reason."""
     rows: list[list[object]] = []
     for r in results:
-        got = describe_outcome(r.summary) if r.summary is not None else "error"
+        got = describe_outcome(r.summary.verdict) if r.summary is not None else "error"
         rows.append([r.name, describe_expect(r.expect), got, r.status, r.run_s, r.reason])
     return rows
 
 
 SUMMARY_HEADERS = ("scenario", "expected", "got", "status", "run s", "reason")
+REGRESS_FORMAT = "flightcheck.regress/1"
+REGRESS_FILE = "regress.json"  # the suite's outcome, beside the logs (``--out``)
+
+
+def suite_document(results: Sequence[CaseResult], logs: Sequence[str | None]) -> dict[str, Any]:
+    """The suite's outcome as ``flightcheck.regress/1``: per scenario its file, its log's name
+    (in the same folder; null when there is none), what was expected and got, the status
+    (``ok``, ``mismatch``, ``error``), the reason, the failing checks and the run's seconds."""
+    cases = []
+    for r, log in zip(results, logs, strict=True):
+        v = r.summary.verdict if r.summary is not None else None
+        cases.append(
+            {
+                "scenario": r.name,
+                "file": r.entry.path,
+                "log": log,
+                "expected": describe_expect(r.expect),
+                "got": describe_outcome(v) if v is not None else "error",
+                "status": r.status,
+                "reason": r.reason,
+                "failing": list(v.failing) if v is not None else [],
+                "run_s": round(r.run_s, 3),
+            }
+        )
+    return {"format": REGRESS_FORMAT, "cases": cases}

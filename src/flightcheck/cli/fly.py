@@ -36,6 +36,7 @@ from ._common import (
 
 if TYPE_CHECKING:
     from ..plan import MissionPlan
+    from ..run import RunResult
     from ..scenario.model import Scenario
     from ..trace import Trace
 
@@ -54,6 +55,9 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument("--json", metavar="OUT", help="write the verdict (flightcheck.verdict/1)")
     p.add_argument(
         "--rrd", metavar="OUT.rrd", help="write a Rerun recording of the run (review layout)"
+    )
+    p.add_argument(
+        "--html", metavar="OUT.html", help="write the run's report: one self-contained page"
     )
     p.add_argument(
         "--processes", type=int, metavar="N", help="worker processes (default: one per vehicle)"
@@ -158,6 +162,27 @@ def save_npz(path: str, traces: Sequence[Trace]) -> None:
         raise
 
 
+def write_html(result: RunResult, path: str) -> None:
+    """The run's page: from its log when there is one (its hash in the header), else from the
+    records in memory."""
+    from ..report import write
+
+    if result.log_path:
+        write.log_report(result.log_path, path)
+        return
+    from ..report.render import write_page
+    from ..report.run_page import page_from_records
+
+    page = page_from_records(
+        result.scenario,
+        result.plan,
+        result.traces,
+        result.verdict,
+        facts=[("log", "not written (fly -o RUN.mcap keeps one)")],
+    )
+    write_page(path, write.run_html(page))
+
+
 def check_output(path: str | None) -> None:
     if not path:
         return
@@ -179,6 +204,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.rrd}: --rrd: the file must end in .rrd")
     if args.rrd and not os.path.isdir(os.path.dirname(os.path.abspath(args.rrd))):
         raise UsageError(f"{args.rrd}: --rrd: no such directory")
+    if args.html and not args.html.endswith((".html", ".htm")):
+        raise UsageError(f"{args.html}: --html: the page must end in .html")
+    if args.html and not os.path.isdir(os.path.dirname(os.path.abspath(args.html))):
+        raise UsageError(f"{args.html}: --html: no such directory")
     from ..run import run_scenario
     from ..scenario.load import load_scenario
     from ..verdict import verdict_to_dict
@@ -217,4 +246,7 @@ def run(args: argparse.Namespace) -> int:
         )
         recording.save_rrd(rec, args.rrd)
         print(f"rerun: {args.rrd}")
+    if args.html:
+        write_html(result, args.html)
+        print(f"report: {args.html}")
     return EXIT_OK if result.verdict.passed else EXIT_CHECK_FAILED

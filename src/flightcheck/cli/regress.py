@@ -2,8 +2,10 @@
 
 Every scenario is planned, flown, checked (and, with ``--out``, logged to ``<out>/<stem>.mcap``)
 on Dask; a table shows each scenario's expectation and outcome, ``--junit`` writes a JUnit XML
-report. Exit 0 when every scenario meets its expectation; 1 when one does not, or did not load,
-or its run failed (crash, time limit, lost worker) — those are reported and the rest go on; 2 on
+report. With ``--out`` the suite's outcome is also ``<out>/regress.json``
+(``flightcheck.regress/1``); ``--html DIR`` writes its report (``report``): ``DIR/index.html``
+and each run's page beside its log (the logs go into DIR when there is no ``--out``). Exit 0 when
+every scenario meets its expectation; 1 when one does not, or did not load, or its run failed (crash, time limit, lost worker) — those are reported and the rest go on; 2 on
 bad input (a path that does not exist, a folder with no scenarios, bad options).
 """
 
@@ -16,7 +18,7 @@ import time
 
 from ..errors import UsageError
 from ._batchargs import add_batch_options, bind_of, check_batch_options
-from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table
+from ._common import EXIT_CHECK_FAILED, EXIT_OK, format_table, write_json
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -30,6 +32,12 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument("paths", nargs="*", metavar="SCENARIO|FOLDER", default=["scenarios"])
     p.add_argument("--out", metavar="DIR", help="write each run's MCAP log into DIR")
     p.add_argument("--junit", metavar="FILE", help="write a JUnit XML report")
+    p.add_argument(
+        "--html",
+        metavar="DIR",
+        help="write the suite's report: DIR/index.html, and each run's page beside its log "
+        "(the logs go to --out, else into DIR too)",
+    )
     add_batch_options(p)
     p.set_defaults(func=run)
 
@@ -38,16 +46,23 @@ def run(args: argparse.Namespace) -> int:
     from ..batch.engine import run_tasks
     from ..batch.flights import fly_tasks
     from ..batch.regress import (
+        REGRESS_FILE,
         SUMMARY_HEADERS,
         CaseResult,
         collect,
         log_names,
+        suite_document,
         summary_rows,
         write_junit,
     )
 
     check_batch_options(args)
     entries = collect(args.paths)
+    if args.html and os.path.exists(args.html) and not os.path.isdir(args.html):
+        raise UsageError(f"--html {args.html}: not a folder")
+    if args.html:
+        os.makedirs(args.html, exist_ok=True)
+        args.out = args.out or args.html  # the pages need the logs
     if args.out:
         if os.path.exists(args.out) and not os.path.isdir(args.out):
             raise UsageError(f"--out {args.out}: not a folder")
@@ -84,4 +99,15 @@ def run(args: argparse.Namespace) -> int:
     if args.junit:
         write_junit(results, args.junit, time_s=wall_s)
         print(f"JUnit report: {args.junit}", file=sys.stderr)
+    if out_dir:
+        log_of = {i: os.path.join(out_dir, names[i]) for i, _ in loaded}
+        kept = [names[i] if i in log_of and os.path.isfile(log_of[i]) else None
+                for i in range(len(entries))]  # fmt: skip
+        write_json(os.path.join(out_dir, REGRESS_FILE), suite_document(results, kept))
+    if args.html and out_dir:
+        from ..report.write import folder_report
+
+        index = os.path.join(args.html, "index.html")
+        written = folder_report(out_dir, index)  # each run's page beside its log
+        print(f"report: {index} ({len(written) - 1} run pages)", file=sys.stderr)
     return EXIT_OK if met == len(results) else EXIT_CHECK_FAILED
