@@ -5,8 +5,9 @@ on Dask; a table shows each scenario's expectation and outcome, ``--junit`` writ
 report. With ``--out`` the suite's outcome is also ``<out>/regress.json``
 (``flightcheck.regress/1``); ``--html DIR`` writes its report (``report``): ``DIR/index.html``
 and each run's page beside its log (the logs go into DIR when there is no ``--out``). Exit 0 when
-every scenario meets its expectation; 1 when one does not, or did not load, or its run failed (crash, time limit, lost worker) — those are reported and the rest go on; 2 on
-bad input (a path that does not exist, a folder with no scenarios, bad options).
+every scenario meets its expectation; 1 when one does not, or did not load, or its run failed
+(crash, time limit, lost worker) — those are reported and the rest go on; 2 on bad input (a path
+that does not exist, a folder with no scenarios, bad options).
 """
 
 from __future__ import annotations
