@@ -33,6 +33,8 @@ HEAVY = (
     "matplotlib",
     "pymavlink",
     "pyulog",
+    "jinja2",
+    "pyarrow",
 )
 
 
@@ -113,6 +115,7 @@ def test_help_imports_nothing_heavy() -> None:
     assert _loaded_by("fly", "--help") & set(HEAVY) == set()
     assert _loaded_by("export", "--help") & set(HEAVY) == set()
     assert _loaded_by("review", "--help") & set(HEAVY) == set()
+    assert _loaded_by("report", "--help") & set(HEAVY) == set()
     assert _loaded_by("airframe", "measure", "--help") & set(HEAVY) == set()
 
 
@@ -148,3 +151,12 @@ def test_plan_loads_no_edge_library(tmp_path: Path) -> None:
     with_png = _loaded_by("plan", "scenarios/paper-fig13.toml", "--png", str(tmp_path / "p.png"))
     assert "matplotlib" in with_png
     assert with_png & {"jsbsim", "foxglove", "mcap", "rerun", "dask", "distributed"} == set()
+
+
+def test_report_of_a_run_log_loads_no_simulator_viewer_or_cluster(tmp_path: Path) -> None:
+    from _synthetic_run import fig14_log
+
+    log, _ = fig14_log()
+    loaded = _loaded_by("report", str(log), "--out", str(tmp_path / "r.html"))
+    assert "jinja2" in loaded and (tmp_path / "r.html").stat().st_size > 100_000
+    assert loaded & {"jsbsim", "foxglove", "rerun", "dask", "distributed", "matplotlib"} == set()
