@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from _foreign_logs import straight, write_tlog
 from _runs import flown
 from _synthetic_run import fig14_log, synthetic_run
-
 from flightcheck.batch.engine import Outcome
 from flightcheck.batch.flights import summarize
 from flightcheck.batch.regress import REGRESS_FILE, CaseResult, collect, suite_document
@@ -90,7 +90,8 @@ def test_a_passing_multi_vehicle_run_has_map_series_separation_and_events(tmp_pa
     vids = [tr.vehicle_id for tr in result.traces]
     assert set(page.figures) == {"map", "separation", *(f"vehicle-{v}" for v in vids)}
     assert [r.check for r in page.rows] == [c.check for c in result.verdict.checks]
-    assert all(r.margin.startswith("+") for r in page.rows if r.status == "pass" and r.margin != "–")
+    margins = [r.margin for r in page.rows if r.status == "pass" and r.margin != "–"]
+    assert margins and all(m.startswith("+") for m in margins)
     kinds = {e.text.split(":")[0] for e in page.events}
     assert "end" in kinds or "arrived" in kinds
     names = {t["name"] for t in page.figures["map"]["data"]}

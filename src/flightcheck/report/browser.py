@@ -26,7 +26,10 @@ from pathlib import Path
 from typing import Any
 
 CANDIDATES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
-READY_JS = "document.documentElement.getAttribute('data-plots') !== null"
+READY_JS = (  # loaded, and its script has drawn every plot (a page without plots has no script)
+    "document.readyState === 'complete' && (document.documentElement.hasAttribute('data-plots')"
+    " || !document.getElementById('fc-data'))"
+)
 _TIMINGS_JS = """JSON.stringify({
   paint: Object.fromEntries(performance.getEntriesByType('paint').map(e => [e.name, e.startTime])),
   dom: performance.getEntriesByType('navigation')[0].domContentLoadedEventEnd,
