@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 SCENARIO ?= scenarios/paper-fig15.toml
 OUT ?= out
 
-.PHONY: venv test lint typecheck pytest demo bench bench-verdicts bench-airframes clean screenshot
+.PHONY: venv test lint typecheck pytest demo bench bench-verdicts bench-airframes clean screenshot plotly-js
 
 venv: $(STAMP)
 
@@ -35,17 +35,30 @@ demo: venv
 	$(BIN)/flightcheck fly $(SCENARIO) -o $(OUT)/run.mcap --json $(OUT)/verdict.json
 
 # docs/review.png: paper-fig14 flown, its log turned into a .rrd and rendered by a headless Rerun
-# viewer once the data are in (needs a Vulkan driver, e.g. Debian's mesa-vulkan-drivers).
+# viewer once the data are in (needs a Vulkan driver, e.g. Debian's mesa-vulkan-drivers);
+# docs/report.png: the same log's report page in headless Chromium (Debian's chromium).
 screenshot: venv
 	@mkdir -p $(OUT) docs
 	$(BIN)/flightcheck fly scenarios/paper-fig14.toml -o $(OUT)/paper-fig14.mcap
 	$(BIN)/flightcheck view $(OUT)/paper-fig14.mcap --save $(OUT)/paper-fig14.rrd --screenshot docs/review.png
+	$(BIN)/flightcheck report $(OUT)/paper-fig14.mcap --out $(OUT)/paper-fig14.html --screenshot docs/report.png --window 1400x2300
+
+# The report's plotly.js: the official basic bundle from npm, checked against the sha256 the code names.
+PLOTLY_VERSION = 4.2.0
+plotly-js:
+	@tmp=$$(mktemp -d) && cd $$tmp && npm pack --silent plotly.js-basic-dist-min@$(PLOTLY_VERSION) >/dev/null \
+	  && tar xzf plotly.js-basic-dist-min-$(PLOTLY_VERSION).tgz \
+	  && grep -q "$$(sha256sum package/plotly-basic.min.js | cut -d' ' -f1)" $(CURDIR)/src/flightcheck/report/render.py \
+	  && cp package/plotly-basic.min.js $(CURDIR)/src/flightcheck/report/static/ \
+	  && cp package/LICENSE $(CURDIR)/src/flightcheck/report/static/plotly-LICENSE.txt \
+	  && echo "plotly.js basic $(PLOTLY_VERSION): sha256 as named in report/render.py"; rm -rf $$tmp
 
 bench: venv
 	$(BIN)/python benchmarks/bench_planner.py
 	$(BIN)/python benchmarks/bench_sim.py
 	$(BIN)/python benchmarks/bench_log.py
 	$(BIN)/python benchmarks/bench_view.py
+	$(BIN)/python benchmarks/bench_report.py
 	$(BIN)/python benchmarks/bench_batch.py
 	$(BIN)/python benchmarks/bench_foreign.py
 	$(BIN)/python benchmarks/bench_separation.py

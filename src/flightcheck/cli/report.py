@@ -38,6 +38,12 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument(
         "--screenshot", metavar="OUT.png", help="render the page in headless Chromium to a PNG"
     )
+    p.add_argument(
+        "--window",
+        default="1400x1000",
+        metavar="WxH",
+        help="the browser window --screenshot draws in, in pixels (default 1400x1000)",
+    )
     p.set_defaults(func=run)
 
 
@@ -53,6 +59,7 @@ def _out(args: argparse.Namespace, default: str) -> str:
 def run(args: argparse.Namespace) -> int:
     if args.screenshot and not args.screenshot.endswith(".png"):
         raise UsageError(f"{args.screenshot}: --screenshot: the file must end in .png")
+    window = _window(args.window)
     from ..report import write
 
     first = args.inputs[0]
@@ -82,17 +89,24 @@ def run(args: argparse.Namespace) -> int:
         write.log_report(first, out)
         print(f"wrote {out}")
     if args.screenshot:
-        screenshot(out, args.screenshot)
+        screenshot(out, args.screenshot, window)
         print(f"wrote {args.screenshot}")
     return EXIT_OK
 
 
-def screenshot(page: str, png: str) -> None:
+def _window(text: str) -> tuple[int, int]:
+    w, _, h = text.partition("x")
+    if not (w.isdigit() and h.isdigit() and 100 <= int(w) <= 10000 and 100 <= int(h) <= 20000):
+        raise UsageError(f"--window {text}: expected WIDTHxHEIGHT in pixels, e.g. 1400x1000")
+    return int(w), int(h)
+
+
+def screenshot(page: str, png: str, window: tuple[int, int]) -> None:
     """The page as headless Chromium draws it (one line, exit 2, when there is none)."""
     from ..report.browser import BrowserError, open_page
 
     try:
-        visit = open_page(page, screenshot=png, width=1400, height=1000)
+        visit = open_page(page, screenshot=png, width=window[0], height=window[1])
     except BrowserError as exc:
         raise UsageError(f"--screenshot: {exc}") from None
     for err in visit.errors:
