@@ -11,16 +11,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..verdict import MISSION_ID
-from .index import (
-    CampaignNotSupported,
-    folder_kind,
-    suite_from_document,
-    suite_from_logs,
-    suite_html,
-    sweep_html,
-    sweep_rows,
-    write_run_pages,
-)
 from .render import render, write_page
 from .run_page import RunPage, page_data, page_from_foreign, page_from_log
 
@@ -54,6 +44,17 @@ def foreign_report(review: ForeignReview, out: str | os.PathLike[str]) -> RunPag
 def folder_report(folder: str | os.PathLike[str], out: str | os.PathLike[str]) -> list[str]:
     """The index of a regress, sweep or run-log folder at ``out``, and its runs' pages; the
     paths written, the index last."""
+    from .index import (
+        CampaignNotSupported,
+        folder_kind,
+        suite_from_document,
+        suite_from_logs,
+        suite_html,
+        sweep_html,
+        sweep_rows,
+        write_run_pages,
+    )
+
     kind = folder_kind(folder)
     written: list[str] = []
 

@@ -19,7 +19,6 @@ import numpy.typing as npt
 from ..errors import InfeasibleError, InputError
 from ..geometry import Vec2, path_points
 from ..plan import MissionPlan, VehiclePlan
-from ..planning.mission import replan_vehicle
 from ..scenario.airframes import vehicle_airframe
 from ..scenario.model import Scenario
 from ..trace import Event, Trace
@@ -185,6 +184,8 @@ def replans_from_events(
     for tr in traces:
         if tr.n_samples == 0 or not any(e.kind == "replan" for e in tr.events):
             continue
+        from ..planning.mission import replan_vehicle  # the planner (scipy) only when re-planned
+
         try:
             vp = plan.vehicle(tr.vehicle_id)
         except StopIteration:
