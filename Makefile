@@ -40,8 +40,8 @@ demo: venv
 screenshot: venv
 	@mkdir -p $(OUT) docs
 	$(BIN)/flightcheck fly scenarios/paper-fig14.toml -o $(OUT)/paper-fig14.mcap
-	$(BIN)/flightcheck view $(OUT)/paper-fig14.mcap --save $(OUT)/paper-fig14.rrd --screenshot docs/review.png
 	$(BIN)/flightcheck report $(OUT)/paper-fig14.mcap --out $(OUT)/paper-fig14.html --screenshot docs/report.png --window 1400x2300
+	$(BIN)/flightcheck view $(OUT)/paper-fig14.mcap --save $(OUT)/paper-fig14.rrd --screenshot docs/review.png
 
 # The report's plotly.js: the official basic bundle from npm, checked against the sha256 the code names.
 PLOTLY_VERSION = 4.2.0
