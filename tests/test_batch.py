@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
@@ -179,8 +180,13 @@ def test_regress_reports_a_broken_file_and_goes_on(
         if c.get("name") == "expectation"
     }
     assert statuses["a-broken"] == ["error"]
-    assert sorted(p.name for p in logs.iterdir()) == ["b-good.mcap"]
+    assert sorted(p.name for p in logs.iterdir()) == ["b-good.mcap", "regress.json"]
     assert "system-out" in statuses["study-turn-step"] or "failure" in statuses["study-turn-step"]
+    doc = json.loads((logs / "regress.json").read_text())
+    assert doc["format"] == "flightcheck.regress/1"
+    broken, good = doc["cases"]
+    assert (broken["status"], broken["log"], broken["got"]) == ("error", None, "error")
+    assert good["log"] == "b-good.mcap" and good["scenario"] == "study-turn-step"
 
 
 def test_entry_names_fall_back_to_the_file_stem() -> None:
