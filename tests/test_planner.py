@@ -117,6 +117,9 @@ def fields(draw, max_n: int = 7, overlap: bool = True):
         )
         for j in range(nr)
     ]
+    for r in radars:  # a leg from a radar has infinite exposure: no finite path starts on one
+        for p in (start, goal):
+            assume(math.dist(p, r.position_m) > 1.0)
     return zones, radars, start, goal
 
 
