@@ -68,7 +68,8 @@ def test_a_failing_run_page_renders_and_its_failing_row_points_at_the_place(
       document.querySelector('tr.row-fail a.focus').click();
       const row = document.querySelector('tr.focused');
       return JSON.stringify({before: before, after: map.layout.xaxis.range,
-                             row: row ? row.id : null, hash: location.hash});
+                             row: row ? row.id : null, hash: location.hash,
+                             height: map.getBoundingClientRect().height});
     })()"""
     visit = _visit(page, tmp_path, focus)
     assert visit.values[0] == len(result.verdict.checks)
@@ -78,6 +79,7 @@ def test_a_failing_run_page_renders_and_its_failing_row_points_at_the_place(
     assert moved["row"] == f"check-{i}" and moved["hash"] == f"#check-{i}"
     (b0, b1), (a0, a1) = moved["before"], moved["after"]
     assert a1 - a0 < 0.5 * (b1 - b0)  # zoomed in on the failure
+    assert moved["height"] == 720  # and the map keeps its size
     assert visit.first_paint_ms is not None and visit.plots_ms is not None
 
 

@@ -43,6 +43,9 @@
       renderNext(i + 1);
       return;
     }
+    // the div keeps the figure's height: a relayout re-measures the div (autosize), and an
+    // emptied div would measure its CSS minimum
+    if (spec.layout.height) { node.style.height = spec.layout.height + "px"; }
     Plotly.newPlot(node, spec.data, spec.layout, config).then(function () {
       state.rendered += 1;
       node.setAttribute("data-rendered", "yes");
