@@ -4,7 +4,8 @@ Writes one self-contained HTML page (``report``): of a run log (default ``RUN.ht
 it); of foreign logs checked against ``--scenario`` (``[--plan P] [--vehicle ID …]`` as
 ``review`` takes them; default beside the first log); of a regress, sweep or run-log folder (its
 index, default ``FOLDER/index.html``, and each run's page beside its log). ``--screenshot``
-renders the page in headless Chromium to a PNG. Exit 0 when written, 2 on bad input.
+renders the page in headless Chromium to a PNG (in a ``--window WxH`` window). Exit 0 when
+written, 2 on bad input.
 """
 
 from __future__ import annotations
