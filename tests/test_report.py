@@ -22,7 +22,8 @@ from _runs import flown
 from _synthetic_run import fig14_log, synthetic_run
 from flightcheck.batch.engine import Outcome
 from flightcheck.batch.flights import summarize
-from flightcheck.batch.regress import REGRESS_FILE, CaseResult, collect, suite_document
+from flightcheck.batch.outcome import REGRESS_FILE
+from flightcheck.batch.regress import CaseResult, collect, suite_document
 from flightcheck.batch.sweep import build_grid, parse_vary, sweep_rows, write_table
 from flightcheck.checks.suite import check_run
 from flightcheck.cli import main

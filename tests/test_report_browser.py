@@ -17,7 +17,8 @@ import pytest
 from _runs import flown
 from _synthetic_run import fig14_log, synthetic_run
 from flightcheck.batch.flights import summarize
-from flightcheck.batch.regress import REGRESS_FILE, CaseResult, collect, suite_document
+from flightcheck.batch.outcome import REGRESS_FILE
+from flightcheck.batch.regress import CaseResult, collect, suite_document
 from flightcheck.checks.suite import check_run
 from flightcheck.cli import main
 from flightcheck.report.browser import PageVisit, find_chromium, open_page

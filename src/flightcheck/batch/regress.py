@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 from ..errors import InputError, UsageError
 from ..scenario.load import load_scenario
 from ..scenario.model import Expect, Scenario
-from ..verdict import Verdict
+from .outcome import REGRESS_FORMAT, describe_expect, describe_outcome, expectation_met
 
 if TYPE_CHECKING:  # a run's summary, for types only: this module imports no flight
     from .flights import RunSummary
@@ -83,28 +83,6 @@ class CaseResult:
             return ""
         got = describe_outcome(self.summary.verdict)
         return f"expected {describe_expect(self.expect)}, got {got}"
-
-
-def expectation_met(expect: Expect, verdict: Verdict) -> bool:
-    if expect.passed:
-        return verdict.passed
-    if verdict.passed:
-        return False
-    return not expect.failing or set(verdict.failing) == set(expect.failing)
-
-
-def describe_expect(expect: Expect) -> str:
-    if expect.passed:
-        return "pass"
-    return f"fail ({', '.join(expect.failing)})" if expect.failing else "fail"
-
-
-def describe_outcome(v: Verdict) -> str:
-    if v.passed:
-        return "pass"
-    if not v.failing:
-        return "fail (truncated)" if v.truncated else "fail"
-    return f"fail ({', '.join(v.failing)})"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -233,8 +211,6 @@ def summary_rows(results: Sequence[CaseResult]) -> list[list[object]]:
 
 
 SUMMARY_HEADERS = ("scenario", "expected", "got", "status", "run s", "reason")
-REGRESS_FORMAT = "flightcheck.regress/1"
-REGRESS_FILE = "regress.json"  # the suite's outcome, beside the logs (``--out``)
 
 
 def suite_document(results: Sequence[CaseResult], logs: Sequence[str | None]) -> dict[str, Any]:

@@ -46,8 +46,8 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 def run(args: argparse.Namespace) -> int:
     from ..batch.engine import run_tasks
     from ..batch.flights import fly_tasks
+    from ..batch.outcome import REGRESS_FILE
     from ..batch.regress import (
-        REGRESS_FILE,
         SUMMARY_HEADERS,
         CaseResult,
         collect,

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..batch.regress import (
+from ..batch.outcome import (
     REGRESS_FILE,
     REGRESS_FORMAT,
     describe_expect,

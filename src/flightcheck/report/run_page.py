@@ -18,12 +18,13 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from .. import __version__
-from ..airframe import Airframe, vehicle_airframe
+from ..airframe import Airframe
 from ..checks.separation import describe, flown_tracks, losses, separation_series
 from ..encounters import Approach, closest
 from ..errors import InputError
 from ..palette import Rgb, hex_rgb, vehicle_rgb
 from ..plan import MissionPlan
+from ..scenario.airframes import vehicle_airframe
 from ..scenario.model import Scenario
 from ..trace import Event, Trace
 from ..verdict import MISSION_ID, CheckResult, Verdict
