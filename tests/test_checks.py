@@ -275,11 +275,13 @@ def test_arrival_and_envelope() -> None:
     assert not result(v, "arrival").passed
     assert result(v, "arrival").value == pytest.approx(1000.0, rel=1e-9)
     assert not result(v, "envelope").passed and "timeout" in result(v, "envelope").detail
-    assert v.failing == ("arrival", "arrival_time", "envelope")  # no arrival: no arrival time
+    assert v.failing == ("arrival", "envelope")
+    assert v.not_applicable == ("arrival_time",)  # no arrival: no arrival time to judge
+    assert not v.passed and math.isnan(result(v, "arrival_time").value)
 
     crashed = make_trace("uav1", duration_s=100.0, end=End(EndReason.CRASHED, 100.0, "ground"))
     v = check_run(sc, plan_for(sc), [crashed])
-    assert result(v, "arrival").passed and v.failing == ("arrival_time", "envelope")
+    assert result(v, "arrival").passed and v.failing == ("envelope",) and not v.passed
 
     tr = make_trace("uav1", duration_s=100.0)
     tr.alt_m[10] = math.nan
@@ -330,7 +332,9 @@ def test_rendezvous_spread_and_eta() -> None:
     assert v.failing == ("arrival_time", "rendezvous")
     lost = make_trace("b", duration_s=50.0, end=End(EndReason.STALLED, 50.0))
     v = check_run(sc, plan, [a, lost])
-    assert "not arrived: b" in result(v, "rendezvous", None).detail
+    spread = result(v, "rendezvous", None)
+    assert "not arrived: b" in spread.detail and not spread.applicable  # no spread to show
+    assert {"arrival", "envelope"} <= set(v.failing) and not v.passed  # b's rows say why
 
 
 # ---------------------------------------------------------------------------------------------
@@ -356,8 +360,47 @@ def test_verdict_json_round_trip() -> None:
     text = json.dumps(d, allow_nan=False)  # strict JSON
     back = verdict_from_dict(json.loads(text))
     assert verdict_to_dict(back) == d
-    assert d["format"] == "flightcheck.verdict/1" and d["passed"] is False
+    assert d["format"] == "flightcheck.verdict/2" and d["passed"] is False
     # 500 m short (and 10 s before its ETA), through s1
     assert d["failing"] == ["arrival", "arrival_time", "nfz_clearance"]
+    assert d["not_applicable"] == []
+    for row in d["checks"]:
+        assert row["status"] == ("pass" if row["passed"] else "fail")
+        assert isinstance(row["passed"], bool) and row["value"] is not None
     with pytest.raises(ValueError):
         verdict_from_dict({"format": "other"})
+
+
+def test_verdict_json_na_rows_are_null_and_version_1_still_reads() -> None:
+    na = CheckResult("uav1", "bank", False, math.nan, math.nan, "", None, "no attitude", False)
+    ok = CheckResult("uav1", "turn_rate", True, 3.0, 6.0, "deg/s", 12.0, "fine")
+    d = verdict_to_dict(Verdict("s", (ok, na)))
+    assert d["passed"] is True and d["failing"] == [] and d["not_applicable"] == ["bank"]
+    assert d["checks"][1] == {
+        "vehicle": "uav1",
+        "check": "bank",
+        "status": "n/a",
+        "passed": None,
+        "value": None,
+        "limit": None,
+        "unit": "",
+        "t_s": None,
+        "detail": "no attitude",
+    }
+    assert d["checks"][0]["status"] == "pass" and d["checks"][0]["passed"] is True
+    # the /1 form of the same verdict: n/a rows "passed": false beside "status": "n/a"
+    v1 = {
+        "format": "flightcheck.verdict/1",
+        "scenario": "s",
+        "passed": True,
+        "truncated": False,
+        "failing": [],
+        "not_applicable": ["bank"],
+        "checks": [
+            {k: v for k, v in d["checks"][0].items() if k != "status"},
+            dict(d["checks"][1], passed=False),
+        ],
+    }
+    back = verdict_from_dict(v1)
+    assert back == Verdict("s", back.checks) and verdict_to_dict(back) == d
+    assert back.passed and back.not_applicable == ("bank",) and not back.checks[1].applicable

@@ -6,16 +6,16 @@ name from vehicles); ``passed`` is exactly ``value <= limit`` (``> limit`` for c
 separation; a separation row that only informs passes whatever its value, see
 ``checks.separation``), the limit being the threshold applied.
 A check the data cannot support (a foreign log without attitude has no bank to judge) is a
-**not applicable** record (``applicable=False``, made by ``not_applicable``): never passed
-(``passed`` is False, value and limit NaN, the detail says why), and left out of ``passed`` and
-``failing`` of the verdict, which lists it in ``not_applicable`` instead. In the JSON its row adds
-``"status": "n/a"`` beside ``"passed": false`` (so a reader that knows only ``passed`` never takes
-it for a pass) and the document a ``not_applicable`` list; rows and documents without such a
-check are exactly as before.
+**not applicable** record (``applicable=False``, made by ``not_applicable``): neither passed nor
+failed (``passed`` is False in the record, value and limit NaN, the detail says why), left out of
+``passed`` and ``failing`` of the verdict, which lists it in ``not_applicable`` instead. A row
+that is applicable always shows a number (never NaN): what cannot be judged is n/a.
 ``CHECK_NAMES`` are the checks there are, in the order the checker runs them (scenario
-``[expect]`` tables name them). ``verdict_to_dict`` / ``verdict_from_dict`` are the
-``flightcheck.verdict/1`` JSON format, in which non-finite numbers are null (strict JSON has no
-NaN or infinity).
+``[expect]`` tables name them). ``verdict_to_dict`` writes the ``flightcheck.verdict/2`` JSON
+(docs/checks-and-log.md gives its schema: every row has a ``status``, and ``passed`` is null for
+an n/a row); ``verdict_from_dict`` reads it and the ``/1`` of before (n/a rows there: ``"passed":
+false`` beside ``"status": "n/a"``). Non-finite numbers are null (strict JSON has no NaN or
+infinity).
 """
 
 from __future__ import annotations
@@ -25,7 +25,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-VERDICT_FORMAT = "flightcheck.verdict/1"
+VERDICT_FORMAT = "flightcheck.verdict/2"
+VERDICT_FORMATS_READ = (VERDICT_FORMAT, "flightcheck.verdict/1")  # /1: n/a rows "passed": false
 CHECK_NAMES = (
     "turn_rate",
     "bank",
@@ -106,57 +107,55 @@ def _num(x: float | None) -> float | None:
 
 
 def _check_dict(c: CheckResult) -> dict[str, Any]:
-    d = {
+    return {
         "vehicle": c.vehicle,
         "check": c.check,
-        "passed": c.passed,
+        "status": c.status,
+        "passed": c.passed if c.applicable else None,
         "value": _num(c.value),
         "limit": _num(c.limit),
         "unit": c.unit,
         "t_s": _num(c.t_s),
         "detail": c.detail,
     }
-    if not c.applicable:  # rows of applicable checks keep their form of before
-        d["status"] = STATUS_NA
-    return d
 
 
 def verdict_to_dict(v: Verdict) -> dict[str, Any]:
-    d = {
+    return {
         "format": VERDICT_FORMAT,
         "scenario": v.scenario,
         "passed": v.passed,
         "truncated": v.truncated,
         "failing": list(v.failing),
+        "not_applicable": list(v.not_applicable),
         "checks": [_check_dict(c) for c in v.checks],
     }
-    if v.not_applicable:
-        d["not_applicable"] = list(v.not_applicable)
-    return d
 
 
 def _float(x: Any) -> float:
     return math.nan if x is None else float(x)
 
 
+def _check_from_dict(c: Mapping[str, Any]) -> CheckResult:
+    applicable = c.get("status") != STATUS_NA  # /1 and /2 alike
+    return CheckResult(
+        vehicle=c["vehicle"],
+        check=str(c["check"]),
+        passed=applicable and bool(c["passed"]),
+        value=_float(c["value"]),
+        limit=_float(c["limit"]),
+        unit=str(c["unit"]),
+        t_s=None if c["t_s"] is None else float(c["t_s"]),
+        detail=str(c["detail"]),
+        applicable=applicable,
+    )
+
+
 def verdict_from_dict(d: Mapping[str, Any]) -> Verdict:
-    if d.get("format") != VERDICT_FORMAT:
-        raise ValueError(f"not a {VERDICT_FORMAT} document")
+    if d.get("format") not in VERDICT_FORMATS_READ:
+        raise ValueError(f"not a {VERDICT_FORMAT} (or /1) document")
     return Verdict(
         scenario=str(d["scenario"]),
         truncated=bool(d.get("truncated", False)),
-        checks=tuple(
-            CheckResult(
-                vehicle=c["vehicle"],
-                check=str(c["check"]),
-                passed=bool(c["passed"]),
-                value=_float(c["value"]),
-                limit=_float(c["limit"]),
-                unit=str(c["unit"]),
-                t_s=None if c["t_s"] is None else float(c["t_s"]),
-                detail=str(c["detail"]),
-                applicable=c.get("status") != STATUS_NA,
-            )
-            for c in d["checks"]
-        ),
+        checks=tuple(_check_from_dict(c) for c in d["checks"]),
     )

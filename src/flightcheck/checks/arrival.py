@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -19,7 +18,7 @@ import numpy as np
 from ..plan import MissionPlan
 from ..scenario.model import Scenario
 from ..trace import EndReason, Trace
-from ..verdict import CheckResult
+from ..verdict import CheckResult, not_applicable
 from .common import end_known, interp_time, track_distance
 
 # The flown state; a non-finite value here is a divergence. (Commands, segment, cross-track and
@@ -65,9 +64,13 @@ def check_arrival(tr: Trace, scenario: Scenario, plan: MissionPlan) -> CheckResu
     return CheckResult(tr.vehicle_id, "arrival", passed, float(d[j]), radius, "m", t_at, detail)
 
 
+def envelope_timeout_s(plan: MissionPlan, vehicle_id: str) -> float:
+    """The envelope's limit: how long a flight may last (the simulator stops it then too)."""
+    return 1.5 * plan.vehicle(vehicle_id).eta_s + 60.0
+
+
 def check_envelope(tr: Trace, plan: MissionPlan) -> CheckResult:
-    eta = plan.vehicle(tr.vehicle_id).eta_s
-    timeout = 1.5 * eta + 60.0
+    timeout = envelope_timeout_s(plan, tr.vehicle_id)
     bad = [c for c in STATE_COLUMNS if not np.all(np.isfinite(getattr(tr, c)))]
     passed = tr.end.reason is EndReason.ARRIVED and not bad
     detail = str(tr.end.reason) + (f": {tr.end.detail}" if tr.end.detail else "")
@@ -81,10 +84,8 @@ def check_envelope(tr: Trace, plan: MissionPlan) -> CheckResult:
 def check_arrival_time(tr: Trace, scenario: Scenario, plan: MissionPlan) -> CheckResult:
     eta = plan.vehicle(tr.vehicle_id).eta_s
     tol = scenario.mission.arrival_tolerance_s
-    if tr.end.reason is not EndReason.ARRIVED:
-        return CheckResult(
-            tr.vehicle_id, "arrival_time", False, math.nan, tol, "s", None, "did not arrive"
-        )
+    if tr.end.reason is not EndReason.ARRIVED:  # the envelope row fails, saying how it ended
+        return not_applicable(tr.vehicle_id, "arrival_time", "did not arrive: no arrival time")
     dt = tr.end.t_s - eta
     return CheckResult(
         tr.vehicle_id,
@@ -106,16 +107,9 @@ def check_rendezvous_spread(
     known = [tr for tr in traces if end_known(tr, truncated)]
     arrived = {tr.vehicle_id: tr.end.t_s for tr in known if tr.end.reason is EndReason.ARRIVED}
     missing = [v.id for v in scenario.vehicles if v.id not in arrived and v.id in by_plan]
-    if missing:
-        return CheckResult(
-            None,
-            "rendezvous",
-            False,
-            math.nan,
-            tol,
-            "s",
-            None,
-            f"not arrived: {', '.join(missing)}",
+    if missing:  # each one's envelope row fails (or the log is truncated), saying why
+        return not_applicable(
+            None, "rendezvous", f"not arrived: {', '.join(missing)}: no spread of arrivals"
         )
     order = sorted(arrived, key=lambda k: arrived[k])
     first, last = order[0], order[-1]

@@ -1,5 +1,6 @@
 """What the checks share: the smoothing of rates, distances to the track polyline, time and place
-of a sample in the detail text, and whether a vehicle's end is known.
+of a sample in the detail text, whether a vehicle's end is known, and ``InFlight``: the samples
+of a logged flight that the turn-rate and bank limits hold for.
 
 Rates and bank are judged on a centred ``SMOOTH_WINDOW_S`` moving average: the limits concern
 sustained turns, and gust jitter of the nose is not a turn (a steady turn is unchanged by it).
@@ -8,6 +9,8 @@ Limits carry a ``TOLERANCE`` (the README's "limit + 5 %").
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import numpy.typing as npt
 
@@ -15,6 +18,30 @@ from ..trace import END_UNKNOWN, FloatArray, Trace
 
 SMOOTH_WINDOW_S = 1.0
 TOLERANCE = 0.05  # turn rate and bank may exceed the limit by 5 % (README: "limit + 5 %")
+
+
+@dataclass(frozen=True, eq=False)
+class InFlight:
+    """The samples of a trace that a fixed-wing turn-rate or bank limit holds for, and what they
+    are (the detail says it): a logged flight's time in the air, in fixed-wing flight, fast
+    enough through the air for its course to mean something. A simulated flight has none: all
+    of it is judged.
+    """
+
+    mask: npt.NDArray[np.bool_]  # one per trace sample
+    what: str  # e.g. "in the air (vehicle_land_detected.landed) above 12.5 m/s through the air"
+
+
+def run_bounds(mask: npt.NDArray[np.bool_]) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+    """For each sample, the first and last index of the run of True samples it lies in (itself
+    where it is False): a rate over a window never reaches out of the flight it belongs to."""
+    idx = np.arange(mask.shape[0])
+    if not mask.any():
+        return idx, idx
+    starts = np.flatnonzero(mask & ~np.concatenate(([False], mask[:-1])))
+    ends = np.flatnonzero(mask & ~np.concatenate((mask[1:], [False])))
+    run = np.maximum(np.cumsum(mask & ~np.concatenate(([False], mask[:-1]))) - 1, 0)
+    return np.where(mask, starts[run], idx), np.where(mask, ends[run], idx)
 
 
 def smooth(x: FloatArray, t: FloatArray, window_s: float) -> FloatArray:

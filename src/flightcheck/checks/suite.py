@@ -12,13 +12,16 @@ turn rate is judged relative to the scenario's steady ``[wind]`` (``steady_wind`
 ``unsupported`` names the checks the data cannot support (vehicle id, or None for the mission's
 checks → check name → why; a review of a foreign log fills it): each becomes a not-applicable
 record in its place (``verdict.not_applicable``), never a pass; names the suite does not run are
-ignored, so a reviewer may name checks that a later suite adds.
+ignored, so a reviewer may name checks that a later suite adds. ``in_flight`` (vehicle id →
+``InFlight``) names the samples of a logged flight the turn-rate and bank limits hold for (a
+simulated flight is judged whole); ``caveats`` (vehicle id → text) is said in the detail of every
+row of that vehicle that is judged (e.g. that its positions are raw GPS).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from typing import Any
 
 from ..airframe import Airframe
@@ -28,9 +31,15 @@ from ..scenario.airframes import vehicle_airframe
 from ..scenario.model import Scenario
 from ..trace import Trace
 from ..verdict import CheckResult, Verdict, not_applicable
-from .arrival import check_arrival, check_arrival_time, check_envelope, check_rendezvous_spread
+from .arrival import (
+    check_arrival,
+    check_arrival_time,
+    check_envelope,
+    check_rendezvous_spread,
+    envelope_timeout_s,
+)
 from .clearance import check_nfz_clearance
-from .common import end_known
+from .common import InFlight, end_known
 from .separation import check_separation
 from .tracking import check_tracking
 from .turn import check_bank, check_turn_rate
@@ -44,12 +53,15 @@ def check_run(
     truncated: bool = False,
     airframes: Mapping[str, Airframe] | None = None,
     unsupported: Mapping[str | None, Mapping[str, str]] | None = None,
+    in_flight: Mapping[str, InFlight] | None = None,
+    caveats: Mapping[str, str] | None = None,
 ) -> Verdict:
     """Every check of every vehicle, then the mission's; in scenario order, deterministic.
 
     ``airframes`` (vehicle id → card with overrides, as flown; a run log records them) replaces
     reading the cards again, so a review judges against the limits the run had. ``unsupported``:
-    the checks to report not applicable instead of running them (see the module docstring).
+    the checks to report not applicable instead of running them; ``in_flight``, ``caveats``: see
+    the module docstring.
     """
     by_id = {tr.vehicle_id: tr for tr in traces}
     results: list[CheckResult] = []
@@ -57,9 +69,11 @@ def check_run(
     def add(vehicle_id: str | None, name: str, check: Callable[..., CheckResult], *args: Any,
             **kwargs: Any) -> None:  # fmt: skip
         reason = (unsupported or {}).get(vehicle_id, {}).get(name)
-        results.append(
-            not_applicable(vehicle_id, name, reason) if reason else check(*args, **kwargs)
-        )
+        row = not_applicable(vehicle_id, name, reason) if reason else check(*args, **kwargs)
+        caveat = (caveats or {}).get(vehicle_id or "")
+        if caveat and row.applicable:
+            row = replace(row, detail=f"{row.detail}; {caveat}")
+        results.append(row)
 
     follow_arcs = scenario.sim.follow == "arcs"
     planned = {vp.vehicle_id for vp in plan.vehicles}
@@ -69,17 +83,18 @@ def check_run(
             continue
         tr = by_id.get(vehicle.id)
         if tr is None:
-            if not truncated:
+            if not truncated:  # flew 0 s: a failed run
+                timeout = envelope_timeout_s(plan, vehicle.id)
                 results.append(
-                    CheckResult(vehicle.id, "envelope", False, math.nan, math.nan, "s", None,
-                                "no trace")
-                )  # fmt: skip
+                    CheckResult(vehicle.id, "envelope", False, 0.0, timeout, "s", None, "no trace")
+                )
             continue
         af = (airframes or {}).get(vehicle.id) or vehicle_airframe(scenario, vehicle)
         vid = vehicle.id
         if tr.n_samples >= 1:
-            add(vid, "turn_rate", check_turn_rate, tr, vehicle, af, wind=wind)
-            add(vid, "bank", check_bank, tr, af)
+            judged = (in_flight or {}).get(vid)
+            add(vid, "turn_rate", check_turn_rate, tr, vehicle, af, wind=wind, judged=judged)
+            add(vid, "bank", check_bank, tr, af, judged=judged)
             add(vid, "nfz_clearance", check_nfz_clearance, tr, scenario)
             add(vid, "tracking", check_tracking, tr, plan, af, follow_arcs=follow_arcs)
         if not end_known(tr, truncated):

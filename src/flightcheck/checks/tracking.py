@@ -9,15 +9,13 @@ transient runs until |xtrack| first falls below half the leg limit (at most
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..airframe import Airframe
 from ..geometry import Arc
 from ..plan import MissionPlan
 from ..trace import Trace
-from ..verdict import CheckResult
+from ..verdict import CheckResult, not_applicable
 from .common import place_of
 
 CAPTURE_TIMEOUT_S = 60.0
@@ -47,15 +45,10 @@ def check_tracking(
         k1 = k0 + int(cap[0]) if cap.size else t.shape[0]
         counted[k0:k1] = False
     if not counted.any():  # the trace ends before the path was captured: nothing to judge
-        return CheckResult(
+        return not_applicable(
             tr.vehicle_id,
             "tracking",
-            True,
-            math.nan,
-            leg_lim,
-            "m",
-            None,
-            f"not judged: the trace ({tr.duration_s:.0f} s) ends before the path was captured",
+            f"the trace ({tr.duration_s:.0f} s) ends before the path was captured",
         )
     ratio = np.where(counted, e / lim, 0.0)
     i = int(np.argmax(ratio))

@@ -15,7 +15,11 @@
 
 Both against the limit + ``TOLERANCE``. Everything here needs only positions' derivatives — the
 ground-track course and speed — and the steady wind, so a log with nothing else (PX4, ArduPilot)
-is judged the same way.
+is judged the same way. A logged flight says which of its samples the limits hold for
+(``InFlight``: in the air, in fixed-wing flight, fast enough): only those are judged, a rate's
+window never reaches beyond the stretch of flight its sample lies in, and the detail says how
+much was judged; with none, the check is not applicable. Samples without a value (no attitude
+logged then) are not judged either: no row shows NaN.
 """
 
 from __future__ import annotations
@@ -23,13 +27,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from ..airframe import G_MPS2, Airframe
 from ..planning.timing import SteadyWind
 from ..scenario.model import Vehicle
 from ..trace import FloatArray, Trace
-from ..verdict import CheckResult
-from .common import SMOOTH_WINDOW_S, TOLERANCE, place_of, smooth, time_above
+from ..verdict import CheckResult, not_applicable
+from .common import (
+    SMOOTH_WINDOW_S,
+    TOLERANCE,
+    InFlight,
+    place_of,
+    run_bounds,
+    smooth,
+    time_above,
+)
 
 
 def air_velocity_mps(tr: Trace, wind: SteadyWind) -> tuple[FloatArray, FloatArray]:
@@ -38,12 +51,15 @@ def air_velocity_mps(tr: Trace, wind: SteadyWind) -> tuple[FloatArray, FloatArra
     return gs * np.sin(course) - wind.east_mps, gs * np.cos(course) - wind.north_mps
 
 
-def window_rate_rps(angle_rad: FloatArray, t: FloatArray, window_s: float) -> FloatArray:
+def window_rate_rps(
+    angle_rad: FloatArray, t: FloatArray, window_s: float, *, within: InFlight | None = None
+) -> FloatArray:
     """Mean rate of an angle over a centred window of ``window_s`` at each sample.
 
     (θ(t + w/2) − θ(t − w/2)) / w between the samples nearest the window's ends (the unwrapped
-    angle; at the ends of the trace the window is cut short). A steady rate comes out exactly; a
-    rate oscillating at frequency f is attenuated by sinc(π·f·w).
+    angle; at the ends of the trace, or of the stretch of ``within`` a sample lies in, the
+    window is cut short). A steady rate comes out exactly; a rate oscillating at frequency f is
+    attenuated by sinc(π·f·w).
     """
     n = angle_rad.shape[0]
     if n < 2:
@@ -54,10 +70,17 @@ def window_rate_rps(angle_rad: FloatArray, t: FloatArray, window_s: float) -> Fl
     hi = np.searchsorted(t, t + half + 1e-9, side="right") - 1
     lo = np.minimum(lo, np.arange(n))
     hi = np.maximum(hi, np.arange(n))
-    # a window holding one sample (a gap in the trace): the rate of the piece towards the next
-    one = hi == lo
-    hi = np.where(one & (hi < n - 1), hi + 1, hi)
-    lo = np.where(one & (lo == n - 1), lo - 1, lo)
+    if within is None:
+        # a window holding one sample (a gap in the trace): the rate of the piece towards the next
+        one = hi == lo
+        hi = np.where(one & (hi < n - 1), hi + 1, hi)
+        lo = np.where(one & (lo == n - 1), lo - 1, lo)
+    else:
+        first, last = run_bounds(within.mask)
+        lo, hi = np.maximum(lo, first), np.minimum(hi, last)
+        one = hi == lo
+        hi = np.where(one & (hi < last), hi + 1, hi)
+        lo = np.where(one & (lo == last) & (lo > first), lo - 1, lo)
     dt = t[hi] - t[lo]
     with np.errstate(invalid="ignore", divide="ignore"):
         rate: FloatArray = np.where(dt > 0.0, (theta[hi] - theta[lo]) / dt, 0.0)
@@ -77,11 +100,18 @@ def turn_rate_window_s(af: Airframe) -> float:
     return max(SMOOTH_WINDOW_S, af.max_bank_deg / af.roll_rate_limit_dps)
 
 
-def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWind) -> CheckResult:
+def check_turn_rate(
+    tr: Trace,
+    vehicle: Vehicle,
+    af: Airframe,
+    *,
+    wind: SteadyWind,
+    judged: InFlight | None = None,
+) -> CheckResult:
     t = tr.t_s
     window = turn_rate_window_s(af)
     va_e, va_n = air_velocity_mps(tr, wind)
-    path = np.abs(window_rate_rps(np.arctan2(va_e, va_n), t, window))
+    path = np.abs(window_rate_rps(np.arctan2(va_e, va_n), t, window, within=judged))
     va = smooth(np.maximum(np.hypot(va_e, va_n), 1.0), t, window)
     if vehicle.turn_rate_limit_dps is not None:
         lim = np.full(t.shape, math.radians(vehicle.turn_rate_limit_dps))
@@ -94,10 +124,13 @@ def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWi
         how = f"g·tan({af.max_bank_deg:g}°)/V at each sample's speed through the air"
     thr = lim * (1.0 + TOLERANCE)
     ratio = path / thr
-    i = int(np.argmax(ratio))
-    above = ratio > 1.0
+    counted = _counted(ratio, judged)
+    if not counted.any():
+        return not_applicable(tr.vehicle_id, "turn_rate", _nothing_judged(judged, "course"))
+    i = int(np.argmax(np.where(counted, ratio, -np.inf)))
+    above = (ratio > 1.0) & counted
     passed = not bool(above.any())
-    ground = np.abs(window_rate_rps(tr.course_rad, t, window))
+    ground = np.abs(window_rate_rps(tr.course_rad, t, window, within=judged))
     heading = np.abs(smooth(tr.heading_rate_rps, t, window))
     wind_text = (
         "calm air"
@@ -106,17 +139,17 @@ def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWi
         f"{math.degrees(wind.to_course_rad + math.pi) % 360.0:.0f}°"
     )
     nose = (  # a foreign log without attitude has no heading: its flight path is judged alike
-        f"max heading rate {math.degrees(_max(heading)):.2f} deg/s "
-        f"({_max(heading / thr):.2f} of the limit)"
-        if np.isfinite(heading).any()
+        f"max heading rate {math.degrees(_max(heading[counted])):.2f} deg/s "
+        f"({_max((heading / thr)[counted]):.2f} of the limit)"
+        if np.isfinite(heading[counted]).any()
         else "no heading logged"
     )
     detail = (
-        f"max flight-path turn rate {math.degrees(_max(path)):.2f} deg/s over {window:g} s "
-        f"({wind_text}); "
-        f"for information: max ground-track rate {math.degrees(_max(ground)):.2f} deg/s, "
-        f"{nose}; {how} + {TOLERANCE:.0%}"
-    )
+        f"max flight-path turn rate {math.degrees(_max(path[counted])):.2f} deg/s over "
+        f"{window:g} s ({wind_text}); "
+        f"for information: max ground-track rate {math.degrees(_max(ground[counted])):.2f} "
+        f"deg/s, {nose}; {how} + {TOLERANCE:.0%}"
+    ) + _judged_text(tr, judged)
     if not passed:
         detail = _when_above(tr, above) + detail
     return CheckResult(
@@ -128,6 +161,27 @@ def check_turn_rate(tr: Trace, vehicle: Vehicle, af: Airframe, *, wind: SteadyWi
         "deg/s",
         float(t[i]),
         detail,
+    )
+
+
+def _counted(value: FloatArray, judged: InFlight | None) -> npt.NDArray[np.bool_]:
+    """The samples judged: those with a value, in the flight ``judged`` names (all of a
+    simulated flight)."""
+    finite = np.isfinite(value)
+    return finite if judged is None else finite & judged.mask
+
+
+def _nothing_judged(judged: InFlight | None, quantity: str) -> str:
+    if judged is not None and not judged.mask.any():
+        return f"no flight to judge: the log never shows the vehicle {judged.what}"
+    return f"no {quantity} logged in the flight judged"
+
+
+def _judged_text(tr: Trace, judged: InFlight | None) -> str:
+    if judged is None:
+        return ""
+    return (
+        f"; judged {time_above(tr.t_s, judged.mask):.0f} s of {tr.duration_s:.0f} s: {judged.what}"
     )
 
 
@@ -146,14 +200,17 @@ def _max(x: FloatArray) -> float:
     return float(np.max(finite)) if finite.size else 0.0
 
 
-def check_bank(tr: Trace, af: Airframe) -> CheckResult:
+def check_bank(tr: Trace, af: Airframe, *, judged: InFlight | None = None) -> CheckResult:
     t = tr.t_s
     b = np.abs(smooth(tr.bank_rad, t, SMOOTH_WINDOW_S))
     limit = math.radians(af.max_bank_deg) * (1.0 + TOLERANCE)
-    i = int(np.argmax(b))
-    above = b > limit
+    counted = _counted(b, judged)
+    if not counted.any():
+        return not_applicable(tr.vehicle_id, "bank", _nothing_judged(judged, "bank"))
+    i = int(np.argmax(np.where(counted, b, -np.inf)))
+    above = (b > limit) & counted
     passed = not bool(above.any())
-    detail = f"max bank {af.max_bank_deg:g}° + {TOLERANCE:.0%}"
+    detail = f"max bank {af.max_bank_deg:g}° + {TOLERANCE:.0%}" + _judged_text(tr, judged)
     if not passed:
         detail = _when_above(tr, above) + detail
     return CheckResult(
