@@ -99,7 +99,8 @@ def write_tlog(
     last_beat = -math.inf
     for i, t in enumerate(fl.t_s):
         if t - last_beat >= 1.0:
-            put(t, mav.heartbeat_encode(1, 3, 0, 0, 4))  # MAV_TYPE 1 fixed wing, ArduPilot
+            # MAV_TYPE 1 fixed wing, ArduPilot; armed (128) in AUTO (custom mode 10), active
+            put(t, mav.heartbeat_encode(1, 3, 128 | 1, 10, 4))
             last_beat = t
         ms = round(t * 1000)
         put(

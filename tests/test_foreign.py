@@ -109,9 +109,9 @@ def test_a_clean_flight_passes_with_what_the_log_cannot_show_not_applicable(
     assert set(doc["not_applicable"]) == NA | {"tracking"}  # no --plan
     for name in NA | {"tracking"}:
         row = _check(doc, name)
-        assert row["status"] == "n/a" and row["passed"] is False and row["value"] is None
+        assert row["status"] == "n/a" and row["passed"] is None and row["value"] is None
     for name in ("turn_rate", "bank", "nfz_clearance", "arrival"):
-        assert _check(doc, name)["passed"] and "status" not in _check(doc, name)
+        assert _check(doc, name)["passed"] is True and _check(doc, name)["status"] == "pass"
     assert _check(doc, "nfz_clearance")["value"] == pytest.approx(500.0, abs=0.5)
     assert _check(doc, "arrival")["value"] < 10.0
     verdict = verdict_from_dict(doc)

@@ -10,8 +10,9 @@ holds, said in one line, exit 1. A file that is not an MCAP, or not flightcheck'
 
 Foreign logs (``log.foreign.review``): one vehicle per log, all checked together against the
 scenario (and ``--plan``, else the scenario's own plan): one line per log (what it holds and
-where from), the table with the checks the logs cannot support as ``n/a``, notes; exit 1 when an
-applicable check fails. ``--json`` writes the verdict with a ``logs`` list.
+where from, what flew), the table with the checks the logs cannot support as ``n/a``, a line per
+log whose last message is cut (truncated, as a run log's), notes; exit 1 when an applicable check
+fails or a log is truncated. ``--json`` writes the verdict with a ``logs`` list.
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -35,7 +35,7 @@ from ._common import (
 )
 
 if TYPE_CHECKING:
-    from ..log.foreign.records import ForeignLog
+    from ..log.foreign.records import ForeignLog, Series
     from ..log.foreign.review import ForeignReview
     from ..log.reader import RunLog
     from ..plan import MissionPlan
@@ -92,12 +92,19 @@ def review_log(log: RunLog) -> Verdict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..log.foreign.read import sniff
-    from ..log.reader import read_run
-    from ..verdict import verdict_to_dict
+    _refuse_mixed(args)
+    if args.scenario:
+        return run_foreign(args)
+    if args.plan or args.vehicle:
+        raise UsageError("--plan and --vehicle go with --scenario (foreign logs)")
+    return run_logs(args)
 
-    paths: Sequence[str] = args.logs
-    for path in paths:
+
+def _refuse_mixed(args: argparse.Namespace) -> None:
+    """A foreign log needs ``--scenario``; a run log carries its own."""
+    from ..log.foreign.read import sniff
+
+    for path in args.logs:
         kind = sniff(path) if os.path.isfile(path) else None
         if kind and not args.scenario:
             raise UsageError(f"{path}: a {kind}: review it with --scenario SCENARIO")
@@ -105,10 +112,14 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(
                 f"{path}: a run log carries its scenario: review it without --scenario"
             )
-    if args.scenario:
-        return run_foreign(args)
-    if args.plan or args.vehicle:
-        raise UsageError("--plan and --vehicle go with --scenario (foreign logs)")
+
+
+def run_logs(args: argparse.Namespace) -> int:
+    """Review flightcheck's own run logs (MCAP)."""
+    from ..log.reader import read_run
+    from ..verdict import verdict_to_dict
+
+    paths: Sequence[str] = args.logs
     results: list[tuple[str, RunLog, Verdict]] = []
     code = EXIT_OK
     for path in paths:
@@ -120,31 +131,9 @@ def run(args: argparse.Namespace) -> int:
             continue
         results.append((path, log, review_log(log)))
     if len(paths) == 1 and results:
-        _, log, verdict = results[0]
-        print(verdict_table(verdict))
-        if log.truncated:
-            print(truncated_line(log))
-        elif log.verdict is not None and verdict_to_dict(log.verdict) != verdict_to_dict(verdict):
-            print(f"{log.path}: note: the verdict the run wrote differs from this review")
+        _print_one(*results[0][1:])
     elif results:
-        rows = []
-        for path, log, verdict in results:
-            state = "truncated" if log.truncated else ("pass" if verdict.passed else "FAIL")
-            rows.append(
-                (
-                    path,
-                    log.scenario.name,
-                    state,
-                    len(log.traces),
-                    round(max((tr.duration_s for tr in log.traces), default=0.0), 1),
-                    ", ".join(verdict.failing) or "-",
-                )
-            )
-        headers = ("log", "scenario", "result", "vehicles", "flight s", "failing")
-        print(format_table(headers, rows))
-        for _, log, _ in results:
-            if log.truncated:
-                print(truncated_line(log), file=sys.stdout)
+        _print_many(results)
     if any(log.truncated or not v.passed for _, log, v in results) and code == EXIT_OK:
         code = EXIT_CHECK_FAILED
     if args.json and results:
@@ -153,6 +142,30 @@ def run(args: argparse.Namespace) -> int:
         else:
             write_json(args.json, [dict(verdict_to_dict(v), log=p) for p, _, v in results])
     return code
+
+
+def _print_one(log: RunLog, verdict: Verdict) -> None:
+    from ..verdict import verdict_to_dict
+
+    print(verdict_table(verdict))
+    if log.truncated:
+        print(truncated_line(log))
+    elif log.verdict is not None and verdict_to_dict(log.verdict) != verdict_to_dict(verdict):
+        print(f"{log.path}: note: the verdict the run wrote differs from this review")
+
+
+def _print_many(results: Sequence[tuple[str, RunLog, Verdict]]) -> None:
+    rows = []
+    for path, log, verdict in results:
+        state = "truncated" if log.truncated else ("pass" if verdict.passed else "FAIL")
+        flight_s = round(max((tr.duration_s for tr in log.traces), default=0.0), 1)
+        failing = ", ".join(verdict.failing) or "-"
+        rows.append((path, log.scenario.name, state, len(log.traces), flight_s, failing))
+    headers = ("log", "scenario", "result", "vehicles", "flight s", "failing")
+    print(format_table(headers, rows))
+    for _, log, _ in results:
+        if log.truncated:
+            print(truncated_line(log))
 
 
 def is_mcap(path: str) -> bool:
@@ -168,11 +181,23 @@ def log_line(vehicle_id: str, log: ForeignLog) -> str:
         f"attitude {log.roll.source if log.roll else 'not logged'}",
         "airspeed " + (log.airspeed.source if log.airspeed else "ground velocity − wind"),
         f"{len(log.mission)} mission items",
+        f"vehicle: {log.vehicle.text}",
+        f"in the air: {log.in_air.source if log.in_air else 'not logged'}",
     ]
     return f"{vehicle_id}: {log.path}: " + "; ".join(parts + list(log.notes))
 
 
+def foreign_truncated_line(log: ForeignLog) -> str:
+    return (
+        f"{log.path}: truncated log (its last message is cut): reviewed what it holds, "
+        f"{log.duration_s:.0f} s"
+    )
+
+
 def logs_json(review: ForeignReview) -> list[dict[str, object]]:
+    def source(s: Series | None) -> str | None:
+        return s.source if s is not None else None
+
     return [
         {
             "vehicle": vid,
@@ -181,15 +206,30 @@ def logs_json(review: ForeignReview) -> list[dict[str, object]]:
             "positions": int(lg.t_s.size),
             "duration_s": lg.duration_s,
             "position_source": lg.position_source,
+            "raw_gps": lg.raw_gps,
             "velocity_source": lg.velocity_source,
-            "attitude_source": lg.roll.source if lg.roll else None,
-            "airspeed_source": lg.airspeed.source if lg.airspeed else None,
+            "attitude_source": source(lg.roll),
+            "airspeed_source": source(lg.airspeed),
+            "vehicle_type": lg.vehicle.kind,
+            "vehicle_type_source": lg.vehicle.source,
+            "in_air_source": source(lg.in_air),
+            "fixed_wing_flight_source": source(lg.fixed_wing_flight),
+            "judged_s": time_judged_s(review, vid),
             "mission_items": len(lg.mission),
             "utc_start_s": lg.utc_start_s,
+            "truncated": lg.truncated,
             "notes": list(lg.notes),
         }
         for vid, lg in review.logs
     ]
+
+
+def time_judged_s(review: ForeignReview, vehicle_id: str) -> float:
+    """How long of the vehicle's flight the turn-rate and bank limits were held to."""
+    from ..checks.common import time_above
+
+    trace = next(tr for tr in review.traces if tr.vehicle_id == vehicle_id)
+    return time_above(trace.t_s, review.in_flight[vehicle_id].mask)
 
 
 def load_plan(path: str | None) -> MissionPlan | None:
@@ -225,6 +265,9 @@ def run_foreign(args: argparse.Namespace) -> int:
     for vid, lg in review.logs:
         print(log_line(vid, lg))
     print(verdict_table(review.verdict))
+    for _, lg in review.logs:
+        if lg.truncated:
+            print(foreign_truncated_line(lg))
     for note in review.notes:
         print(f"note: {note}")
     if args.json:

@@ -1,13 +1,19 @@
-"""The records of a foreign autopilot's log (``ForeignLog``, ``Series``, ``LoggedCommand``), the
-format names and the error, and two helpers every reader uses; the readers are
-``ulog``, ``dataflash`` and ``tlog``, chosen by ``read.read_foreign``.
+"""The records of a foreign autopilot's log (``ForeignLog``, ``Series``, ``LoggedCommand``,
+``VehicleKind``), the format names and the error, and the helpers every reader uses (sorted
+series, what a MAVLink ``MAV_TYPE`` is, a library kept quiet); the readers are ``ulog``,
+``dataflash`` and ``tlog``, chosen by ``read.read_foreign``.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
+import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from ...errors import InputError
 from ...trace import FloatArray
@@ -19,6 +25,55 @@ FORMAT_TLOG = "MAVLink telemetry log"
 
 class ForeignLogError(InputError):
     """The file is no flight log flightcheck reads, or holds nothing to check."""
+
+
+FIXED_WING = "fixed wing"
+VTOL = "VTOL"  # flies as a multirotor and as a fixed wing: judged in fixed-wing flight only
+ROTORCRAFT = "rotorcraft"  # multirotor or helicopter: no fixed-wing turn-rate or bank limit
+NOT_AN_AIRCRAFT = "not an aircraft"  # rover, boat, submarine
+UNKNOWN = "unknown"  # the log does not say: judged as the scenario's fixed-wing airframe
+Q_MODES = frozenset((17, 18, 19, 20, 21, 22, 23, 25))  # ArduPlane's VTOL flight modes (QHOVER…)
+
+_MAV_TYPES = {  # MAVLink MAV_TYPE → kind (the vehicles; components such as a GCS are left out)
+    1: FIXED_WING,
+    **dict.fromkeys((2, 3, 4, 13, 14, 15, 29, 35, 43), ROTORCRAFT),
+    **dict.fromkeys(range(19, 26), VTOL),
+    **dict.fromkeys((10, 11, 12), NOT_AN_AIRCRAFT),
+}
+MAV_TYPE_NAMES = {1: "fixed wing", 2: "quadrotor", 3: "coaxial", 4: "helicopter", 10: "rover",
+                  11: "boat", 12: "submarine", 13: "hexarotor", 14: "octorotor", 15: "tricopter",
+                  19: "VTOL duo-rotor tailsitter", 20: "VTOL quad-rotor tailsitter",
+                  21: "VTOL tiltrotor", 22: "VTOL fixed-rotor", 23: "VTOL tailsitter",
+                  24: "VTOL tiltwing", 29: "dodecarotor", 35: "decarotor",
+                  43: "multirotor"}  # fmt: skip
+
+
+def mav_type_kind(mav_type: int) -> str | None:
+    """The kind of a vehicle of MAVLink type ``mav_type``, None for a component (GCS, gimbal…)."""
+    return _MAV_TYPES.get(mav_type)
+
+
+@dataclass(frozen=True)
+class VehicleKind:
+    """What flew, as the log says: ``FIXED_WING``, ``VTOL``, ``ROTORCRAFT``, ``NOT_AN_AIRCRAFT``
+    or ``UNKNOWN``, and where the log says it."""
+
+    kind: str
+    source: str
+
+    @property
+    def text(self) -> str:
+        return f"{self.kind} ({self.source})"
+
+
+UNKNOWN_KIND = VehicleKind(UNKNOWN, "not in the log")
+
+
+def mav_type_vehicle(mav_type: int, source: str) -> VehicleKind:
+    """``VehicleKind`` of a MAVLink ``MAV_TYPE`` read from ``source`` (e.g. ``HEARTBEAT.type``)."""
+    name = MAV_TYPE_NAMES.get(mav_type, "")
+    said = f"{source} {mav_type}" + (f" ({name})" if name else "")
+    return VehicleKind(mav_type_kind(mav_type) or UNKNOWN, said)
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +118,12 @@ class ForeignLog:
     mission: tuple[LoggedCommand, ...] = ()
     utc_start_s: float | None = None  # UNIX time of the log's t = 0, where the log tells it
     notes: tuple[str, ...] = field(default_factory=tuple)
+    vehicle: VehicleKind = UNKNOWN_KIND
+    # states the log records, each a step function (held from each sample to the next) of 1/0:
+    in_air: Series | None = None  # 1 in the air (landed/in-air state, else armed and flying)
+    fixed_wing_flight: Series | None = None  # a VTOL's: 1 in fixed-wing flight (no transition)
+    raw_gps: bool = False  # the positions are the GPS receiver's (no position estimate logged)
+    truncated: bool = False  # the log's last message is cut (the file ends inside it)
 
     @property
     def duration_s(self) -> float:
@@ -79,8 +140,27 @@ def increasing(t_s: FloatArray, *columns: FloatArray) -> tuple[FloatArray, ...]:
     return (t[keep], *(c[ok][order][keep] for c in columns))
 
 
-def series(t_s: FloatArray, values: FloatArray, source: str) -> Series | None:
+def series(t_s: FloatArray, values: npt.ArrayLike, source: str) -> Series | None:
     """A ``Series`` of the finite samples, or None when there are none."""
     t, v = increasing(np.asarray(t_s, np.float64), np.asarray(values, np.float64))
     ok = np.isfinite(v)
     return Series(t[ok], v[ok], source) if ok.any() else None
+
+
+@contextlib.contextmanager
+def quiet() -> Iterator[io.StringIO]:
+    """Run a reader library with what it prints (and warns) kept from the user: the text is
+    yielded, for an error line to quote."""
+    said = io.StringIO()
+    with (
+        contextlib.redirect_stdout(said),
+        contextlib.redirect_stderr(said),
+        warnings.catch_warnings(),
+    ):
+        warnings.simplefilter("ignore")
+        yield said
+
+
+def first_line(text: str) -> str:
+    """The first non-empty line of what a library said ("" when nothing)."""
+    return next((ln.strip() for ln in text.splitlines() if ln.strip()), "")

@@ -1,5 +1,6 @@
 """Foreign logs against a scenario: each log's ``Trace`` in the scenario's frame, which checks its
-data cannot support, and the review of several logs (several vehicles) at once.
+data cannot support, which of its samples the turn-rate and bank limits hold for, and the review
+of several logs (several vehicles) at once.
 
 ``foreign_trace`` puts a ``ForeignLog`` in the scenario's local frame (``LocalFrame``, from
 latitude, longitude and AMSL height) on the review's clock and fills the columns the checks
@@ -11,13 +12,23 @@ the scenario's steady wind; the clearances to the scenario's SAM sites; cross-tr
 segment against ``--plan``. Commands, sideslip and load factor are not logged: NaN. It ends
 ``log_ended``.
 
+``in_flight`` names the samples a fixed-wing turn-rate or bank limit holds for
+(``checks.common.InFlight``): in the air where the log records it, in fixed-wing flight where a
+VTOL's log records it, and at least ``GATE_OF_MIN_SPEED`` × the airframe's minimum speed through
+the air (slower, the course of the velocity is noise: a standing vehicle turns at hundreds of
+degrees per second). ``judging`` says what cannot be judged for what flew: a rotorcraft (or a
+vehicle that does not fly) is held to no fixed-wing limit; a VTOL whose log does not say when it
+flew as a fixed wing neither.
+
 ``review_foreign`` maps logs to vehicles (``--vehicle`` in log order; else log file names that
 are vehicle ids; else the scenario's planned vehicles in order), puts every log on one clock when
 all of them tell their UTC (t = 0 at the earliest first position; else each log from its own
 first position), and checks them with ``checks.suite.check_run``, naming what cannot be judged
 (``unsupported``): bank without attitude, tracking without ``--plan``, the envelope (a log does
-not say how the flight ended), the rendezvous (a log does not mark the mission's start), and a
-check between vehicles (separation) when the logs are not on one clock.
+not say how the flight ended), the rendezvous (a log does not mark the mission's start), a check
+between vehicles (separation) when the logs are not on one clock, and turn rate and bank as
+above. A log whose last message is cut makes the verdict ``truncated``; positions that are raw
+GPS are said in every row of that vehicle.
 """
 
 from __future__ import annotations
@@ -29,6 +40,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...airframe import Airframe, vehicle_airframe
+from ...checks.common import InFlight
+from ...checks.turn import air_velocity_mps
 from ...errors import UsageError
 from ...geometry import segment_point_distance, segment_points
 from ...plan import MissionPlan, VehiclePlan
@@ -37,11 +51,12 @@ from ...scenario.model import Scenario
 from ...trace import End, EndReason, Event, FloatArray, Trace
 from ...verdict import Verdict
 from .read import read_foreign
-from .records import ForeignLog, Series
+from .records import NOT_AN_AIRCRAFT, ROTORCRAFT, UNKNOWN, VTOL, ForeignLog, Series
 
 STILL_MPS = 1.0  # slower than this over the ground, the course is noise: its rate counts 0
 FAR_M = 200e3  # a flight this far from the scenario's origin is probably not of that scenario
 _CHUNK = 4096  # samples per block when finding the nearest piece of the planned path
+GATE_OF_MIN_SPEED = 0.5  # judged at least this × the airframe's minimum speed through the air
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,6 +69,7 @@ class ForeignReview:
     logs: tuple[tuple[str, ForeignLog], ...]  # (vehicle id, log), in the order given
     traces: tuple[Trace, ...]
     unsupported: dict[str | None, dict[str, str]]
+    in_flight: dict[str, InFlight]  # per vehicle: the samples turn rate and bank are judged on
     common_clock: bool  # every log told its UTC: one clock for all
     verdict: Verdict
     notes: tuple[str, ...]
@@ -66,6 +82,13 @@ def _at(t: FloatArray, s: Series | None, *, angle: bool = False) -> FloatArray:
     v = np.unwrap(s.values) if angle else s.values
     out = np.interp(t, s.t_s, v) if s.t_s.size > 1 else np.full(t.shape, v[0])
     return np.mod(out, math.tau) if angle else out
+
+
+def _held(t: FloatArray, s: Series) -> FloatArray:
+    """A logged state at the times ``t``: each sample held until the next (the first also
+    before it)."""
+    i = np.searchsorted(s.t_s, t, side="right") - 1
+    return s.values[np.maximum(i, 0)]
 
 
 def _rate(t: FloatArray, angle: FloatArray) -> FloatArray:
@@ -188,7 +211,34 @@ def unsupported_checks(log: ForeignLog, *, plan_given: bool) -> dict[str, str]:
         out["tracking"] = "no --plan: the flight is not held to a plan"
     if log.t_s.size < 3:
         out["turn_rate"] = f"{log.t_s.size} positions: too few for a rate"
+    kind = log.vehicle
+    why = ""
+    if kind.kind in (ROTORCRAFT, NOT_AN_AIRCRAFT):
+        why = f"a {kind.text}: no fixed-wing turn-rate or bank limit holds for it"
+    elif kind.kind == VTOL and log.fixed_wing_flight is None:
+        why = f"a {kind.text} whose log does not say when it flew as a fixed wing"
+    if why:
+        out["turn_rate"] = out["bank"] = why
     return out
+
+
+def in_flight(log: ForeignLog, trace: Trace, scenario: Scenario, af: Airframe) -> InFlight:
+    """The samples of ``trace`` (of ``log``) a fixed-wing turn-rate or bank limit holds for."""
+    gate = GATE_OF_MIN_SPEED * af.min_speed_mps
+    va_e, va_n = air_velocity_mps(trace, steady_wind(scenario))
+    mask = np.hypot(va_e, va_n) >= gate
+    said = []
+    if log.in_air is not None:
+        mask &= _held(log.t_s, log.in_air) > 0
+        said.append(f"in the air ({log.in_air.source})")
+    if log.fixed_wing_flight is not None:
+        mask &= _held(log.t_s, log.fixed_wing_flight) > 0
+        said.append(f"in fixed-wing flight ({log.fixed_wing_flight.source})")
+    said.append(
+        f"at {gate:.1f} m/s or more through the air ({GATE_OF_MIN_SPEED:g} × the {af.name}'s "
+        "minimum speed)"
+    )
+    return InFlight(mask, ", ".join(said))
 
 
 def assign_vehicles(
@@ -218,6 +268,33 @@ def assign_vehicles(
     return out
 
 
+def _clock(logs: Sequence[ForeignLog]) -> tuple[list[float], bool, list[str]]:
+    """Each log's time shift onto the review's clock, whether that is one clock (UTC) for all,
+    and a note when it is not."""
+    utc = [lg.utc_start_s for lg in logs]
+    if all(u is not None for u in utc):
+        known = [float(u) for u in utc if u is not None]
+        zero = min(u + float(lg.t_s[0]) for u, lg in zip(known, logs, strict=True))
+        return [u - zero for u in known], True, []
+    notes = []
+    if len(logs) > 1:
+        missing = ", ".join(lg.path for lg, u in zip(logs, utc, strict=True) if u is None)
+        notes.append(f"not on one clock (no UTC in {missing}): each log from its own start")
+    return [-float(lg.t_s[0]) for lg in logs], False, notes
+
+
+def _notes_of(log: ForeignLog, trace: Trace) -> list[str]:
+    notes = []
+    far = float(np.median(np.hypot(trace.east_m, trace.north_m)))
+    if far > FAR_M:
+        notes.append(f"{log.path}: the flight is {far / 1000:.0f} km from the scenario's "
+                     "origin: is it the right scenario?")  # fmt: skip
+    if log.vehicle.kind == UNKNOWN:
+        notes.append(f"{log.path}: the log does not say what flew: judged as the scenario's "
+                     "fixed-wing airframe")  # fmt: skip
+    return notes
+
+
 def review_foreign(
     paths: Sequence[str],
     scenario: Scenario,
@@ -233,39 +310,28 @@ def review_foreign(
         from ...planning.mission import plan_mission
 
         plan = plan_mission(scenario)
-    planned = [v.vehicle_id for v in plan.vehicles]
-    assigned = assign_vehicles(paths, planned, vehicle_ids)
+    assigned = assign_vehicles(paths, [v.vehicle_id for v in plan.vehicles], vehicle_ids)
     logs = [read_foreign(p) for p in paths]  # every log read before anything is judged
-    utc = [lg.utc_start_s for lg in logs]
-    common = all(u is not None for u in utc)
-    notes: list[str] = []
-    known = [u for u in utc if u is not None]
-    if common:
-        zero = min(u + float(lg.t_s[0]) for u, lg in zip(known, logs, strict=True))
-        shifts = [u - zero for u in known]
-    else:
-        shifts = [-float(lg.t_s[0]) for lg in logs]
-        if len(logs) > 1:
-            missing = ", ".join(lg.path for lg, u in zip(logs, utc, strict=True) if u is None)
-            notes.append(f"not on one clock (no UTC in {missing}): each log from its own start")
+    shifts, common, notes = _clock(logs)
     sub = MissionPlan(scenario.name, tuple(plan.vehicle(v) for v in assigned),
                       plan.rendezvous_time_s)  # fmt: skip
-    traces = []
+    traces, judged, caveats = [], {}, {}
     unsupported: dict[str | None, dict[str, str]] = {}
     for vid, lg, shift in zip(assigned, logs, shifts, strict=True):
         tr = foreign_trace(lg, scenario, vid, plan=sub.vehicle(vid) if plan_given else None,
                            t_shift_s=shift)  # fmt: skip
         traces.append(tr)
         unsupported[vid] = unsupported_checks(lg, plan_given=plan_given)
-        far = float(np.median(np.hypot(tr.east_m, tr.north_m)))
-        if far > FAR_M:
-            notes.append(f"{lg.path}: the flight is {far / 1000:.0f} km from the scenario's "
-                         "origin: is it the right scenario?")  # fmt: skip
+        judged[vid] = in_flight(lg, tr, scenario, vehicle_airframe(scenario, scenario.vehicle(vid)))
+        if lg.raw_gps:
+            caveats[vid] = "positions are raw GPS: the log has no position estimate"
+        notes += _notes_of(lg, tr)
     unsupported[None] = {"rendezvous": "foreign logs do not mark the mission's start: arrival "
                          "times are not held to the plan's clock"}  # fmt: skip
     if len(logs) > 1 and not common:
         unsupported[None]["separation"] = "the logs are not on one clock (UTC)"
-    verdict = check_run(scenario, sub, traces, unsupported=unsupported)
+    verdict = check_run(scenario, sub, traces, truncated=any(lg.truncated for lg in logs),
+                        unsupported=unsupported, in_flight=judged, caveats=caveats)  # fmt: skip
     return ForeignReview(
         scenario=scenario,
         plan=sub,
@@ -273,6 +339,7 @@ def review_foreign(
         logs=tuple(zip(assigned, logs, strict=True)),
         traces=tuple(traces),
         unsupported=unsupported,
+        in_flight=judged,
         common_clock=common,
         verdict=verdict,
         notes=tuple(notes),
