@@ -5,6 +5,8 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -157,3 +159,28 @@ def test_output_into_missing_directory_is_exit_2(
     assert main(["plan", str(SCENARIOS_DIR / "direct-line.toml"), "-o", str(target)]) == 2
     assert capsys.readouterr().err.startswith(f"error: {target}: no such directory")
     assert not (tmp_path / "no").exists()
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o027])
+def test_outputs_honour_the_umask(umask: int, tmp_path: Path) -> None:
+    """plan -o/--png, export and fly -o/--json write files as any program does: 0666 less the
+    umask (no 0600 left over from a temporary file)."""
+    scenario = str(SCENARIOS_DIR / "direct-line.toml")
+    old = os.umask(umask)
+    try:
+        assert main(["plan", scenario, "-o", str(tmp_path / "p.json"),
+                     "--png", str(tmp_path / "p.png")]) == 0  # fmt: skip
+        assert main(["export", scenario, "--out", str(tmp_path / "m")]) == 0
+        assert main(["export", str(tmp_path / "p.json"), "--scenario", scenario,
+                     "--out", str(tmp_path / "m2"), "--firmware", "px4"]) == 0  # fmt: skip
+        if umask == 0o027:  # one flight: fly -o .npz (a temporary file renamed) and --json
+            assert main(["fly", scenario, "-o", str(tmp_path / "r.npz"),
+                         "--json", str(tmp_path / "r.json")]) == 0  # fmt: skip
+    finally:
+        os.umask(old)
+    written = [tmp_path / "p.json", tmp_path / "p.png", *sorted((tmp_path / "m").iterdir()),
+               *sorted((tmp_path / "m2").iterdir()), *sorted(tmp_path.glob("r.*"))]  # fmt: skip
+    assert len(written) == (8 if umask == 0o027 else 6)
+    for path in written:
+        assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask, path
+    assert not list(tmp_path.glob(".tmp-*")) and not list((tmp_path / "m").glob(".tmp-*"))

@@ -8,8 +8,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import secrets
 import sys
-import tempfile
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -82,7 +82,8 @@ def _fmt(v: object) -> str:
 
 
 def write_json(path: str, doc: Any) -> None:
-    """Write ``doc`` as strict JSON to ``path``, through a temporary file renamed at the end."""
+    """Write ``doc`` as strict JSON to ``path``, through a temporary file renamed at the end
+    (created as every output is: 0666 less the umask)."""
     tmp = f"{path}.tmp"
     with open(tmp, "w", encoding="utf-8") as fh:
         json.dump(doc, fh, indent=1, allow_nan=False)
@@ -129,15 +130,25 @@ def verdict_table(verdict: Verdict) -> str:
     return format_table(headers, rows) + "\n" + last
 
 
+def temp_beside(dest: str, suffix: str = ".part") -> str:
+    """A new empty file of a name no one else has, beside ``dest``, to be renamed onto it: with
+    the mode every output gets (0666 less the umask; ``tempfile.mkstemp`` would give 0600)."""
+    folder = os.path.dirname(os.path.abspath(dest))
+    while True:
+        tmp = os.path.join(folder, f".tmp-{secrets.token_hex(8)}{suffix}")
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:  # taken: draw another name
+            continue
+        return tmp
+
+
 def write_all(writers: list[tuple[str, Callable[[str], None]]]) -> None:
     """Write every output to a temporary file beside it, then rename them all (or none)."""
     temps: list[tuple[str, str]] = []
     try:
         for dest, write in writers:
-            fd, tmp = tempfile.mkstemp(
-                dir=os.path.dirname(os.path.abspath(dest)), prefix=".tmp-", suffix=".part"
-            )
-            os.close(fd)
+            tmp = temp_beside(dest)
             temps.append((tmp, dest))
             write(tmp)
         for tmp, dest in temps:

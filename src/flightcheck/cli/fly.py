@@ -19,7 +19,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -30,6 +29,7 @@ from ._common import (
     add_memory_budget_option,
     apply_memory_budget,
     format_table,
+    temp_beside,
     verdict_table,
     write_json,
 )
@@ -146,10 +146,9 @@ def save_npz(path: str, traces: Sequence[Trace]) -> None:
             }
         )
     arrays["meta_json"] = np.array(json.dumps(meta))
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=folder)
+    tmp = temp_beside(path, ".npz")
     try:
-        with os.fdopen(fd, "wb") as f:
+        with open(tmp, "wb") as f:
             np.savez_compressed(f, **arrays)  # type: ignore[arg-type]  # numpy's stub is narrow
         os.replace(tmp, path)
     except BaseException:
