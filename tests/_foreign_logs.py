@@ -66,6 +66,22 @@ def straight(
     return flight_along(t, x0 + speed * t, np.full(t.shape, y), up_m=up_m)
 
 
+def parked_then(fl: Flight, parked_s: float, *, seed: int = 0) -> Flight:
+    """``parked_s`` of standing at the start first (positions jittering by a centimetre, as a
+    receiver's do: velocities of a few cm/s in any direction), then ``fl``, later by as much."""
+    rng = np.random.default_rng(seed)
+    tp = np.arange(0.0, parked_s, 0.1)
+    jitter = rng.normal(0.0, 0.01, (2, tp.size))
+    t = np.concatenate((tp, fl.t_s + parked_s))
+    east = np.concatenate((fl.east_m[0] + jitter[0], fl.east_m))
+    north = np.concatenate((fl.north_m[0] + jitter[1], fl.north_m))
+    moving = flight_along(t, east, north, up_m=0.0)
+    up = np.concatenate((np.zeros(tp.size), fl.up_m))  # on the ground, at the origin's height
+    bank = np.where(t < parked_s, 0.0, moving.bank_rad)
+    return Flight(t, east, north, up, moving.vel_east_mps, moving.vel_north_mps, bank,
+                  moving.heading_rad, moving.airspeed_mps)  # fmt: skip
+
+
 def write_tlog(
     path: Path,
     origin: Origin,
@@ -74,9 +90,11 @@ def write_tlog(
     utc0_s: float = 1.7e9,
     sysid: int = 1,
     mission: tuple[tuple[int, float, float], ...] = (),
+    disarmed_until_s: float = -math.inf,
 ) -> None:
     """``fl`` as a MAVLink 2 telemetry log, ``mission`` (command, east, north) as
-    MISSION_ITEM_INT messages before the flight."""
+    MISSION_ITEM_INT messages before the flight; the heartbeats say disarmed and standing by
+    before ``disarmed_until_s``."""
     from pymavlink.dialects.v20 import common as mavlink
 
     mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=1)
@@ -99,8 +117,10 @@ def write_tlog(
     last_beat = -math.inf
     for i, t in enumerate(fl.t_s):
         if t - last_beat >= 1.0:
-            # MAV_TYPE 1 fixed wing, ArduPilot; armed (128) in AUTO (custom mode 10), active
-            put(t, mav.heartbeat_encode(1, 3, 128 | 1, 10, 4))
+            # MAV_TYPE 1 fixed wing, ArduPilot; armed (128) in AUTO (custom mode 10), active (4);
+            # else disarmed, standby (3)
+            armed = t >= disarmed_until_s
+            put(t, mav.heartbeat_encode(1, 3, 128 | 1 if armed else 1, 10, 4 if armed else 3))
             last_beat = t
         ms = round(t * 1000)
         put(
@@ -281,6 +301,17 @@ _ULOG_TOPICS = {  # name: (msg id, fields)
     ),
     "vehicle_attitude": (1, [("uint64_t", "timestamp"), ("float[4]", "q")]),
     "airspeed_validated": (2, [("uint64_t", "timestamp"), ("float", "true_airspeed_m_s")]),
+    "vehicle_status": (
+        3,
+        [
+            ("uint64_t", "timestamp"),
+            ("uint8_t", "vehicle_type"),
+            ("bool", "is_vtol"),
+            ("bool", "in_transition_mode"),
+            ("uint8_t", "system_type"),
+            ("uint8_t", "arming_state"),
+        ],
+    ),
 }
 _ULOG_PACK = {
     "uint64_t": "Q",
@@ -293,10 +324,20 @@ _ULOG_PACK = {
 
 
 def write_ulog(
-    path: Path, origin: Origin, fl: Flight, *, boot_s: float = 20.0, utc_boot_s: float = 1.7e9
+    path: Path,
+    origin: Origin,
+    fl: Flight,
+    *,
+    boot_s: float = 20.0,
+    utc_boot_s: float = 1.7e9,
+    vtol_as_plane: np.ndarray | None = None,
 ) -> None:
     """``fl`` as a PX4 ULog (ULog file format, version 1): vehicle_local_position around the
-    origin as its reference, vehicle_attitude (quaternion of roll and yaw), airspeed_validated."""
+    origin as its reference, vehicle_attitude (quaternion of roll and yaw), airspeed_validated;
+    with ``vtol_as_plane`` (per sample), vehicle_status of a standard VTOL (MAV_TYPE 22), armed,
+    flying as a plane (vehicle_type 2) where true, as a multicopter (1) elsewhere."""
+    topics = {n: v for n, v in _ULOG_TOPICS.items()
+              if n != "vehicle_status" or vtol_as_plane is not None}  # fmt: skip
 
     def msg(kind: bytes, body: bytes) -> bytes:
         return struct.pack("<HB", len(body), kind[0]) + body
@@ -305,13 +346,13 @@ def write_ulog(
     out += msg(b"B", bytes(16) + struct.pack("<3Q", 0, 0, 0))
     key = b"uint64_t boot_time_utc_us"
     out += msg(b"I", bytes([len(key)]) + key + struct.pack("<Q", round(utc_boot_s * 1e6)))
-    for name, (_, fields) in _ULOG_TOPICS.items():
+    for name, (_, fields) in topics.items():
         out += msg(b"F", (name + ":" + "".join(f"{t} {n};" for t, n in fields)).encode())
-    for name, (mid, _) in _ULOG_TOPICS.items():
+    for name, (mid, _) in topics.items():
         out += msg(b"A", struct.pack("<BH", 0, mid) + name.encode())
     packers = {
         n: struct.Struct("<H" + "".join(_ULOG_PACK[t] for t, _ in f))
-        for n, (_, f) in _ULOG_TOPICS.items()
+        for n, (_, f) in topics.items()
     }
     for i, t in enumerate(fl.t_s):
         us = round((boot_s + t) * 1e6)
@@ -346,4 +387,7 @@ def write_ulog(
             b"D", packers["vehicle_attitude"].pack(1, us, cr * cy, sr * cy, sr * sy, cr * sy)
         )
         out += msg(b"D", packers["airspeed_validated"].pack(2, us, fl.airspeed_mps[i]))
+        if vtol_as_plane is not None:
+            kind = 2 if vtol_as_plane[i] else 1
+            out += msg(b"D", packers["vehicle_status"].pack(3, us, kind, 1, 0, 22, 2))
     path.write_bytes(bytes(out))

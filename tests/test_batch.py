@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
@@ -17,6 +18,7 @@ from flightcheck.batch.flights import RunSummary, fly_tasks, summarize
 from flightcheck.batch.regress import CaseResult, Entry, collect, junit_xml, write_junit
 from flightcheck.cli import main
 from flightcheck.scenario.load import load_scenario
+from flightcheck.verdict import CheckResult, Verdict, not_applicable
 
 
 @pytest.fixture(scope="module")
@@ -129,6 +131,7 @@ def _assert_junit_valid(root: ET.Element) -> None:
         assert int(suite.get("tests", "-1")) == len(cases)
         assert int(suite.get("failures", "-1")) == sum(len(c.findall("failure")) for c in cases)
         assert int(suite.get("errors", "-1")) == sum(len(c.findall("error")) for c in cases)
+        assert int(suite.get("skipped", "-1")) == sum(len(c.findall("skipped")) for c in cases)
         for case in cases:
             assert case.get("name") and case.get("classname")
             for bad in case.findall("failure") + case.findall("error"):
@@ -146,6 +149,23 @@ def test_junit_reports_load_errors_and_mismatches(tmp_path: Path) -> None:
     [case] = root.iter("testcase")
     assert case.get("classname") == "broken" and case.find("error") is not None
     assert root.find("testsuite").get("errors") == "1"  # type: ignore[union-attr]
+
+
+def test_junit_and_sweep_columns_count_a_check_not_applicable_as_neither(tmp_path: Path) -> None:
+    """An n/a row (nothing to judge) is a skipped JUnit case, not a failure, and a sweep's
+    ``pass_<check>`` column leaves it out (None when the check was n/a for every vehicle)."""
+    scenario = load_scenario(TURN_STEP)
+    ok = CheckResult("uav1", "turn_rate", True, 3.0, 6.0, "deg/s", 1.0, "fine")
+    na = not_applicable("uav1", "tracking", "the trace ends before the path was captured")
+    nan = math.nan
+    summary = RunSummary(scenario.name, Verdict(scenario.name, (ok, na)), *([nan] * 12), end="-")
+    root = junit_xml([CaseResult(Entry(str(TURN_STEP), scenario), summary)]).getroot()
+    _assert_junit_valid(root)
+    suite = root.find("testsuite")
+    assert suite is not None and suite.get("failures") == "0" and suite.get("skipped") == "1"
+    (skip,) = root.iter("skipped")
+    assert "not applicable" in skip.get("message", "")
+    assert summary.check_passed("turn_rate") is True and summary.check_passed("tracking") is None
 
 
 def test_regress_bad_input_is_one_line_and_exit_2(

@@ -14,13 +14,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from _foreign_logs import flight_along, straight, write_dataflash, write_tlog, write_ulog
+from _foreign_logs import (
+    flight_along,
+    parked_then,
+    straight,
+    write_dataflash,
+    write_tlog,
+    write_ulog,
+)
 from conftest import REPO_DIR
+from flightcheck.airframe import get_airframe
+from flightcheck.checks.turn import check_turn_rate
 from flightcheck.cli import main
 from flightcheck.log.foreign.read import read_foreign
 from flightcheck.log.foreign.review import review_foreign
 from flightcheck.plan import plan_to_dict
 from flightcheck.planning.mission import plan_mission
+from flightcheck.planning.vehicles import steady_wind
 from flightcheck.scenario.load import load_scenario, parse_scenario
 from flightcheck.verdict import verdict_from_dict
 
@@ -153,6 +163,54 @@ def test_a_flight_that_turns_too_fast_fails_turn_rate(tmp_path: Path, scenario_p
     assert _check(doc, "turn_rate")["passed"] and _check(doc, "bank")["passed"]
 
 
+def test_only_flight_is_judged(tmp_path: Path, scenario_path: Path) -> None:
+    """30 s standing on the ground (the course of centimetre jitter turns at hundreds of degrees
+    per second) before a gentle turn: judged in flight only, the detail says how much; the
+    ground alone is nothing to judge."""
+    scenario = load_scenario(scenario_path)
+    fl = parked_then(_circle(4.0), 30.0)
+    for armed_on_the_ground in (False, True):  # left out by the heartbeat, else by the speed
+        log = tmp_path / f"parked-{armed_on_the_ground}.tlog"
+        write_tlog(log, scenario.origin, fl, disarmed_until_s=-1.0 if armed_on_the_ground else 30.0)
+        code, doc = _review(tmp_path, scenario_path, log)
+        turn, bank = _check(doc, "turn_rate"), _check(doc, "bank")
+        assert turn["passed"] and bank["passed"] and doc["failing"] == ["arrival"], turn["detail"]
+        assert "max heading rate 4.0" in turn["detail"]  # the nose's too, in flight only
+        assert turn["value"] == pytest.approx(4.0, rel=0.02) and turn["t_s"] > 30.0
+        assert "judged 200 s of 230 s: " in turn["detail"] and "20.0 m/s or more" in turn["detail"]
+        assert "in the air (HEARTBEAT: armed, MAV_STATE_ACTIVE)" in turn["detail"]
+        assert doc["logs"][0]["judged_s"] == pytest.approx(200.0, abs=0.2)
+    review = review_foreign([str(log)], scenario, plan=None)
+    whole = check_turn_rate(review.traces[0], scenario.vehicles[0], get_airframe("c172x"),
+                            wind=steady_wind(scenario))  # fmt: skip
+    assert not whole.passed and whole.value > 50.0  # judged whole, the ground fails it
+    ground = tmp_path / "ground.tlog"
+    taxi = parked_then(straight(0.0, 20.0, speed=0.5), 30.0)  # then 40 s of taxiing at 0.5 m/s
+    write_tlog(ground, scenario.origin, taxi, disarmed_until_s=999.0)
+    code, doc = _review(tmp_path, scenario_path, ground)
+    for name in ("turn_rate", "bank"):
+        row = _check(doc, name)
+        assert row["status"] == "n/a" and row["detail"].startswith("no flight to judge: the log ")
+
+
+def test_a_vtol_is_judged_as_a_plane_only(tmp_path: Path, scenario_path: Path) -> None:
+    """The 20 °/s turn (too fast for the c172x's 30°) flown as a multicopter is not judged; as a
+    plane it fails."""
+    scenario = load_scenario(scenario_path)
+    fl = _circle(20.0)  # the turn from t = 60 s to 78 s
+    hover = (fl.t_s >= 55.0) & (fl.t_s <= 85.0)
+    write_ulog(tmp_path / "mc.ulg", scenario.origin, fl, vtol_as_plane=~hover)
+    code, doc = _review(tmp_path, scenario_path, tmp_path / "mc.ulg")
+    turn = _check(doc, "turn_rate")
+    assert turn["passed"] and _check(doc, "bank")["passed"], turn["detail"]
+    assert "in fixed-wing flight (vehicle_status.vehicle_type" in turn["detail"]
+    assert doc["logs"][0]["vehicle_type"] == "VTOL"
+    write_ulog(tmp_path / "fw.ulg", scenario.origin, fl, vtol_as_plane=np.ones(fl.t_s.shape, bool))
+    code, doc = _review(tmp_path, scenario_path, tmp_path / "fw.ulg")
+    assert code == 1 and {"turn_rate", "bank"} <= set(doc["failing"])
+    assert _check(doc, "turn_rate")["value"] == pytest.approx(20.0, rel=0.02)
+
+
 def test_dataflash_reads_as_the_tlog_does(tmp_path: Path, scenario_path: Path) -> None:
     scenario = load_scenario(scenario_path)
     fl = _dip(300.0)
@@ -276,6 +334,8 @@ def test_real_px4_ulog_local_positions_without_attitude(tmp_path: Path) -> None:
         np.abs(log.lon_deg + 87.705) < 0.01
     )
     assert log.roll is None and log.airspeed is None and log.yaw is not None  # heading only
+    assert log.vehicle.kind == "fixed wing" and "system_type 1" in log.vehicle.source
+    assert log.in_air is not None and "arming_state" in log.in_air.source and not log.truncated
     text = SCENARIO.replace("31.25", "41.901").replace("32.30", "-87.705").replace("20.0", "180.0")
     review = review_foreign([str(log.path)], parse_scenario(text, path="px4.toml"), plan=None)
     assert set(review.verdict.not_applicable) == NA | {"bank", "tracking"}
@@ -287,7 +347,11 @@ def test_real_arduplane_dataflash_logs() -> None:
     cmac = read_foreign(_real("arduplane-cmac-prearm.bin"))
     assert [c.command for c in cmac.mission] == [16, 22, 16, 16, 16, 16, 177, 189, 16, 16, 16, 21]
     assert cmac.position_source == "POS" and abs(cmac.lat_deg[0] + 35.3626) < 1e-3
+    assert cmac.truncated and cmac.vehicle.kind == "fixed wing"  # cut at 64 KiB
     carry = read_foreign(_real("arduplane-ground-carry.bin"))
     assert carry.t_s.size > 900 and carry.roll is not None and carry.airspeed is None
     assert carry.vel_north_mps is not None
     assert np.hypot(carry.vel_north_mps, carry.vel_east_mps).max() < 3.0  # carried on the ground
+    assert (
+        not carry.truncated and carry.in_air is not None and carry.in_air.source == "STAT.isFlying"
+    )

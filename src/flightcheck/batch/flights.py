@@ -57,8 +57,9 @@ class RunSummary:
         return self.verdict.passed
 
     def check_passed(self, check: str) -> bool | None:
-        """Whether every vehicle passed ``check`` (None: the verdict has no such check)."""
-        results = [c.passed for c in self.verdict.checks if c.check == check]
+        """Whether every vehicle passed ``check`` (None: the verdict has no such check, or it is
+        not applicable to any)."""
+        results = [c.passed for c in self.verdict.checks if c.check == check and c.applicable]
         return all(results) if results else None
 
 
@@ -80,8 +81,10 @@ def summarize(result: RunResult) -> RunSummary:
     """Reduce a ``RunResult`` to a ``RunSummary`` (see its fields)."""
     verdict = result.verdict
 
-    def of(check: str) -> list[CheckResult]:
-        return [c for c in verdict.checks if c.check == check and c.vehicle is not None]
+    def of(check: str) -> list[CheckResult]:  # the rows judged (an n/a row has no value)
+        return [
+            c for c in verdict.checks if c.check == check and c.vehicle is not None and c.applicable
+        ]
 
     turn = of("turn_rate")
     worst_turn = max(turn, key=lambda c: c.value / c.limit if c.limit else math.inf, default=None)

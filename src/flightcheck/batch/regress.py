@@ -26,6 +26,7 @@ from pathlib import Path
 from ..errors import InputError, UsageError
 from ..scenario.load import load_scenario
 from ..scenario.model import Expect, Scenario
+from ..verdict import CheckResult
 from .flights import RunSummary
 
 
@@ -159,12 +160,30 @@ def _check_case_name(vehicle: str | None, check: str) -> str:
     return f"{vehicle}.{check}" if vehicle is not None else f"mission.{check}"
 
 
+def _check_case(name: str, c: CheckResult, expected: bool) -> tuple[ET.Element, str]:
+    """One check's ``testcase``, and whether it is a ``failure``, ``skipped`` (not applicable:
+    nothing to judge) or ``passed``."""
+    tc = ET.Element("testcase", name=_check_case_name(c.vehicle, c.check), classname=name, time="0")
+    if not c.applicable:
+        ET.SubElement(tc, "skipped", message=f"{c.check}: not applicable: {c.detail}")
+        return tc, "skipped"
+    text = f"{c.check}: {c.value:g} {c.unit} (limit {c.limit:g} {c.unit}); {c.detail}"
+    if not c.passed and not expected:
+        ET.SubElement(tc, "failure", message=text, type="check").text = text
+        return tc, "failure"
+    # A check the scenario expects to fail need not fail for every vehicle: that it fails
+    # somewhere is the expectation case's business.
+    note = ("failed as expected: " if not c.passed else "") if expected else ""
+    ET.SubElement(tc, "system-out").text = note + text
+    return tc, "passed"
+
+
 def junit_xml(
     results: Sequence[CaseResult], *, suite: str = "flightcheck regress", time_s: float = 0.0
 ) -> ET.ElementTree:
     """The JUnit XML report (``testsuites`` > one ``testsuite`` > ``testcase``s)."""
     cases: list[ET.Element] = []
-    failures = errors = 0
+    failures = errors = skipped = 0
     for r in results:
         case = ET.Element(
             "testcase",
@@ -189,25 +208,15 @@ def junit_xml(
             continue
         expected_failing = set(r.expect.failing) if not r.expect.passed else set()
         for c in r.summary.verdict.checks:
-            tc = ET.Element(
-                "testcase", name=_check_case_name(c.vehicle, c.check), classname=r.name, time="0"
-            )
-            text = f"{c.check}: {c.value:g} {c.unit} (limit {c.limit:g} {c.unit}); {c.detail}"
-            expected = c.check in expected_failing
-            if not c.passed and not expected:
-                failures += 1
-                ET.SubElement(tc, "failure", message=text, type="check").text = text
-            else:
-                # A check the scenario expects to fail need not fail for every vehicle: that it
-                # fails somewhere is the expectation case's business.
-                note = ("failed as expected: " if not c.passed else "") if expected else ""
-                ET.SubElement(tc, "system-out").text = note + text
+            tc, outcome = _check_case(r.name, c, c.check in expected_failing)
+            failures += outcome == "failure"
+            skipped += outcome == "skipped"
             cases.append(tc)
     stamp = datetime.now(UTC).replace(microsecond=0).isoformat()
     counts = {"tests": str(len(cases)), "failures": str(failures), "errors": str(errors)}
     root = ET.Element("testsuites", {"name": suite, "time": f"{time_s:.3f}", **counts})
     # the attributes Ant's and Jenkins' JUnit schemas require (id and package: inside testsuites)
-    attrs = {"name": suite, **counts, "skipped": "0", "time": f"{time_s:.3f}"}
+    attrs = {"name": suite, **counts, "skipped": str(skipped), "time": f"{time_s:.3f}"}
     attrs |= {"id": "0", "package": "flightcheck"}
     attrs |= {"timestamp": stamp, "hostname": socket.gethostname()}
     ts = ET.SubElement(root, "testsuite", attrs)

@@ -131,7 +131,10 @@ def check_turn_rate(
     above = (ratio > 1.0) & counted
     passed = not bool(above.any())
     ground = np.abs(window_rate_rps(tr.course_rad, t, window, within=judged))
-    heading = np.abs(smooth(tr.heading_rate_rps, t, window))
+    if judged is None:
+        heading = np.abs(smooth(tr.heading_rate_rps, t, window))
+    else:  # the nose's rate too over windows inside the flight (standing, the heading is noise)
+        heading = np.abs(window_rate_rps(tr.heading_rad, t, window, within=judged))
     wind_text = (
         "calm air"
         if wind.calm

@@ -51,7 +51,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument(
         "-o", "--output", metavar="OUT", help="write the MCAP run log (.mcap) or the traces (.npz)"
     )
-    p.add_argument("--json", metavar="OUT", help="write the verdict (flightcheck.verdict/1)")
+    p.add_argument("--json", metavar="OUT", help="write the verdict (flightcheck.verdict/2)")
     p.add_argument(
         "--rrd", metavar="OUT.rrd", help="write a Rerun recording of the run (review layout)"
     )

@@ -18,7 +18,7 @@ Channels (protobuf encoding):
   and ``/scenario/zones`` ``foxglove.GeoJSON`` (+ ``/scenario/zones/scene``), logged once at t=0.
 
 Metadata ``run`` (format, versions, scenario name and sha256, seeds) first, and ``verdict`` (the
-``flightcheck.verdict/1`` JSON) last; attachments ``scenario.toml`` and ``plan.json``, byte for
+``flightcheck.verdict/2`` JSON) last; attachments ``scenario.toml`` and ``plan.json``, byte for
 byte. Nothing from the wall clock (dates, durations, host names) is in the file unless asked for
 (``wall_clock=True``, ``fly --wall-clock``: a ``wall`` record before the verdict).
 

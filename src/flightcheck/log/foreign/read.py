@@ -62,5 +62,7 @@ def read_foreign(path: str | os.PathLike[str]) -> ForeignLog:
             ".bin or a MAVLink .tlog)"
         )
     if log.t_s.size == 0:
-        raise ForeignLogError(f"{label}: {kind} without a position ({log.position_source})")
+        what = f"corrupt or cut {kind} (the file ends inside a message)" if log.truncated else (
+            f"{kind} without a position")  # fmt: skip
+        raise ForeignLogError(f"{label}: {what} ({log.position_source})")
     return log

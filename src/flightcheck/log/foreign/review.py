@@ -274,8 +274,11 @@ def _clock(logs: Sequence[ForeignLog]) -> tuple[list[float], bool, list[str]]:
     utc = [lg.utc_start_s for lg in logs]
     if all(u is not None for u in utc):
         known = [float(u) for u in utc if u is not None]
-        zero = min(u + float(lg.t_s[0]) for u, lg in zip(known, logs, strict=True))
-        return [u - zero for u in known], True, []
+        first = min(range(len(logs)), key=lambda i: known[i] + float(logs[i].t_s[0]))
+        # t = 0 at the first position of all; UTC differences first, so no second is rounded
+        # to the UNIX time's precision (1e-7 s)
+        t0 = float(logs[first].t_s[0])
+        return [(u - known[first]) - t0 for u in known], True, []
     notes = []
     if len(logs) > 1:
         missing = ", ".join(lg.path for lg, u in zip(logs, utc, strict=True) if u is None)

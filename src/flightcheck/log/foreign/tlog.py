@@ -179,10 +179,11 @@ def _positions(c: _Columns) -> tuple[tuple[Any, ...], str, str, list[str]]:
     t, la, lo, al, n_, e_ = increasing(*(c.column(_GLOBAL_POSITION_INT, k) for k in range(6)))
     valid = ~((la == 0.0) & (lo == 0.0))  # 0, 0: no position fix yet
     notes = [] if valid.all() else [f"{int((~valid).sum())} positions at 0°, 0° (no fix) left out"]
-    if valid.any():
+    raw = increasing(*(c.column(_GPS_RAW_INT, k) for k in range(6)))
+    if valid.any() or not raw[0].size:
         found = tuple(x[valid] for x in (t, la, lo, al, n_, e_))
         return found, "GLOBAL_POSITION_INT", "GLOBAL_POSITION_INT.vx/vy", notes
-    t, la, lo, al, v, cog = increasing(*(c.column(_GPS_RAW_INT, k) for k in range(6)))
+    t, la, lo, al, v, cog = raw
     notes.append("positions are raw GPS (GPS_RAW_INT): the log has no position estimate")
     found = (t, la, lo, al, v * np.cos(cog), v * np.sin(cog))
     return found, "GPS_RAW_INT (raw GPS, 3-D fix)", "GPS_RAW_INT.vel/cog", notes

@@ -247,7 +247,7 @@ def _parse(path: str) -> tuple[Any, bool, str]:
     elif ulog.file_corruption:
         damage = "damaged: pyulog skipped corrupt data"
     if damage and first_line(said.getvalue()):
-        damage += f" (pyulog: {first_line(said.getvalue())})"
+        damage += f"; pyulog: {first_line(said.getvalue())}"
     return ulog, cut, damage
 
 
