@@ -173,6 +173,7 @@ def test_only_flight_is_judged(tmp_path: Path, scenario_path: Path) -> None:
         log = tmp_path / f"parked-{armed_on_the_ground}.tlog"
         write_tlog(log, scenario.origin, fl, disarmed_until_s=-1.0 if armed_on_the_ground else 30.0)
         code, doc = _review(tmp_path, scenario_path, log)
+        assert code == 1  # the arrival: the target lies beyond the end of the log
         turn, bank = _check(doc, "turn_rate"), _check(doc, "bank")
         assert turn["passed"] and bank["passed"] and doc["failing"] == ["arrival"], turn["detail"]
         assert "max heading rate 4.0" in turn["detail"]  # the nose's too, in flight only
@@ -187,7 +188,7 @@ def test_only_flight_is_judged(tmp_path: Path, scenario_path: Path) -> None:
     ground = tmp_path / "ground.tlog"
     taxi = parked_then(straight(0.0, 20.0, speed=0.5), 30.0)  # then 40 s of taxiing at 0.5 m/s
     write_tlog(ground, scenario.origin, taxi, disarmed_until_s=999.0)
-    code, doc = _review(tmp_path, scenario_path, ground)
+    _, doc = _review(tmp_path, scenario_path, ground)
     for name in ("turn_rate", "bank"):
         row = _check(doc, name)
         assert row["status"] == "n/a" and row["detail"].startswith("no flight to judge: the log ")
