@@ -335,3 +335,25 @@ def test_a_corrupt_ulog_is_one_line_and_nothing_on_stdout(
         assert out == "", out
         assert err.count("\n") == 1 and err.startswith(f"error: {cut}: corrupt or cut PX4 ULog")
         assert "Traceback" not in err
+
+
+def test_a_damaged_dataflash_log_says_so_and_nothing_leaks(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """pymavlink's compiled indexer writes "bad header …" to the process's stderr for every
+    byte it skips: the review says the log is damaged in its own line instead; a file that is
+    garbage after its first header is one error line."""
+    scenario = _scenario(tmp_path, CARRIED)
+    capfd.readouterr()
+    data = CARRIED.read_bytes()
+    garbled = tmp_path / "garbled.bin"
+    garbled.write_bytes(data[:50_000] + np.random.default_rng(1).bytes(3000) + data[50_000:])
+    assert main(["review", str(garbled), "--scenario", str(scenario)]) == 1  # the arrival fails
+    out, err = capfd.readouterr()
+    assert err == "" and "damaged: pymavlink skipped bad bytes (bad header" in out
+    garbage = tmp_path / "garbage.bin"
+    garbage.write_bytes(b"\xa3\x95\x80" + np.random.default_rng(2).bytes(5000))
+    assert main(["review", str(garbage), "--scenario", str(scenario)]) == 2
+    out, err = capfd.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert err.startswith(f"error: {garbage}: corrupt or cut ArduPilot DataFlash")

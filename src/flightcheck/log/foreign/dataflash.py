@@ -93,10 +93,11 @@ class _Messages:
             try:
                 self.reader = DFReader.DFReader_binary(path)
             except Exception as exc:  # pymavlink raises plain Exceptions on a broken file
-                why = first_line(said.getvalue()) or str(exc) or type(exc).__name__
+                why = first_line(said.text()) or str(exc) or type(exc).__name__
                 raise ForeignLogError(
                     f"{path}: corrupt or cut {FORMAT_DATAFLASH} ({why})"
                 ) from None
+            self.complaint = first_line(said.text())  # e.g. "bad header 0x0879 at 50035"
         self.data = np.frombuffer(self.reader.data_map, dtype=np.uint8)
         self.cut = self._last_record_cut()
 
@@ -276,6 +277,8 @@ def read_dataflash(path: str) -> ForeignLog:
         notes.append("positions are raw GPS (GPS, 3-D fix): the log has no POS estimate")
     if m.cut:
         notes.append("cut: the file ends inside its last record")
+    if m.complaint:
+        notes.append(f"damaged: pymavlink skipped bad bytes ({m.complaint} …)")
     return ForeignLog(
         path=path,
         format=FORMAT_DATAFLASH,

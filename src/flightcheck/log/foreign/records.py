@@ -7,10 +7,15 @@ series, what a MAVLink ``MAV_TYPE`` is, a library kept quiet); the readers are `
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import io
+import os
+import sys
+import tempfile
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import IO
 
 import numpy as np
 import numpy.typing as npt
@@ -147,18 +152,50 @@ def series(t_s: FloatArray, values: npt.ArrayLike, source: str) -> Series | None
     return Series(t[ok], v[ok], source) if ok.any() else None
 
 
+class LibrarySaid:
+    """What a library printed (and warned) inside ``quiet``: Python's prints and its C code's
+    writes to the process's stdout and stderr alike."""
+
+    def __init__(self, sink: IO[bytes]) -> None:
+        self._sink = sink
+        self._python = io.StringIO()
+
+    def text(self) -> str:
+        _flush_c_stdio()
+        self._sink.seek(0)
+        return self._python.getvalue() + self._sink.read().decode("utf-8", "replace")
+
+
+def _flush_c_stdio() -> None:
+    with contextlib.suppress(OSError, AttributeError):  # no C library to flush: nothing buffered
+        ctypes.CDLL(None).fflush(None)
+
+
 @contextlib.contextmanager
-def quiet() -> Iterator[io.StringIO]:
-    """Run a reader library with what it prints (and warns) kept from the user: the text is
-    yielded, for an error line to quote."""
-    said = io.StringIO()
-    with (
-        contextlib.redirect_stdout(said),
-        contextlib.redirect_stderr(said),
-        warnings.catch_warnings(),
-    ):
-        warnings.simplefilter("ignore")
-        yield said
+def quiet() -> Iterator[LibrarySaid]:
+    """Run a reader library with what it prints kept from the user (pyulog prints to stdout,
+    pymavlink's compiled DataFlash indexer writes to the process's stderr): the file
+    descriptors 1 and 2 go to a temporary file meanwhile, for an error line to quote."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as sink:
+        said = LibrarySaid(sink)
+        saved = [os.dup(1), os.dup(2)]
+        try:
+            os.dup2(sink.fileno(), 1)
+            os.dup2(sink.fileno(), 2)
+            with (
+                contextlib.redirect_stdout(said._python),
+                contextlib.redirect_stderr(said._python),
+                warnings.catch_warnings(),
+            ):
+                warnings.simplefilter("ignore")
+                yield said
+        finally:
+            _flush_c_stdio()
+            for fd, copy in zip((1, 2), saved, strict=True):
+                os.dup2(copy, fd)
+                os.close(copy)
 
 
 def first_line(text: str) -> str:

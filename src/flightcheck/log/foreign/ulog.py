@@ -239,15 +239,16 @@ def _parse(path: str) -> tuple[Any, bool, str]:
                 ulog = ULog(fh, TOPICS)
                 cut = fh.cut
         except Exception as exc:  # pyulog raises plain exceptions on a broken file
-            why = first_line(said.getvalue()) or str(exc)
+            why = first_line(said.text()) or str(exc)
             raise ForeignLogError(f"{path}: corrupt or cut {FORMAT_ULOG} ({why})") from None
+        printed = first_line(said.text())
     damage = ""
     if cut:
         damage = "cut: the file ends inside a message"
     elif ulog.file_corruption:
         damage = "damaged: pyulog skipped corrupt data"
-    if damage and first_line(said.getvalue()):
-        damage += f"; pyulog: {first_line(said.getvalue())}"
+    if damage and printed:
+        damage += f"; pyulog: {printed}"
     return ulog, cut, damage
 
 
