@@ -16,9 +16,9 @@ segment against ``--plan``. Commands, sideslip and load factor are not logged: N
 (``checks.common.InFlight``): in the air where the log records it, in fixed-wing flight where a
 VTOL's log records it, and at least ``GATE_OF_MIN_SPEED`` × the airframe's minimum speed through
 the air (slower, the course of the velocity is noise: a standing vehicle turns at hundreds of
-degrees per second). ``judging`` says what cannot be judged for what flew: a rotorcraft (or a
-vehicle that does not fly) is held to no fixed-wing limit; a VTOL whose log does not say when it
-flew as a fixed wing neither.
+degrees per second). ``unsupported_checks`` says what cannot be judged, also for what flew: a
+rotorcraft (or a vehicle that does not fly) is held to no fixed-wing limit; a VTOL whose log does
+not say when it flew as a fixed wing neither.
 
 ``review_foreign`` maps logs to vehicles (``--vehicle`` in log order; else log file names that
 are vehicle ids; else the scenario's planned vehicles in order), puts every log on one clock when
