@@ -81,11 +81,23 @@ class _NotingReads(io.BufferedReader):
         return data
 
 
-def _data(ulog: Any, name: str) -> Columns | None:
-    for d in getattr(ulog, "data_list", []):
-        if d.name == name and d.multi_id == 0 and len(d.data["timestamp"]):
-            return {k: np.asarray(v, dtype=np.float64) for k, v in d.data.items()}
-    return None
+class _Topics:
+    """The topics pyulog parsed (instance 0), each made float64 columns once, on first use."""
+
+    def __init__(self, ulog: Any) -> None:
+        self.ulog = ulog
+        self._columns: dict[str, Columns | None] = {}
+
+    def __call__(self, name: str) -> Columns | None:
+        if name not in self._columns:
+            self._columns[name] = None
+            for d in getattr(self.ulog, "data_list", []):
+                if d.name == name and d.multi_id == 0 and len(d.data["timestamp"]):
+                    self._columns[name] = {
+                        k: np.asarray(v, dtype=np.float64) for k, v in d.data.items()
+                    }
+                    break
+        return self._columns[name]
 
 
 def _rows(cols: Columns, keep: np.ndarray[Any, Any]) -> Columns:
@@ -111,10 +123,10 @@ def _local_to_global(local: Columns) -> tuple[FloatArray, ...]:
     return lat, lon, alt
 
 
-def _gps(ulog: Any) -> tuple[str, Columns] | None:
+def _gps(topics: _Topics) -> tuple[str, Columns] | None:
     """The first GPS topic with 3-D fixes: (name, columns lat/lon/alt in degrees and metres)."""
     for name in _GPS_TOPICS:
-        gps = _data(ulog, name)
+        gps = topics(name)
         if gps is None:
             continue
         gps = _rows(gps, gps["fix_type"] >= 3)
@@ -133,13 +145,13 @@ def _gps(ulog: Any) -> tuple[str, Columns] | None:
     return None
 
 
-def _positions(ulog: Any, notes: list[str]) -> tuple[tuple[FloatArray, ...], str] | None:
+def _positions(topics: _Topics, notes: list[str]) -> tuple[tuple[FloatArray, ...], str] | None:
     """((t, lat, lon, alt), where from) of the position estimate; None when the log has none."""
-    glob = _data(ulog, "vehicle_global_position")
+    glob = topics("vehicle_global_position")
     if glob is not None:
         t_s = glob["timestamp"] * 1e-6
         return increasing(t_s, glob["lat"], glob["lon"], glob["alt"]), "vehicle_global_position"
-    local = _data(ulog, "vehicle_local_position")
+    local = topics("vehicle_local_position")
     if local is None:
         return None
     local = _rows(local, _flag(local, "xy_valid") & _flag(local, "xy_global"))
@@ -155,8 +167,8 @@ def _positions(ulog: Any, notes: list[str]) -> tuple[tuple[FloatArray, ...], str
     )
 
 
-def _velocity(ulog: Any, t: FloatArray, gps: Columns | None) -> tuple[Any, Any, str]:
-    local = _data(ulog, "vehicle_local_position")
+def _velocity(topics: _Topics, t: FloatArray, gps: Columns | None) -> tuple[Any, Any, str]:
+    local = topics("vehicle_local_position")
     if local is not None:
         local = _rows(local, _flag(local, "v_xy_valid"))
     for cols, source, n, e in (
@@ -173,11 +185,11 @@ def _velocity(ulog: Any, t: FloatArray, gps: Columns | None) -> tuple[Any, Any, 
     return None, None, ""
 
 
-def _attitude(ulog: Any) -> tuple[Series | None, Series | None, Series | None]:
+def _attitude(topics: _Topics) -> tuple[Series | None, Series | None, Series | None]:
     """Roll, yaw and the body yaw rate."""
     roll = yaw = None
-    att = _data(ulog, "vehicle_attitude")
-    local = _data(ulog, "vehicle_local_position")
+    att = topics("vehicle_attitude")
+    local = topics("vehicle_local_position")
     if att is not None:
         w, x, y, z = (att[f"q[{i}]"] for i in range(4))
         ta = att["timestamp"] * 1e-6
@@ -189,23 +201,23 @@ def _attitude(ulog: Any) -> tuple[Series | None, Series | None, Series | None]:
     elif local is not None and "heading" in local:
         yaw = series(local["timestamp"] * 1e-6, np.mod(local["heading"], math.tau),
                      "vehicle_local_position.heading")  # fmt: skip
-    rates = _data(ulog, "vehicle_angular_velocity")
+    rates = topics("vehicle_angular_velocity")
     yaw_rate = None
     if rates is not None:
         yaw_rate = series(rates["timestamp"] * 1e-6, rates["xyz[2]"], "vehicle_angular_velocity")
     return roll, yaw, yaw_rate
 
 
-def _states(ulog: Any) -> tuple[VehicleKind, Series | None, Series | None]:
+def _states(topics: _Topics) -> tuple[VehicleKind, Series | None, Series | None]:
     """What flew, when it was in the air, and (a VTOL) when in fixed-wing flight."""
-    status = _data(ulog, "vehicle_status")
-    land = _data(ulog, "vehicle_land_detected")
+    status = topics("vehicle_status")
+    land = topics("vehicle_land_detected")
     kind, in_air, fw = UNKNOWN_KIND, None, None
     if land is not None:
         in_air = series(land["timestamp"] * 1e-6, 1.0 - (land["landed"] > 0),
                         "vehicle_land_detected.landed")  # fmt: skip
     if status is None:
-        mav_type = ulog.initial_parameters.get("MAV_TYPE")
+        mav_type = topics.ulog.initial_parameters.get("MAV_TYPE")
         if mav_type is not None:
             kind = mav_type_vehicle(int(mav_type), "parameter MAV_TYPE")
         return kind, in_air, fw
@@ -254,9 +266,10 @@ def _parse(path: str) -> tuple[Any, bool, str]:
 
 def read_ulog(path: str) -> ForeignLog:
     ulog, cut, damage = _parse(path)
+    topics = _Topics(ulog)
     notes: list[str] = [damage] if damage else []
-    found = _positions(ulog, notes)
-    gps = _gps(ulog)
+    found = _positions(topics, notes)
+    gps = _gps(topics)
     if found is not None:
         (t, lat, lon, alt), source = found
     elif gps is not None:
@@ -272,14 +285,14 @@ def read_ulog(path: str) -> ForeignLog:
             f"{path}: {FORMAT_ULOG} without a position: no vehicle_global_position, no "
             "vehicle_local_position with a global reference (xy_global), no GPS with a 3-D fix"
         )
-    vn, ve, vsource = _velocity(ulog, t, gps[1] if gps else None)
-    roll, yaw, yaw_rate = _attitude(ulog)
-    asp = _data(ulog, "airspeed_validated")
+    vn, ve, vsource = _velocity(topics, t, gps[1] if gps else None)
+    roll, yaw, yaw_rate = _attitude(topics)
+    asp = topics("airspeed_validated")
     airspeed = None
     if asp is not None:
         airspeed = series(asp["timestamp"] * 1e-6, asp["true_airspeed_m_s"],
                           "airspeed_validated.true_airspeed_m_s")  # fmt: skip
-    kind, in_air, fw = _states(ulog)
+    kind, in_air, fw = _states(topics)
     boot_utc = float(ulog.msg_info_dict.get("boot_time_utc_us", 0) or 0)
     return ForeignLog(
         path=path,
