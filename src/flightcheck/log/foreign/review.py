@@ -40,13 +40,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...airframe import Airframe, vehicle_airframe
+from ...airframe import Airframe
 from ...checks.common import InFlight
 from ...checks.turn import air_velocity_mps
 from ...errors import UsageError
 from ...geometry import segment_point_distance, segment_points
 from ...plan import MissionPlan, VehiclePlan
 from ...planning.vehicles import steady_wind
+from ...scenario.airframes import vehicle_airframe
 from ...scenario.model import Scenario
 from ...trace import End, EndReason, Event, FloatArray, Trace
 from ...verdict import Verdict
