@@ -113,7 +113,16 @@
        are clipped at 0 (beyond zero thrust, J > 0.69, the fit is extrapolated: a windmilling
        propeller's drag is not modelled), and the propeller's torque is left out, as in
        Table E.2 (k_Tp = 0). The JSBSim engine (Engines/aerosonde_motor.xml) only carries the
-       throttle that JSBSim's trim moves. -->
+       throttle that JSBSim's trim moves.
+
+       The battery is ours too (the book gives no capacity): a 12-cell LiPo of 16 Ah at its
+       nominal 44.4 V, 710.4 Wh (2 557 440 J), of which the speed controller lets 80 % be used
+       (it cuts the motor with a fifth of the charge left: 568.32 Wh, 2 045 952 J usable). It
+       delivers V_in = throttle x 44.4 V whatever its charge (no voltage sag), the motor
+       current i = (V_in - K_V Omega) / R (>= 0: no regeneration) and the power V_in i, which
+       is summed over the steps flown (simulation/dt is 0 while JSBSim trims or runs an initial
+       condition, so neither draws on it). Once the usable energy is spent the motor gets no
+       voltage: systems/battery/energy-left-j <= 0 is an empty battery. -->
   <propulsion>
     <engine file="aerosonde_motor">
       <thruster file="direct">
@@ -124,7 +133,17 @@
   </propulsion>
 
   <system name="aerosonde-propulsion">
+    <property value="2557440.0"> systems/battery/capacity-j </property>
+    <property value="2045952.0"> systems/battery/usable-energy-j </property>
     <channel name="motor and propeller">
+      <!-- the throttle the motor gets: the command while usable energy is left, else none
+           (the energy used is the previous step's) -->
+      <switch name="systems/propulsion/motor-throttle-norm">
+        <default value="0"/>
+        <test value="fcs/throttle-pos-norm">
+          systems/battery/energy-used-j lt systems/battery/usable-energy-j
+        </test>
+      </switch>
       <fcs_function name="systems/propulsion/rho-kgm3">
         <function> <product>
           <property> atmosphere/rho-slugs_ft3 </property> <value> 515.3788184 </value>
@@ -157,7 +176,7 @@
             <pow> <property> systems/propulsion/airspeed-mps </property> <value> 2 </value> </pow>
             <value> -0.002181446 </value>
           </product>
-          <product> <property> fcs/throttle-pos-norm </property> <value> -69.62049 </value> </product>
+          <product> <property> systems/propulsion/motor-throttle-norm </property> <value> -69.62049 </value> </product>
           <value> 0.09878583 </value>
         </sum> </function>
       </fcs_function>
@@ -211,6 +230,45 @@
           <property> systems/propulsion/thrust-n </property> <value> 0.2248089 </value>
         </product> </function>
         <output> external_reactions/propeller/magnitude </output>
+      </fcs_function>
+    </channel>
+    <channel name="battery">
+      <fcs_function name="systems/propulsion/motor-voltage-v">
+        <function> <product>
+          <property> systems/propulsion/motor-throttle-norm </property> <value> 44.4 </value>
+        </product> </function>
+      </fcs_function>
+      <fcs_function name="systems/propulsion/motor-current-a">
+        <function> <max>
+          <value> 0 </value>
+          <quotient>
+            <difference>
+              <property> systems/propulsion/motor-voltage-v </property>
+              <product>
+                <property> systems/propulsion/omega-rad_sec </property> <value> 0.06585729 </value>
+              </product>
+            </difference>
+            <value> 0.042 </value>
+          </quotient>
+        </max> </function>
+      </fcs_function>
+      <fcs_function name="systems/battery/power-w">
+        <function> <product>
+          <property> systems/propulsion/motor-voltage-v </property>
+          <property> systems/propulsion/motor-current-a </property>
+        </product> </function>
+      </fcs_function>
+      <fcs_function name="systems/battery/energy-used-j">
+        <function> <sum>
+          <property> systems/battery/energy-used-j </property>
+          <product> <property> systems/battery/power-w </property> <property> simulation/dt </property> </product>
+        </sum> </function>
+      </fcs_function>
+      <fcs_function name="systems/battery/energy-left-j">
+        <function> <difference>
+          <property> systems/battery/usable-energy-j </property>
+          <property> systems/battery/energy-used-j </property>
+        </difference> </function>
       </fcs_function>
     </channel>
   </system>
