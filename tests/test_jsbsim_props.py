@@ -30,7 +30,26 @@ def test_every_declared_property_exists_in_c172x(fdm) -> None:  # type: ignore[n
     pm = fdm.get_property_manager()
     missing = [p.path for p in jp.ALL if not p.optional and not pm.hasNode(p.path)]
     assert missing == []
-    assert [p.path for p in jp.ALL if p.optional and pm.hasNode(p.path) and "[" in p.path] == []
+    indexed = [p.path for p in jp.ALL if p.optional and pm.hasNode(p.path) and "[" in p.path]
+    assert indexed == [jp.tank_prop(name, 1).path for name in jp._TANK_PATHS]  # its 2nd tank
+
+
+def test_fuel_and_battery_properties_in_si() -> None:
+    """The tanks' contents in kg (the c172x's 2 × 130 lb), the battery's energy in J."""
+    from flightcheck.flight.fdm import build_model, rerun_ic
+
+    props = jp.Properties(build_fdm(get_airframe("c172x"), 1.0 / 120.0))
+    assert props.get(jp.tank_prop("contents", 1)) == pytest.approx(130 * 0.45359237)
+    assert props.get(jp.tank_prop("density", 0)) == pytest.approx(6.6 * 0.45359237 / 3.785411784e-3)
+    assert not props.has(jp.BATTERY_LEFT_J) and not props.has(jp.tank_prop("contents", 2))
+    with pytest.raises(jp.PropertyError, match="no declared tank property"):
+        jp.tank_prop("contents", jp.MAX_TANKS)
+    card = get_airframe("aerosonde")
+    fdm = build_model(card.model, card.model_path, 1.0 / 120.0).fdm
+    rerun_ic(fdm)
+    sonde = jp.Properties(fdm)
+    assert sonde.get(jp.BATTERY_USABLE_J) == pytest.approx(0.8 * 44.4 * 16 * 3600)
+    assert sonde.get(jp.BATTERY_LEFT_J) == sonde.get(jp.BATTERY_USABLE_J)
 
 
 def test_writes_and_reads_in_si(fdm) -> None:  # type: ignore[no-untyped-def]

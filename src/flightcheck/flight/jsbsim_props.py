@@ -6,7 +6,9 @@ name that is not (a) declared below and (b) present in the loaded model's proper
 knots and JSBSim's own degrees stay on the far side. Reads and writes go through cached property
 nodes (``get_double_value`` / ``set_double_value``), the cheapest path the jsbsim API offers.
 
-Per-engine properties are declared for engines 0…``MAX_ENGINES − 1`` (``engine_prop``). A card
+Per-engine properties are declared for engines 0…``MAX_ENGINES − 1`` (``engine_prop``), per-tank
+ones for tanks 0…``MAX_TANKS − 1`` (``tank_prop``); a model's battery, where it has one, is
+``systems/battery/…`` (ours: the Aerosonde's, aircraft/aerosonde). A card
 may declare more names (its start-up ``[setup]``): ``declared`` makes them, ``Properties`` takes
 them as ``extra`` and checks them against the model like every other name. JSBSim's console
 output — the load warnings and the trim's per-axis report — is captured (``captured_output``),
@@ -34,7 +36,10 @@ SLUG_KG = LBF_N / FT_M  # kilograms per slug
 FT2_M2 = FT_M * FT_M
 PSF_PA = LBF_N / FT2_M2  # pascals per pound-force per square foot
 LBFFT_NM = LBF_N * FT_M  # newton-metres per pound-force-foot
+LB_KG = 0.45359237  # kilograms per pound (mass, exact)
+GAL_M3 = 3.785411784e-3  # cubic metres per US gallon (exact)
 MAX_ENGINES = 8  # per-engine properties are declared for engines 0 … MAX_ENGINES − 1
+MAX_TANKS = 8  # per-tank properties are declared for tanks 0 … MAX_TANKS − 1
 
 
 def ft_to_m(ft: float) -> float:
@@ -285,6 +290,14 @@ AERO_N_NM = Prop("moments/n-aero-lbsft", LBFFT_NM)
 PROP_X_N = Prop("forces/fbx-prop-lbs", LBF_N)  # engines' thrust along body x
 EXTERNAL_X_N = Prop("forces/fbx-external-lbs", LBF_N)  # external forces (a modelled motor)
 
+# --- a battery: what a flight has left (flight/fuel.py; the tanks are per-tank properties) ---
+# a model's battery (systems/battery/…, ours: the Aerosonde's); the energy used is writable so
+# that a card's start-up may fly a battery that is not full
+BATTERY_USABLE_J = Prop("systems/battery/usable-energy-j", optional=True)
+BATTERY_USED_J = Prop("systems/battery/energy-used-j", 1.0, True, optional=True)
+BATTERY_LEFT_J = Prop("systems/battery/energy-left-j", optional=True)  # ≤ 0: empty
+BATTERY_POWER_W = Prop("systems/battery/power-w", optional=True)
+
 
 # --- per engine: engine_prop(name, i); engine 0's paths carry no index (the same nodes) ---
 _ENGINE_PATHS: dict[str, tuple[str, float, bool]] = {
@@ -302,14 +315,24 @@ _ENGINE_PATHS: dict[str, tuple[str, float, bool]] = {
     "aug_thrust": ("propulsion/engine/AugThrust", 1.0, False),  # turbine with afterburner
     "blade_angle": ("propulsion/engine/blade-angle", 1.0, False),  # propeller
     "constant_speed": ("propulsion/engine/constant-speed-mode", 1.0, False),
+    "fuel_flow": ("propulsion/engine/fuel-flow-rate-pps", LB_KG, False),  # kg/s
+}
+# per tank: tank_prop(name, i); tank 0's paths carry no index. The contents are writable so that
+# a card's start-up may fly a model with less fuel than it loads.
+_TANK_PATHS: dict[str, tuple[str, float, bool]] = {
+    "contents": ("propulsion/tank/contents-lbs", LB_KG, True),  # kg
+    "unusable": ("propulsion/tank/unusable-volume-gal", GAL_M3, False),  # m³
+    "density": ("propulsion/tank/density-lbs_per_gal", LB_KG / GAL_M3, False),  # kg/m³
+    "priority": ("propulsion/tank/priority", 1.0, False),  # 0: not selected, 1 first, …
 }
 
 
 def _indexed(path: str, i: int) -> str:
     if i == 0:
         return path
-    if path.startswith("propulsion/engine/"):
-        return f"propulsion/engine[{i}]/" + path[len("propulsion/engine/") :]
+    for group in ("propulsion/engine/", "propulsion/tank/"):
+        if path.startswith(group):
+            return f"{group[:-1]}[{i}]/" + path[len(group) :]
     return f"{path}[{i}]"
 
 
@@ -317,6 +340,13 @@ _ENGINE_PROPS: dict[tuple[str, int], Prop] = {
     (name, i): Prop(_indexed(path, i), k, w, optional=True)
     for name, (path, k, w) in _ENGINE_PATHS.items()
     for i in range(MAX_ENGINES)
+}
+
+
+_TANK_PROPS: dict[tuple[str, int], Prop] = {
+    (name, i): Prop(_indexed(path, i), k, w, optional=True)
+    for name, (path, k, w) in _TANK_PATHS.items()
+    for i in range(MAX_TANKS)
 }
 
 
@@ -328,8 +358,17 @@ def engine_prop(name: str, i: int) -> Prop:
         raise PropertyError(f"no declared engine property {name!r} for engine {i}") from None
 
 
+def tank_prop(name: str, i: int) -> Prop:
+    """Tank ``i``'s property ``name`` (``contents``, ``unusable``, ``density``, ``priority``)."""
+    try:
+        return BY_PATH[_TANK_PROPS[(name, i)].path]
+    except KeyError:
+        raise PropertyError(f"no declared tank property {name!r} for tank {i}") from None
+
+
 ALL: tuple[Prop, ...] = tuple(v for v in dict(globals()).values() if isinstance(v, Prop))
 ALL += tuple(p for p in _ENGINE_PROPS.values() if p.path not in {q.path for q in ALL})
+ALL += tuple(p for p in _TANK_PROPS.values())
 BY_PATH: dict[str, Prop] = {p.path: p for p in ALL}
 
 _PATH_CHARS = re.compile(r"^/?[A-Za-z0-9_\-]+(\[[0-9]+\])?(/[A-Za-z0-9_\-]+(\[[0-9]+\])?)*$")
