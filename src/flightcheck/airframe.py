@@ -5,10 +5,12 @@ the card's own folder, JSBSim's aircraft layout) and gives what the planner, the
 the checks need: speeds, bank and roll-rate limits, the turn-rate limit (derived as g·tanφ/V when
 the card gives none), range, the trim altitude band, autopilot gains and tracking limits, and
 how the model is set up before its trim (``[startup]``: properties to write, a settle time;
-``[[engine]]``: each engine's throttle scale, mixture and propeller). Property names are checked
-against the model when it is loaded (``flight.fdm``), not here: the core imports no JSBSim.
-Parsing is strict: an unknown key or a bad value is an ``AirframeError`` naming the card and key.
-docs/airframes.md describes every key.
+``[[engine]]``: each engine's throttle scale, mixture and propeller), and what it flies on
+(``[endurance]``, ``endurance.Endurance``: the usable fuel or battery energy and its measured
+use against airspeed, altitude and bank; a card without it is not fuel-checked). Property names
+are checked against the model when it is loaded (``flight.fdm``), not here: the core imports no
+JSBSim. Parsing is strict: an unknown key or a bad value is an ``AirframeError`` naming the card
+and key. docs/airframes.md describes every key.
 
 Cards are looked up in the directories of ``$FLIGHTCHECK_AIRCRAFT_PATH`` (``os.pathsep``
 separated), then among the cards shipped in the package (``flightcheck/aircraft/``, package data
@@ -33,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .endurance import Endurance, EnduranceError, endurance_from_record, parse_endurance
 from .errors import InputError
 
 G_MPS2 = 9.80665
@@ -114,6 +117,8 @@ class Airframe:
     bank_kp: float = 2.0  # fbw: roll-rate command (rad/s) per rad of bank error
     gamma_kp: float = 0.5  # fbw: flight-path-angle rate (rad/s) per rad of flight-path error
     gamma_ki: float = 0.05  # fbw: … per rad·s of it
+    # what it flies on and how fast it uses it (the card's [endurance]); None: not measured
+    endurance: Endurance | None = None
 
     def turn_rate_limit_dps(self, speed_mps: float) -> float:
         """Turn-rate limit at ``speed_mps``: the card's value, else g·tan(φmax)/V."""
@@ -163,6 +168,7 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
     ),
     "limits": ("max_bank_deg", "roll_rate_limit_dps", "turn_rate_limit_dps", "turn_reserve"),
     "tracking": ("max_xtrack_leg_m", "max_xtrack_arc_m"),
+    "endurance": (),  # its keys are endurance.py's (parse_endurance)
     "autopilot": (
         "l1_period_s",
         "l1_damping",
@@ -205,7 +211,7 @@ def card_keys(table: str) -> tuple[str, ...]:
 
 _REQUIRED = ("cruise_mps", "min_speed_mps", "max_speed_mps", "range_m", "max_bank_deg")
 _ALIASES: dict[str, str] = {"turn_rate_limit_dps": "turn_rate_limit_dps_given"}
-_NOT_NUMERIC = ("name", "model", "model_dir", "startup", "settle_s", "engines", "loop")
+_NOT_NUMERIC = ("name", "model", "model_dir", "startup", "settle_s", "engines", "loop", "endurance")
 LOOPS = ("conventional", "fbw")
 _NUMERIC = tuple(f.name for f in dataclasses.fields(Airframe) if f.name not in _NOT_NUMERIC)
 
@@ -279,6 +285,11 @@ def parse_card(text: str, path: Path, name: str) -> Airframe:
             raise AirframeError(f"{path}: {section}: expected a table")
         if section == "startup":
             values.update(_startup(path, table))
+        elif section == "endurance":
+            try:
+                values["endurance"] = parse_endurance(table)
+            except EnduranceError as exc:
+                raise AirframeError(f"{path}: endurance.{exc}") from None
         else:
             values.update(_section(path, section, table))
     for key in _REQUIRED:
@@ -437,4 +448,6 @@ def airframe_from_record(record: Mapping[str, Any]) -> Airframe:
     values = {k: v for k, v in record.items() if k in known}
     values["startup"] = tuple((str(p), float(v)) for p, v in values.get("startup", ()))
     values["engines"] = tuple(EngineSetup(**e) for e in values.get("engines", ()))
+    if values.get("endurance") is not None:
+        values["endurance"] = endurance_from_record(values["endurance"])
     return Airframe(**values)
