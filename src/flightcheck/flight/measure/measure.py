@@ -32,6 +32,7 @@ from ..fdm import (
     start_up,
     trim,
 )
+from ..fuel import open_store
 from .gains import measure_gains
 from .records import EngineFacts, Measurement, ModelFacts, TrimPoint
 from .steps import Plant, lateral_steps, longitudinal_steps, throttle_step
@@ -164,12 +165,18 @@ def _ic(alt_m: float, airspeed_mps: float, bank_rad: float) -> InitialCondition:
 # Trims
 
 
-def _point(t: Trimmed, how: str) -> TrimPoint:
+HOLD_S = 2.0  # a trimmed state is flown this long, the controls held: its heading rate, its use
+
+
+def _point(t: Trimmed, how: str, card: Airframe) -> TrimPoint:
     p, s = t.props, t.state
     thrust = p.get(jp.PROP_X_N) + p.get(jp.EXTERNAL_X_N)
     drag = p.get(jp.DRAG_N)
-    for _ in range(round(2.0 / DT_S)):  # 2 s of the trimmed state: the heading rate it flies
+    store = open_store(p, card, len(t.throttles.engines))
+    before = store.total() if store is not None else math.nan
+    for _ in range(round(HOLD_S / DT_S)):  # the heading rate it flies, what it uses
         t.fdm.run()
+    used = (before - store.total()) / HOLD_S if store is not None else math.nan
     return TrimPoint(
         airspeed_mps=s.airspeed_mps,
         bank_rad=s.bank_rad,
@@ -183,6 +190,7 @@ def _point(t: Trimmed, how: str) -> TrimPoint:
         thrust_n=thrust,
         drag_n=drag,
         turn_rate_rps=p.get(jp.HEADING_RATE_RPS),
+        use_per_s=used,
     )
 
 
@@ -193,7 +201,7 @@ def trim_point(
         trimmed = trim(card, _ic(alt_m, v, bank_rad), DT_S, 0, fallback=False, guesses=guesses)
     except TrimError as exc:
         return str(exc)
-    point = _point(trimmed, "trim")
+    point = _point(trimmed, "trim", card)
     if not all(math.isfinite(x) for x in dataclasses.astuple(point) if isinstance(x, float)):
         return "the trimmed state diverges within 2 s"
     return point

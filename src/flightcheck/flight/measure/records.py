@@ -3,6 +3,7 @@ each trimmed or flown point, and the whole measurement a draft card is written f
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ...airframe import EngineSetup
@@ -45,6 +46,9 @@ class TrimPoint:
     thrust_n: float
     drag_n: float
     turn_rate_rps: float  # heading rate flown (2 s after a trim; the average of a flown turn)
+    # fuel (kg/s) or battery energy (W) the model used there (the store's fall over the same
+    # time); NaN for a model with nothing to gauge (flight.fuel)
+    use_per_s: float = math.nan
 
 
 @dataclass(frozen=True)

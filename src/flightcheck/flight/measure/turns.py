@@ -2,7 +2,8 @@
 
 ``flown_turn`` trims the model level, then flies an arc of the bank's radius (V²/(g·tanφ)) with
 the given card's gains — the measured ones — and averages the last third of ``FLOWN_TURN_S``:
-the throttle, angle of attack, surfaces and heading rate of the steady turn. A turn that does
+the throttle, angle of attack, surfaces, heading rate and fuel or battery use of the steady
+turn. A turn that does
 not settle (bank within 3°, airspeed within 3 %, altitude within 15 m, throttle below full) is
 a reason, not a point. (Beard & McLain's Aerosonde turns this way: the 2012 tables give its
 rudder little yaw power against its weathercock stability, and JSBSim's one-axis-at-a-time trim
@@ -20,6 +21,7 @@ from ...geometry import Arc
 from .. import jsbsim_props as jp
 from ..autopilot import Autopilot, Sensors, Trim
 from ..fdm import InitialCondition, TrimError, Trimmed, trim
+from ..fuel import open_store
 from ..tracker import PathTracker
 from .records import TrimPoint
 
@@ -51,15 +53,21 @@ def flown_turn(
     frame = LocalFrame(0.0, 0.0, 0.0)
     sums: dict[str, float] = {"n": 0.0}
     fly = _autopilot_loop(t, ap, frame)
+    store = open_store(t.props, card, len(t.throttles.engines))
     n_steps = round(FLOWN_TURN_S / (3 * dt_s))
+    start = 2 * n_steps // 3
+    before = math.nan
     for k in range(n_steps):
+        if k == start and store is not None:
+            before = store.total()
         row = fly()
         if not all(math.isfinite(x) for x in row.values()):
             return "the flown turn diverged"
-        if k >= 2 * n_steps // 3:
+        if k >= start:
             for key, x in row.items():
                 sums[key] = sums.get(key, 0.0) + x
             sums["n"] += 1.0
+    used = (before - store.total()) / ((n_steps - start) * 3 * dt_s) if store else math.nan
     mean = {k: x / sums["n"] for k, x in sums.items() if k != "n"}
     if abs(mean["bank"] - bank_rad) > math.radians(3.0) or abs(mean["airspeed"] - v) > 0.03 * v:
         return (
@@ -82,6 +90,7 @@ def flown_turn(
         thrust_n=mean["thrust"],
         drag_n=mean["drag"],
         turn_rate_rps=mean["psidot"],
+        use_per_s=used,
     )
 
 
