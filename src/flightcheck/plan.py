@@ -6,7 +6,8 @@ threat, cost, speed, ETA and the altitude it flies at (with what deconfliction c
 separation between vehicles (``encounters.Encounter``). ``plan_to_dict`` / ``plan_from_dict``
 are the ``flightcheck.plan/1`` JSON format, exact both ways (the MCAP log attaches it and
 ``review`` reads it back); keys added since the format began are optional, so older plans load
-(no altitude: the scenario's; no ``separation``: not predicted).
+(no altitude: the scenario's; no ``separation``: not predicted; no ``fuel``: the rendezvous
+changed nothing for a vehicle's fuel).
 """
 
 from __future__ import annotations
@@ -70,6 +71,8 @@ class VehiclePlan:
     # the altitude flown against time; None in a plan that predates it: the scenario's altitude
     altitude: AltitudeProfile | None = None
     deconfliction: str = ""  # what deconfliction changed for this vehicle and why ("": nothing)
+    # what the rendezvous changed for this vehicle's fuel and why ("": nothing; planning.fuel)
+    fuel: str = ""
 
     @property
     def length_m(self) -> float:
@@ -198,6 +201,7 @@ def plan_to_dict(plan: MissionPlan) -> dict[str, Any]:
                     "holds_s": [list(w) for w in v.altitude.holds_s],
                 },
                 "deconfliction": v.deconfliction,
+                **({"fuel": v.fuel} if v.fuel else {}),  # optional: a plan of before has none
                 "segments": [_segment_to_dict(s) for s in v.segments],
                 "waypoints": [list(w) for w in v.waypoints_m],
             }
@@ -234,6 +238,7 @@ def plan_from_dict(d: dict[str, Any]) -> MissionPlan:
                 loiter_m=float(v.get("loiter_m", 0.0)),
                 altitude=_altitude_from_dict(v.get("altitude")),
                 deconfliction=str(v.get("deconfliction", "")),
+                fuel=str(v.get("fuel", "")),
             )
             for v in d["vehicles"]
         ),

@@ -21,6 +21,10 @@ owns the paper's §4–5 multi-vehicle part, made explicit:
   ones that popped up, keeping the arrival time where it can still be met.
 - **Separation** (``deconflict``): the plan's predicted conflicts between vehicles, resolved by
   altitude layers unless ``[mission] deconflict = false``; paths, speeds and ETAs stay as above.
+- **Fuel** (``fuel``): every vehicle's path at its planned speed and altitude must leave the
+  mission's fuel reserve unused, else the plan is refused (one line); a rendezvous vehicle that
+  would not at its planning top speed flies slower and the rendezvous is later (said in its
+  plan's ``fuel``).
 
 Each vehicle's minimum turn radius is taken at its maximum speed: the time-of-arrival controller
 may fly up to that speed, so the plan must be flyable there. ``VehiclePlan.speed_mps`` is the
@@ -43,7 +47,7 @@ from ..errors import InfeasibleError
 from ..geometry import Vec2
 from ..plan import MissionPlan, VehiclePlan
 from ..scenario.model import Sam, Scenario
-from . import deconflict
+from . import deconflict, fuel
 from .budget import FieldTooLarge, memory_budget_bytes
 from .graph import TangentGraph
 from .paths import NoPathError, Path, zones_for
@@ -216,21 +220,28 @@ def plan_mission(scenario: Scenario) -> MissionPlan:
             PathTimer.of(p.segments, wind).time_s(f.top_speed_mps)
             for f, p in zip(flyers, assigned.paths, strict=True)
         )
+    fuel_notes: dict[str, str] = {}
+    if rendezvous_s is not None:  # later, where a vehicle's fuel needs a slower speed
+        segments = [p.segments for p in assigned.paths]
+        rendezvous_s, fuel_notes = fuel.rendezvous_time_for_fuel(
+            scenario, flyers, segments, rendezvous_s
+        )
     plans = []
     for f, j, path in zip(flyers, assigned.target_index, assigned.paths, strict=True):
-        plans.append(
-            timed_plan(
-                scenario,
-                f,
-                scenario.targets[j].id,
-                path,
-                zones=zones,
-                t0_s=0.0,
-                arrival_s=rendezvous_s,
-                late_ok=False,
-            )
+        vp = timed_plan(
+            scenario,
+            f,
+            scenario.targets[j].id,
+            path,
+            zones=zones,
+            t0_s=0.0,
+            arrival_s=rendezvous_s,
+            late_ok=False,
         )
+        note = fuel_notes.get(f.vehicle.id, "")
+        plans.append(dataclasses.replace(vp, fuel=note) if note else vp)
     sep = deconflict.predict(scenario, flyers, plans)
+    fuel.check_fuel(scenario, flyers, sep.plans)
     return MissionPlan(
         scenario.name,
         sep.plans,

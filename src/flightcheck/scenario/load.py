@@ -355,6 +355,7 @@ class _Reader:
         keys: tuple[str, ...] = ("rendezvous", "arrival_tolerance_s", "capture_radius_m")
         keys += ("speed_reserve_mps", "speed_reserve_share")
         keys += ("min_separation_m", "min_vertical_separation_m", "deconflict")
+        keys += ("fuel_reserve_share",)
         self.keys(d, w, keys)
         dflt = Mission()
         tol = self.get(d, w, "arrival_tolerance_s", dflt.arrival_tolerance_s, self.as_float)
@@ -368,6 +369,9 @@ class _Reader:
             )
         if share is not None and not 0.0 <= share < 1.0:
             raise self.err("mission.speed_reserve_share", "must be within [0, 1)")
+        fuel = self.get(d, w, "fuel_reserve_share", None, self.as_float)
+        if fuel is not None and not 0.0 <= fuel < 1.0:
+            raise self.err("mission.fuel_reserve_share", "must be within [0, 1)")
         sep = self.get(d, w, "min_separation_m", dflt.min_separation_m, self.as_float)
         vsep = self.get(
             d, w, "min_vertical_separation_m", dflt.min_vertical_separation_m, self.as_float
@@ -383,6 +387,7 @@ class _Reader:
             min_separation_m=self.positive(sep, "mission.min_separation_m"),
             min_vertical_separation_m=self.positive(vsep, "mission.min_vertical_separation_m"),
             deconflict=self.get(d, w, "deconflict", dflt.deconflict, self.as_bool),
+            fuel_reserve_share=fuel,
         )
 
     def wind(self, d: dict[str, Any]) -> Wind:

@@ -89,6 +89,10 @@ class Target:
 # the c172x's 4 m/s of its 40–62 m/s band, the room issue 10 measured holding the time of arrival
 # in moderate turbulence, and scales it to a 6 m/s UAV band (1.1 m/s) or a 200 m/s jet's (36 m/s)
 SPEED_RESERVE_SHARE = 0.18
+# The default fuel reserve, a share of each vehicle's usable fuel or battery energy: what the
+# plan's fuel estimate leaves out (the time-of-arrival law's speed changes, turbulence, climbs;
+# docs/airframes.md) and a fifth of it to land with, as small UAV operators keep
+FUEL_RESERVE_SHARE = 0.2
 
 
 @dataclass(frozen=True)
@@ -106,6 +110,14 @@ class Mission:
     min_separation_m: float = 150.0
     min_vertical_separation_m: float = 30.0
     deconflict: bool = True  # the planner resolves predicted conflicts (altitude layers)
+    # of each vehicle's usable fuel (or battery energy), the share its plan must leave unused
+    # (planning.fuel; None: FUEL_RESERVE_SHARE)
+    fuel_reserve_share: float | None = None
+
+    def fuel_reserve_for(self) -> float:
+        """The share of the usable fuel a plan keeps in reserve."""
+        share = self.fuel_reserve_share
+        return FUEL_RESERVE_SHARE if share is None else share
 
     def speed_reserve_for(self, min_speed_mps: float, max_speed_mps: float) -> float:
         """The speed reserve (m/s) of a vehicle whose speed band is ``min..max``."""
