@@ -26,6 +26,7 @@ class EndReason(StrEnum):
     CRASHED = "crashed"  # ground contact
     DIVERGED = "diverged"  # NaN or non-finite state
     STALLED = "stalled"  # airspeed below stall / angle of attack past the stall
+    FUEL_EXHAUSTED = "fuel_exhausted"  # an engine starved: no usable fuel (or battery) left
     TRIM_FAILED = "trim_failed"  # the initial condition could not be trimmed
     ERROR = "error"  # anything else that went wrong inside the run (detail says what)
     LOG_ENDED = (

@@ -7,7 +7,9 @@ layer). JSBSim steps at ``sim.dt_s``, the autopilot runs every ``round(1 / (dt·
 steps (40 Hz by default) and the trace samples every ``floor(control_hz / trace_hz)`` control
 steps (20 Hz by default). Pop-up SAM sites trigger ``mission.replan_vehicle`` from the current
 state. The run ends ``arrived``, ``timeout`` (1.5 × ETA + 60 s), ``crashed``, ``diverged``,
-``stalled``, ``trim_failed`` or ``error`` — never an exception out of the loop. A start turn that
+``stalled``, ``fuel_exhausted`` (an engine starved or the battery spent, ``fuel.Store``, looked at
+every trace sample; also a ``fuel_exhausted`` event), ``trim_failed`` or ``error`` — never an
+exception out of the loop. A start turn that
 would not trim is flown from a level trim (a ``trim`` event says why). The trace is handed on in
 chunks as it is flown (``fly_vehicle_blocks``: (columns × samples) blocks, what ``fleet`` streams
 from its workers).
@@ -37,6 +39,7 @@ from ..trace import TRACE_COLUMNS, End, EndReason, Event, Trace
 from . import jsbsim_props as jp
 from .autopilot import Autopilot, Sensors, Trim
 from .fdm import InitialCondition, TrimError, Trimmed, set_wind, trim, wind_ned_mps
+from .fuel import open_store
 from .tracker import PathTracker, curvature_1pm, wrap_pi
 
 ChunkCallback = Callable[[str, Trace], None]
@@ -245,6 +248,7 @@ class _FlightLoop:
         self.scenario, self.vp, self.vehicle, self.airframe = scenario, vp, vehicle, airframe
         self.frame, self.fdm, self.props, self.sink = frame, trimmed.fdm, trimmed.props, sink
         self.throttles = trimmed.throttles
+        self.store = open_store(trimmed.props, airframe, len(trimmed.throttles.engines))
         self.chunk_wall_s = chunk_wall_s
         sim = scenario.sim
         self.steps_per_ctrl = max(1, round(1.0 / (sim.dt_s * sim.control_hz)))
@@ -332,6 +336,7 @@ class _FlightLoop:
         margin = self.scenario.planner.safety_margin
         stall_alpha = math.radians(af.stall_alpha_deg)
         stall_v = STALL_SPEED_FRACTION * af.min_speed_mps
+        store_empty = self.store.empty if self.store is not None else None
         chunk_every = max(1, round(1.0 / (self.ctrl_dt * self.trace_every)))
         tx, ty = self.target
         alt_ramp_until = self.altitude.reach_s  # the altitude command ramps until then
@@ -389,6 +394,9 @@ class _FlightLoop:
                 return End(
                     EndReason.STALLED, t, f"alpha {math.degrees(alpha):.1f}°, airspeed {va:.1f} m/s"
                 )
+            if store_empty is not None and k % trace_every == 0 and (why := store_empty()):
+                events.append(Event(t, "fuel_exhausted", why))
+                return End(EndReason.FUEL_EXHAUSTED, t, f"fuel exhausted at t={t:.1f} s: {why}")
             if self.popups and t >= self.popups[0].t_s:
                 self._popup(t, east, north, course)
             sens.t_s, sens.east_m, sens.north_m, sens.alt_m = t, east, north, height
