@@ -142,7 +142,7 @@ def run_measure(args: argparse.Namespace) -> int:
     except me.CannotMeasure as exc:
         print(f"endurance: not measured: {exc}", file=sys.stderr)
     else:
-        text = me.replace_table(text, me.card_table(em, card.cruise_mps, _TOOL))
+        text = me.replace_table(text, me.card_table(em, card.cruise_mps, f"`{_TOOL}`"))
     if args.out:
         _write(args.out, text)
         print(f"card: {args.out}")
@@ -152,7 +152,7 @@ def run_measure(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-_TOOL = "`flightcheck airframe measure`"
+_TOOL = "flightcheck airframe measure"
 
 
 def _measure_endurance(spec: str, alts: tuple[float, ...] | None, out: str | None) -> int:
@@ -174,7 +174,7 @@ def _measure_endurance(spec: str, alts: tuple[float, ...] | None, out: str | Non
     except me.CannotMeasure as exc:
         print(f"cannot measure: {exc}", file=sys.stderr)
         return EXIT_CHECK_FAILED
-    table = me.card_table(em, card.cruise_mps, f"{_TOOL} --endurance")
+    table = me.card_table(em, card.cruise_mps, f"`{_TOOL} --endurance`")
     print("\n".join(table))
     dest = out or str(path)
     _write(dest, me.replace_table(text, table))
