@@ -37,6 +37,7 @@ from .vehicles import PlanningVehicle, steady_wind
 
 SPEED_SCAN_STEPS = 40  # the fastest airspeed that keeps the reserve is bracketed on this grid
 MAX_BANK_RAD = math.radians(85.0)  # a use at a steeper bank is not extrapolated further
+EDGE_SHARE = 1e-6  # of the usable store: what the fastest speed keeping the reserve keeps more
 
 
 def _arc_use(
@@ -172,7 +173,9 @@ def fuel_speed_mps(
     range speed), so the grid is scanned from the top down and the edge refined (``brentq``)."""
     endurance = flyer.airframe.endurance
     assert endurance is not None
-    allowed = (1.0 - reserve_share) * endurance.usable
+    # the edge, less a millionth of the store: the speed the timing solves back from the
+    # rendezvous time differs from this one in its last digits
+    allowed = (1.0 - reserve_share - EDGE_SHARE) * endurance.usable
 
     def spare(v: float) -> float:
         use = path_use(segments, airspeed_mps=v, alt_m=alt_m, wind=wind, endurance=endurance)
