@@ -53,11 +53,6 @@ class Endurance:
         """``amount`` (SI: kg or J) in the unit shown."""
         return amount if self.kind == FUEL else amount / J_PER_WH
 
-    def describe(self, amount: float) -> str:
-        """``amount`` with its unit, e.g. ``1354 kg`` of fuel, ``568 Wh`` of battery."""
-        what = "fuel" if self.kind == FUEL else "battery"
-        return f"{self.shown(amount):.0f} {self.unit} of {what}"
-
     def use_per_s(self, airspeed_mps: float, alt_m: float, bank_rad: float = 0.0) -> float:
         """Use per second at ``airspeed_mps`` and ``alt_m`` (MSL), level or in a steady turn."""
         level = _bilinear(self.alts_m, self.speeds_mps, self.level, alt_m, airspeed_mps)

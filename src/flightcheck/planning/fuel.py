@@ -109,10 +109,13 @@ class FuelUse:
     def describe(self) -> str:
         """E.g. ``needs 1702 kg of fuel (1431 for the path + 271 in reserve, 20 %), has 1353``."""
         e = self.endurance
+        what = "fuel" if e.kind == "fuel" else "battery"
+        # whole units, unless they would show a shortfall as the amount it has
+        d = 0 if round(e.shown(self.needed)) != round(e.shown(e.usable)) else 1
         return (
-            f"needs {e.describe(self.needed)} ({e.shown(self.path):.0f} for the path + "
-            f"{e.shown(self.reserve):.0f} in reserve, {self.reserve_share:.0%}), has "
-            f"{e.shown(e.usable):.0f} {e.unit}"
+            f"needs {e.shown(self.needed):.{d}f} {e.unit} of {what} ({e.shown(self.path):.{d}f}"
+            f" for the path + {e.shown(self.reserve):.{d}f} in reserve, "
+            f"{self.reserve_share:.0%}), has {e.shown(e.usable):.{d}f} {e.unit}"
         )
 
 
@@ -138,13 +141,15 @@ def fuel_use(scenario: Scenario, flyer: PlanningVehicle, vp: VehiclePlan) -> Fue
     return FuelUse(endurance, used, scenario.mission.fuel_reserve_for())
 
 
-def _refusal(scenario: Scenario, flyer: PlanningVehicle, vp: VehiclePlan, use: FuelUse) -> str:
+def _refusal(
+    scenario: Scenario, flyer: PlanningVehicle, vp: VehiclePlan, use: FuelUse, why: str = ""
+) -> str:
     alt = plan_alt_msl_m(scenario, vp) - scenario.origin.alt_m
     return (
         f"{flyer.label(scenario)} ({flyer.airframe.name}): not enough "
         f"{'fuel' if use.endurance.kind == 'fuel' else 'battery'} for its "
-        f"{vp.length_m / 1000:.0f} km path at {vp.speed_mps:.1f} m/s and {alt:.0f} m: "
-        f"{use.describe()}"
+        f"{vp.length_m / 1000:.0f} km path at {vp.speed_mps:.1f} m/s"
+        f"{f' ({why})' if why else ''} and {alt:.0f} m: {use.describe()}"
     )
 
 
@@ -221,10 +226,12 @@ def rendezvous_time_for_fuel(
             continue
         v = fuel_speed_mps(segments, f, alt_m=alt, wind=wind, reserve_share=share)
         if v is None:
-            floor = _trial_plan(f, segments, f.floor_speed_mps, timer.time_s(f.floor_speed_mps))
-            slowest = fuel_use(scenario, f, floor)
-            assert slowest is not None
-            raise InfeasibleError(_refusal(scenario, f, floor, slowest))
+            best = _least_use_plan(scenario, f, segments, timer)
+            least = fuel_use(scenario, f, best)
+            assert least is not None
+            raise InfeasibleError(
+                _refusal(scenario, f, best, least, "its least use of its planning speeds")
+            )
         slowed[f.vehicle.id] = (v, timer.time_s(v))
         later = max(later, timer.time_s(v))
     notes = {
@@ -236,6 +243,21 @@ def rendezvous_time_for_fuel(
         if t == later
     }
     return later, notes
+
+
+def _least_use_plan(
+    scenario: Scenario, flyer: PlanningVehicle, segments: Sequence[Segment], timer: PathTimer
+) -> VehiclePlan:
+    """The plan of ``segments`` at the planning speed (on the scan's grid) that uses least."""
+    endurance = flyer.airframe.endurance
+    assert endurance is not None
+    alt, wind = scenario.origin.alt_m + flyer.vehicle.altitude_m, steady_wind(scenario)
+    grid = np.linspace(flyer.top_speed_mps, flyer.floor_speed_mps, SPEED_SCAN_STEPS + 1)
+    best = min(
+        (float(v) for v in grid),
+        key=lambda v: path_use(segments, airspeed_mps=v, alt_m=alt, wind=wind, endurance=endurance),
+    )
+    return _trial_plan(flyer, segments, best, timer.time_s(best))
 
 
 def _trial_plan(
