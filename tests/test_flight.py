@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from flightcheck.airframe import G_MPS2, shipped_aircraft
+from flightcheck.checks.suite import check_run
 from flightcheck.cli import main
 from flightcheck.flight import autopilot
 from flightcheck.flight.fleet import fly_mission
@@ -157,6 +158,12 @@ def test_end_crashed(monkeypatch: pytest.MonkeyPatch) -> None:
     tr = fly_vehicle(sc, plan, "u1")
     assert tr.end.reason is EndReason.CRASHED
     assert tr.alt_m[-1] <= 5.0 and tr.n_samples > 0
+    # the ground-contact sample keeps the path it was on (it recorded NaN and segment -1, and
+    # the tracking check said "RMS nan m")
+    assert np.isfinite(tr.xtrack_m[-1]) and tr.segment[-1] == tr.segment[-2] >= 0
+    verdict = check_run(sc, plan, [tr])
+    assert all("nan" not in c.detail for c in verdict.checks)
+    assert not any(math.isnan(c.value) for c in verdict.checks if c.applicable)
 
 
 @pytest.mark.slow

@@ -37,7 +37,7 @@ from ..scenario.airframes import vehicle_airframe
 from ..scenario.model import Sam, Scenario, Vehicle
 from ..trace import TRACE_COLUMNS, End, EndReason, Event, Trace
 from . import jsbsim_props as jp
-from .autopilot import Autopilot, Sensors, Trim
+from .autopilot import Autopilot, Command, Sensors, Trim
 from .fdm import InitialCondition, TrimError, Trimmed, set_wind, trim, wind_ned_mps
 from .fuel import open_store
 from .tracker import PathTracker, curvature_1pm, wrap_pi
@@ -349,6 +349,7 @@ class _FlightLoop:
         best_d = math.inf
         best_t = 0.0
         segment = -1
+        cmd: Command | None = None  # the last control step's (a ground contact's row keeps it)
         k = 0
         t = self._t()
         while True:
@@ -384,6 +385,11 @@ class _FlightLoop:
                     nz,
                     ap.state.bank_cmd_rad,
                     margin,
+                    # the last step's commands and tracked point (not NaN: the path it was on)
+                    airspeed_cmd=math.nan if cmd is None else cmd.airspeed_cmd_mps,
+                    alt_cmd=math.nan if cmd is None else cmd.alt_cmd_m,
+                    segment=segment,
+                    xtrack=math.nan if cmd is None else cmd.track.xtrack_m,
                 )
                 return End(EndReason.CRASHED, t, f"ground contact at {east:.0f}, {north:.0f} m")
             course = atan2(ve, vn)
