@@ -275,11 +275,19 @@ def test_arrival_and_envelope() -> None:
     assert not result(v, "arrival").passed
     assert result(v, "arrival").value == pytest.approx(1000.0, rel=1e-9)
     assert not result(v, "envelope").passed and "timeout" in result(v, "envelope").detail
-    assert v.failing == ("arrival", "arrival_time", "envelope")  # no arrival: no arrival time
+    assert v.failing == ("arrival", "envelope") and not v.passed
+    late = result(v, "arrival_time")  # no arrival: no arrival time to judge, and no NaN row
+    assert not late.applicable and "did not arrive (run ended timeout)" in late.detail
 
     crashed = make_trace("uav1", duration_s=100.0, end=End(EndReason.CRASHED, 100.0, "ground"))
     v = check_run(sc, plan_for(sc), [crashed])
-    assert result(v, "arrival").passed and v.failing == ("arrival_time", "envelope")
+    assert result(v, "arrival").passed and v.failing == ("envelope",) and not v.passed
+    assert v.not_applicable == ("arrival_time",)
+
+    starved = End(EndReason.FUEL_EXHAUSTED, 60.0, "fuel exhausted at t=60.0 s: engine 0 starved")
+    v = check_run(sc, plan_for(sc), [make_trace("uav1", duration_s=60.0, end=starved)])
+    env = result(v, "envelope")
+    assert not env.passed and env.detail.startswith("fuel_exhausted: fuel exhausted at t=60.0 s")
 
     tr = make_trace("uav1", duration_s=100.0)
     tr.alt_m[10] = math.nan
@@ -308,6 +316,22 @@ def test_tracking_excludes_capture_and_replan_transients() -> None:
     assert not result(check_run(sc, plan_for(sc), [tr]), "tracking").passed
 
 
+def test_tracking_never_carries_nan() -> None:
+    """A sample without a cross-track error is not counted (the ground-contact sample of a crashed
+    run recorded NaN, and argmax took it: ``tracking: RMS nan m``); none counted: not judged."""
+    sc = scenario_for()
+    n = int(100 * HZ) + 1
+    x = np.full(n, 5.0)
+    x[-1] = math.nan
+    crashed = End(EndReason.CRASHED, 100.0, "ground contact")
+    tr = make_trace("uav1", duration_s=100.0, xtrack_m=x, end=crashed)
+    r = result(check_run(sc, plan_for(sc), [tr]), "tracking")
+    assert r.passed and r.value == pytest.approx(5.0) and "RMS 5.0 m" in r.detail
+    tr = make_trace("uav1", duration_s=100.0, xtrack_m=np.full(n, math.nan), end=crashed)
+    r = result(check_run(sc, plan_for(sc), [tr]), "tracking")
+    assert not r.applicable and r.detail.startswith("not judged")
+
+
 # ---------------------------------------------------------------------------------------------
 # rendezvous
 
@@ -330,7 +354,8 @@ def test_rendezvous_spread_and_eta() -> None:
     assert v.failing == ("arrival_time", "rendezvous")
     lost = make_trace("b", duration_s=50.0, end=End(EndReason.STALLED, 50.0))
     v = check_run(sc, plan, [a, lost])
-    assert "not arrived: b" in result(v, "rendezvous", None).detail
+    spread = result(v, "rendezvous", None)  # not judged (b's envelope fails), no NaN row
+    assert not spread.applicable and "not arrived: b" in spread.detail and not v.passed
 
 
 # ---------------------------------------------------------------------------------------------

@@ -7,11 +7,13 @@
   mission's ``arrival_tolerance_s`` (every vehicle flies to its ETA, rendezvous or not).
 - ``rendezvous`` (rendezvous missions of more than one vehicle, ``vehicle=None``): the spread of
   the arrival times against the same tolerance.
+
+A vehicle that did not arrive fails ``arrival`` and ``envelope``; its arrival time, and a
+rendezvous it is missing from, are not judged (``verdict.not_applicable``: no row with no value).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -19,7 +21,7 @@ import numpy as np
 from ..plan import MissionPlan
 from ..scenario.model import Scenario
 from ..trace import EndReason, Trace
-from ..verdict import CheckResult
+from ..verdict import CheckResult, not_applicable
 from .common import end_known, interp_time, track_distance
 
 # The flown state; a non-finite value here is a divergence. (Commands, segment, cross-track and
@@ -81,9 +83,9 @@ def check_envelope(tr: Trace, plan: MissionPlan) -> CheckResult:
 def check_arrival_time(tr: Trace, scenario: Scenario, plan: MissionPlan) -> CheckResult:
     eta = plan.vehicle(tr.vehicle_id).eta_s
     tol = scenario.mission.arrival_tolerance_s
-    if tr.end.reason is not EndReason.ARRIVED:
-        return CheckResult(
-            tr.vehicle_id, "arrival_time", False, math.nan, tol, "s", None, "did not arrive"
+    if tr.end.reason is not EndReason.ARRIVED:  # envelope and arrival fail it
+        return not_applicable(
+            tr.vehicle_id, "arrival_time", f"not judged: did not arrive (run ended {tr.end.reason})"
         )
     dt = tr.end.t_s - eta
     return CheckResult(
@@ -106,17 +108,8 @@ def check_rendezvous_spread(
     known = [tr for tr in traces if end_known(tr, truncated)]
     arrived = {tr.vehicle_id: tr.end.t_s for tr in known if tr.end.reason is EndReason.ARRIVED}
     missing = [v.id for v in scenario.vehicles if v.id not in arrived and v.id in by_plan]
-    if missing:
-        return CheckResult(
-            None,
-            "rendezvous",
-            False,
-            math.nan,
-            tol,
-            "s",
-            None,
-            f"not arrived: {', '.join(missing)}",
-        )
+    if missing:  # their envelope and arrival fail them
+        return not_applicable(None, "rendezvous", f"not judged: not arrived: {', '.join(missing)}")
     order = sorted(arrived, key=lambda k: arrived[k])
     first, last = order[0], order[-1]
     spread = arrived[last] - arrived[first]

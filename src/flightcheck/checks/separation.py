@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from ..encounters import Approach, BlockMinima, Encounter, Track, TrackSet, encounters
 from ..scenario.model import Mission
 from ..trace import FloatArray, Trace
-from ..verdict import CheckResult
+from ..verdict import CheckResult, not_applicable
 
 SERIES_PERIOD_S = 1.0  # the series holds the exact minimum over each second of flight
 
@@ -66,9 +66,7 @@ def check_separation(traces: Sequence[Trace], mission: Mission) -> CheckResult:
     h_min, v_min = mission.min_separation_m, mission.min_vertical_separation_m
     tracks = flown_tracks(traces)
     if len(tracks) < 2:
-        return CheckResult(
-            None, "separation", True, math.nan, h_min, "m", None, "fewer than two vehicles flew"
-        )
+        return not_applicable(None, "separation", "not judged: fewer than two vehicles flew")
     field = TrackSet(tracks)
     near = field.closest(vertical_m=v_min)
     if near is None:

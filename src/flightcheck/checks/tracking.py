@@ -4,12 +4,12 @@
 counted once the vehicle has captured the path (in waypoint mode the legs of the turning
 polygon stand for arcs: the arc limit throughout): from the start and after every re-plan a
 transient runs until |xtrack| first falls below half the leg limit (at most
-``CAPTURE_TIMEOUT_S``, after which every sample counts).
+``CAPTURE_TIMEOUT_S``, after which every sample counts). A sample with no cross-track error
+(NaN: a foreign log's gap) is not counted; a trace with no counted sample is not judged
+(``verdict.not_applicable``), never a pass with no value.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -17,7 +17,7 @@ from ..airframe import Airframe
 from ..geometry import Arc
 from ..plan import MissionPlan
 from ..trace import Trace
-from ..verdict import CheckResult
+from ..verdict import CheckResult, not_applicable
 from .common import place_of
 
 CAPTURE_TIMEOUT_S = 60.0
@@ -40,21 +40,16 @@ def check_tracking(
         lim = np.where(is_arc[np.clip(seg, -1, len(vplan.segments))], arc_lim, leg_lim)
     if replans:
         lim = np.where(t >= replans[0], arc_lim, lim)
-    counted = np.ones(t.shape, dtype=bool)
+    counted = np.isfinite(e)
     for t0 in [float(t[0]) if t.size else 0.0, *replans]:
         k0 = int(np.searchsorted(t, t0))
         cap = np.nonzero((e[k0:] <= 0.5 * leg_lim) | (t[k0:] >= t0 + CAPTURE_TIMEOUT_S))[0]
         k1 = k0 + int(cap[0]) if cap.size else t.shape[0]
         counted[k0:k1] = False
     if not counted.any():  # the trace ends before the path was captured: nothing to judge
-        return CheckResult(
+        return not_applicable(
             tr.vehicle_id,
             "tracking",
-            True,
-            math.nan,
-            leg_lim,
-            "m",
-            None,
             f"not judged: the trace ({tr.duration_s:.0f} s) ends before the path was captured",
         )
     ratio = np.where(counted, e / lim, 0.0)
