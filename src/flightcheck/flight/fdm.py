@@ -172,8 +172,8 @@ def start_up(fdm: Any, props: jp.Properties, airframe: Airframe, throttle: float
         if engine.propeller is not None:
             props.set(jp.engine_prop("propeller", i), engine.propeller)
     for (path, value), prop in zip(airframe.startup, card_properties(airframe), strict=True):
-        try:
-            props.set(prop, value)
+        try:  # in JSBSim's own units, as the path names them (contents-lbs: pounds)
+            props.set(prop, value * prop.to_si)
         except jp.PropertyError as exc:
             raise AirframeError(f'airframe {airframe.name}: startup."{path}": {exc}') from None
     throttles = Throttles(props, engines)
