@@ -21,6 +21,7 @@ NaN or infinity).
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -99,6 +100,20 @@ class Verdict:
     def for_vehicle(self, vehicle: str | None) -> tuple[CheckResult, ...]:
         """The rows of one vehicle (``None``: the mission's)."""
         return tuple(c for c in self.checks if c.vehicle == vehicle)
+
+
+def rows_with_nan(v: Verdict) -> tuple[CheckResult, ...]:
+    """The rows of ``v`` that carry NaN — an applicable row whose value or limit is NaN, or any
+    row whose detail shows one. None should: a check with no value is not applicable."""
+    return tuple(
+        c
+        for c in v.checks
+        if (c.applicable and (math.isnan(c.value) or math.isnan(c.limit)))
+        or _NAN_WORD.search(c.detail)
+    )
+
+
+_NAN_WORD = re.compile(r"\bnan\b", re.IGNORECASE)
 
 
 def _num(x: float | None) -> float | None:

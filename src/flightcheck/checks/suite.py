@@ -17,7 +17,6 @@ ignored, so a reviewer may name checks that a later suite adds.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -69,11 +68,11 @@ def check_run(
             continue
         tr = by_id.get(vehicle.id)
         if tr is None:
-            if not truncated:
+            if not truncated:  # not flown: it ended before it started
+                timeout = 1.5 * plan.vehicle(vehicle.id).eta_s + 60.0
                 results.append(
-                    CheckResult(vehicle.id, "envelope", False, math.nan, math.nan, "s", None,
-                                "no trace")
-                )  # fmt: skip
+                    CheckResult(vehicle.id, "envelope", False, 0.0, timeout, "s", None, "no trace")
+                )
             continue
         af = (airframes or {}).get(vehicle.id) or vehicle_airframe(scenario, vehicle)
         vid = vehicle.id
