@@ -1,8 +1,10 @@
 """``flightcheck plan SCENARIO [-o plan.json] [--png plan.png]``: plan, print the table, write.
 
-The table gives each vehicle's path, speed, ETA, loiter and altitude; below it the rendezvous
-time, unserved targets and the separation between vehicles: the losses of separation predicted
-for the paper's plan, what deconfliction changed (per vehicle, and why), and those left.
+The table gives each vehicle's path, speed, ETA, loiter, altitude and the fuel (or battery) its
+path uses of what it has; below it the rendezvous time (and what a vehicle's fuel changed of
+it), the fuel reserve kept, unserved targets and the separation between vehicles: the losses of
+separation predicted for the paper's plan, what deconfliction changed (per vehicle, and why),
+and those left.
 
 Outputs are written to temporary files next to their destination and renamed only when the
 whole plan (and figure) succeeded, so bad input or an infeasible mission leaves nothing behind.
@@ -47,6 +49,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
 def plan_table(scenario: Scenario, plan: MissionPlan) -> str:
     """The plan as a text table, with the rendezvous time and any unserved targets."""
+    fuel = _fuel_cells(scenario, plan)
     rows = [
         (
             v.vehicle_id,
@@ -58,6 +61,7 @@ def plan_table(scenario: Scenario, plan: MissionPlan) -> str:
             v.eta_s,
             v.loiter_m,
             _altitude(scenario, v),
+            fuel[v.vehicle_id],
         )
         for v in plan.vehicles
     ]
@@ -71,18 +75,41 @@ def plan_table(scenario: Scenario, plan: MissionPlan) -> str:
         "ETA s",
         "loiter added m",
         "altitude m",
+        "fuel used/has",
     )
     lines = [format_table(headers, rows)]
     if plan.rendezvous_time_s is not None:
         lines.append(f"rendezvous: every vehicle arrives at T = {plan.rendezvous_time_s:.1f} s")
     else:
         lines.append("rendezvous: none (each vehicle cruises)")
+    lines += [f"  {v.vehicle_id}: {v.fuel}" for v in plan.vehicles if v.fuel]
+    lines.append(
+        f"fuel: the plan keeps {scenario.mission.fuel_reserve_for():.0%} of each vehicle's "
+        "usable fuel (or battery) in reserve; its path may use the rest"
+    )
     served = {v.target_id for v in plan.vehicles}
     unserved = [t.id for t in scenario.targets if t.id not in served]
     if unserved:
         lines.append(f"unserved targets (fewer vehicles than targets): {', '.join(unserved)}")
     lines += separation_lines(scenario, plan)
     return "\n".join(lines)
+
+
+def _fuel_cells(scenario: Scenario, plan: MissionPlan) -> dict[str, str]:
+    """Per vehicle: its path's use and its usable store (``-``: its card has no endurance)."""
+    from ..planning.fuel import fuel_use
+    from ..planning.vehicles import planning_vehicles
+
+    flyers = {f.vehicle.id: f for f in planning_vehicles(scenario)}
+    cells = {}
+    for v in plan.vehicles:
+        use = fuel_use(scenario, flyers[v.vehicle_id], v)
+        if use is None:
+            cells[v.vehicle_id] = "-"
+            continue
+        e = use.endurance
+        cells[v.vehicle_id] = f"{e.shown(use.path):.1f}/{e.shown(e.usable):.0f} {e.unit}"
+    return cells
 
 
 def _altitude(scenario: Scenario, v: VehiclePlan) -> float:
