@@ -144,7 +144,8 @@ def _performance(m: Measurement) -> list[str]:
         f"{m.min_power_mps:.1f}, 1.15 × the slowest turn, 1.25 × the slowest level trim",
         f"max_speed_mps = {_f(m.max_speed_mps)}  # the fastest {m.bank_deg:.0f}° turn with 10 % "
         f"throttle left ({top.throttle:.2f} at {top.airspeed_mps:.1f} m/s)",
-        "range_m = 1_000_000.0  # not measured",
+        "range_m = 1_000_000.0  # a path-length limit; what the fuel allows is [endurance]'s"
+        " (the planner checks it)",
         f"trim_alt_min_m = {_f(max(0.0, m.alt_m - 1000.0))}  # measured at {m.alt_m:.0f} m only",
         f"trim_alt_max_m = {_f(m.alt_m + 2000.0)}",
         f"stall_alpha_deg = {_deg(m.stall_alpha_rad):.1f}  # "
