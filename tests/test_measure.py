@@ -203,9 +203,22 @@ def test_list_shows_every_card_with_its_models_mass_and_span(
         "min_speed_mps",
         "max_speed_mps",
         "max_bank_deg",
+        "fuel_kg",
+        "battery_wh",
+        "cruise_endurance_s",
+        "cruise_range_m",
+        "cruise_alt_m",
         "source",
     }
     assert rows["c172x"]["source"] == str(mine / "airframe.toml")
+    card = get_airframe("c172x")  # the built-in one: its endurance at cruise, from its table
+    assert card.endurance is not None and rows["c172x"]["battery_wh"] is None
+    assert rows["c172x"]["fuel_kg"] == pytest.approx(card.endurance.usable, abs=0.01)
+    use = card.endurance.use_per_s(51.0, 1000.0)  # the shadowing card's cruise
+    assert rows["c172x"]["cruise_endurance_s"] == pytest.approx(card.endurance.usable / use)
+    assert rows["c172x"]["cruise_range_m"] == pytest.approx(51.0 * card.endurance.usable / use)
+    assert rows["aerosonde"]["fuel_kg"] is None
+    assert rows["aerosonde"]["battery_wh"] == pytest.approx(0.8 * 44.4 * 16)
     assert rows["c172x"]["cruise_mps"] == 51.0
     assert rows["aerosonde"]["mass_kg"] == pytest.approx(13.5)
     assert rows["aerosonde"]["wingspan_m"] == pytest.approx(2.8956, abs=1e-3)
@@ -256,3 +269,41 @@ def test_the_roll_rate_limit_rolls_in_over_the_same_share_of_every_turn() -> Non
         turn_dps = math.degrees(G_MPS2 * math.tan(math.radians(30.0)) / v)
         want = max(min(0.2 * full_dps, 30.0, 30.0 * turn_dps / 12.0), 30.0 / (18.0 / 6.0))
         assert got["roll_rate_limit_dps"] == pytest.approx(want), v
+
+
+def test_measure_endurance_rewrites_only_the_cards_table(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``measure --endurance`` of the shipped c172x card gives back its table (the figures are
+    measured: the same model, the same numbers) and leaves every other line as it was."""
+    shipped = (REPO / "aircraft" / "c172x" / "airframe.toml").read_text()
+    mine = tmp_path / "c172x" / "airframe.toml"
+    mine.parent.mkdir()
+    without = shipped.split("[endurance]")[0].rstrip("\n") + "\n"  # the table removed
+    mine.write_text(without)
+    assert main(["airframe", "measure", "--endurance", str(mine)]) == 0
+    assert "usable_fuel_kg = 117.93" in capsys.readouterr().out
+    assert mine.read_text() == shipped  # added where it was, with the same figures
+    assert main(["airframe", "measure", "--endurance", str(mine)]) == 0  # and replaced
+    assert mine.read_text() == shipped
+    assert main(["airframe", "measure", "--endurance", "c182", "--alts", "1000,2000"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()  # its 68 m/s does not trim at 2000 m
+    assert len(err) == 1 and err[0].startswith("cannot measure: c182: no level trim at 68.0 m/s")
+    assert main(["airframe", "measure", "--endurance", "c172x", "--alts", "2000,1000"]) == 2
+
+
+def test_the_aerosondes_battery_power_is_its_motors_closed_form() -> None:
+    """P = V_in·i, V_in = 44.4 V × throttle, i = (V_in − K_V·Ω)/R (the model's motor), and the
+    energy used is its sum over the steps flown (none while trimming)."""
+    card = get_airframe("aerosonde")
+    t = trim(card, InitialCondition(0.0, 0.0, 1000.0, 0.0, 0.0, 25.0), 1 / 120, 0)
+    assert t.props.get(jp.BATTERY_USED_J) == 0.0
+    for _ in range(120):
+        t.fdm.run()
+    v_in = 44.4 * t.fdm["fcs/throttle-pos-norm"]
+    i = (v_in - 60.0 / (2.0 * math.pi * 145.0) * t.fdm["systems/propulsion/omega-rad_sec"]) / 0.042
+    # (the model's K_V is 0.06585729: i·R is 1.3 % of V_in, so its 7th digit is 1e-4 of i)
+    assert t.props.get(jp.BATTERY_POWER_W) == pytest.approx(v_in * i, rel=2e-4)
+    assert t.props.get(jp.BATTERY_USED_J) == pytest.approx(v_in * i * 1.0, rel=1e-3)
+    assert card.endurance is not None  # the card's figure at its cruise, measured the same way
+    assert card.endurance.use_per_s(25.0, 1000.0) == pytest.approx(v_in * i, rel=2e-3)
