@@ -6,7 +6,7 @@ whose planning turn radius is larger than the c172x's flies the field scaled by 
 (``scenario.scale.scaled_field``: positions, ranges and the capture radius; the jets turn in
 7–16 km at their planning speeds, the c172x in 0.8 km), so its circles and gaps fit its turns as
 fig14's fit the c172x's. A card whose field is scaled ×``JET_SCALE`` or more (the A4, T38 and
-f16) flies it at ``JET_ALT_M``: its routes are 450–700 km, and at fig14's 1000 m and 300 m/s an
+f16) flies it at ``JET_ALT_M``: its routes are 450–720 km, and at fig14's 1000 m and 300 m/s an
 A4 or f16 burns its fuel in about 25 minutes (both ran dry and crashed after ~1550 s there).
 "calm" is still air; "light" and "moderate" add an 8 m/s steady wind from 270° (the issue's "8
 m/s light turbulence") with that turbulence, ``--seeds`` seeds each. The runs go through the
@@ -16,7 +16,13 @@ batch engine like bench_verdicts; on the shared 2-core machine run it niced:
 
 Columns: the checks each weather failed (✓: none; the share of seeds when some failed), the
 largest cross-track error after capture over the card's leg limit, the largest |arrival − ETA|,
-and the real-time factor (simulated vehicle-seconds per CPU second of the run process).
+and the real-time factor (simulated vehicle-seconds per CPU second of the run process). A second
+table says what each card's fuel allows, at plan time (``planning.fuel``, the default 20 %
+reserve): the use of the field's most-using vehicle against what it has, what the rendezvous
+changed for fuel, and the largest scale of the field the fuel allows (bisected on
+``plan_mission``; a larger one is refused in one line naming fuel — or the path is beyond the
+card's ``range_m`` first). ``--fuel-only`` prints that table alone (no flights). Every verdict
+is checked for rows carrying NaN (none should).
 """
 
 from __future__ import annotations
@@ -32,10 +38,14 @@ from pathlib import Path
 from flightcheck.airframe import get_airframe, known_airframes
 from flightcheck.batch.engine import run_tasks
 from flightcheck.batch.flights import RunSummary, fly_tasks
-from flightcheck.planning.vehicles import planning_turn_radius_m
+from flightcheck.errors import InfeasibleError
+from flightcheck.planning.fuel import fuel_use
+from flightcheck.planning.mission import plan_mission
+from flightcheck.planning.vehicles import planning_turn_radius_m, planning_vehicles
 from flightcheck.scenario.load import load_scenario
 from flightcheck.scenario.model import Scenario, Turbulence, Wind
 from flightcheck.scenario.scale import scaled_field
+from flightcheck.verdict import rows_with_nan
 
 REPO = Path(__file__).resolve().parents[1]
 # fig14 with the default speed reserve (18 % of each card's band): the c172x copy, whose field the
@@ -88,6 +98,45 @@ def cases(cards: list[str], seeds: int) -> list[Case]:
     return out
 
 
+def fuel_row(card: str) -> str:
+    """What the card's fuel allows on its field (at plan time, calm): a table row."""
+    k = field_scale(card)
+    flown = cases([card], 1)[0].scenario  # the calm case
+    plan = plan_mission(flown)
+    flyers = planning_vehicles(flown)
+    uses = [u for f, vp in zip(flyers, plan.vehicles, strict=True) if (u := fuel_use(flown, f, vp))]
+    worst = max(uses, key=lambda u: u.path / u.endurance.usable)
+    e = worst.endurance
+    notes = "; ".join(f"{v.vehicle_id} {v.fuel}" for v in plan.vehicles if v.fuel) or "-"
+    limit = _largest_scale(flown, k)
+    return (
+        f"| {card} | ×{k:.1f}{' at 6 km' if k >= JET_SCALE else ''} | {e.shown(worst.path):.1f} "
+        f"of {e.shown(e.usable):.1f} {e.unit} ({worst.path / e.usable:.0%}) | {notes} | {limit} |"
+    )
+
+
+def _largest_scale(flown: Scenario, k: float) -> str:
+    """The largest field scale the plan accepts (to 0.1), and what refuses the next."""
+    base = scaled_field(flown, 1.0 / k)  # the field at ×1 with the card's vehicles
+
+    def refusal(scale: float) -> str:
+        try:
+            plan_mission(scaled_field(base, scale))
+        except InfeasibleError as exc:
+            return str(exc)
+        return ""
+
+    lo, hi = k, 1.5 * k
+    while not refusal(hi):
+        lo, hi = hi, 1.5 * hi
+    while hi - lo > 0.05:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if not refusal(mid) else (lo, mid)
+    why = refusal(hi)
+    what = "fuel" if "not enough" in why else "range_m" if "range" in why else why[:60]
+    return f"×{lo:.1f} (then {what})"
+
+
 def _cell(runs: list[tuple[RunSummary | None, str]]) -> str:
     failed: dict[str, int] = defaultdict(int)
     for summary, error in runs:
@@ -107,7 +156,14 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=2, help="seeds per turbulent weather")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cards", default=",".join(known_airframes()))
+    ap.add_argument("--fuel-only", action="store_true", help="the fuel table only (no flights)")
     args = ap.parse_args()
+    print("| card | field | fuel used (plan) of usable | rendezvous for fuel | field allowed |")
+    print("|---|---|---|---|---|")
+    for card in args.cards.split(","):
+        print(fuel_row(card), flush=True)
+    if args.fuel_only:
+        return
     todo = cases(args.cards.split(","), args.seeds)
     print(f"{len(todo)} runs on {args.jobs} workers ...", flush=True)
     t0 = time.perf_counter()
@@ -146,6 +202,13 @@ def main() -> None:
             f" | {rtf:.0f} |"
         )
     cpu = sum(o.cpu_s for o in outcomes)
+    nan_rows = [
+        f"{c.scenario.name}: {r.subject} {r.check}: {r.detail}"
+        for c, o in zip(todo, outcomes, strict=True)
+        if o.ok
+        for r in rows_with_nan(o.value.verdict)
+    ]
+    print(f"\nverdict rows carrying NaN: {len(nan_rows)}" + "".join(f"\n  {x}" for x in nan_rows))
     print(
         f"\n{len(todo)} runs in {wall / 60:.1f} min wall, {cpu / 60:.1f} min run CPU "
         f"(wall × workers / CPU = {wall * args.jobs / cpu if cpu else math.nan:.2f}: "

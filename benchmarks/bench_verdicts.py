@@ -40,7 +40,7 @@ from flightcheck.batch.engine import run_tasks
 from flightcheck.batch.flights import RunSummary, fly_tasks
 from flightcheck.scenario.load import load_scenario
 from flightcheck.scenario.model import Scenario, Turbulence, Wind
-from flightcheck.verdict import CHECK_NAMES
+from flightcheck.verdict import CHECK_NAMES, rows_with_nan
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER = ("paper-fig13", "paper-fig14", "paper-fig15")  # the Aerosonde (the default airframe)
@@ -245,6 +245,13 @@ def main() -> None:
         print("\nUnexpected outcomes:")
         for line in lines:
             print("  " + line)
+    nan_rows = [
+        f"{c.scenario.name}: {r.subject} {r.check}: {r.detail}"
+        for c, s, _ in rows
+        if s is not None
+        for r in rows_with_nan(s.verdict)
+    ]
+    print(f"\nverdict rows carrying NaN: {len(nan_rows)}" + "".join(f"\n  {x}" for x in nan_rows))
     print(
         f"\n{len(rows)} runs in {wall / 60:.1f} min wall, {cpu / 60:.1f} min run CPU "
         f"(wall × workers / CPU = {wall * args.jobs / cpu if cpu else math.nan:.2f}: "
