@@ -17,6 +17,7 @@ from flightcheck.batch.flights import RunSummary, fly_tasks, summarize
 from flightcheck.batch.regress import CaseResult, Entry, collect, junit_xml, write_junit
 from flightcheck.cli import main
 from flightcheck.scenario.load import load_scenario
+from flightcheck.verdict import rows_with_nan
 
 
 @pytest.fixture(scope="module")
@@ -102,6 +103,18 @@ def test_regress_over_scenarios_meets_every_expect(shipped: list[CaseResult]) ->
         assert r.summary is not None
         if not r.expect.passed:
             assert set(r.summary.verdict.failing) == set(r.expect.failing)
+
+
+@pytest.mark.slow
+def test_no_verdict_of_a_shipped_scenario_carries_nan(shipped: list[CaseResult]) -> None:
+    """What a check cannot judge is n/a with its reason, never NaN (verdict.rows_with_nan)."""
+    rows = [
+        f"{r.name}: {c.subject} {c.check}: {c.detail}"
+        for r in shipped
+        if r.summary is not None
+        for c in rows_with_nan(r.summary.verdict)
+    ]
+    assert rows == []
 
 
 @pytest.mark.slow

@@ -7,6 +7,7 @@ traceback, nothing on stdout and no output file.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from pathlib import Path
@@ -15,6 +16,7 @@ import pytest
 
 from conftest import SCENARIOS_DIR, scenario_files
 from flightcheck.cli import main
+from flightcheck.errors import InfeasibleError
 from flightcheck.scenario.load import ScenarioError, load_scenario, parse_scenario
 from flightcheck.verdict import CHECK_NAMES
 
@@ -642,6 +644,12 @@ def test_a_scaled_field_keeps_its_shape(factor: float) -> None:
     assert (big.wind, big.sim, big.planner) == (base.wind, base.sim, base.planner)
     assert big.mission.min_separation_m == base.mission.min_separation_m
     if factor >= 1.0:  # (a smaller field may no longer fit the vehicles' turns)
+        if factor > 10.0:  # 551 km: beyond the Aerosonde's battery, and the planner says so
+            with pytest.raises(InfeasibleError, match="not enough battery"):
+                plan_mission(big)
+            big = dataclasses.replace(
+                big, vehicles=tuple(dataclasses.replace(v, airframe="c172x") for v in big.vehicles)
+            )
         assert plan_mission(big).vehicles  # still a plannable field
 
 
