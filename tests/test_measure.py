@@ -307,3 +307,18 @@ def test_the_aerosondes_battery_power_is_its_motors_closed_form() -> None:
     assert t.props.get(jp.BATTERY_USED_J) == pytest.approx(v_in * i * 1.0, rel=1e-3)
     assert card.endurance is not None  # the card's figure at its cruise, measured the same way
     assert card.endurance.use_per_s(25.0, 1000.0) == pytest.approx(v_in * i, rel=2e-3)
+
+
+def test_a_drafted_card_gets_its_endurance_measured(tmp_path: Path) -> None:
+    """The full ``measure`` drafts the card, then measures that card's [endurance] at --alts."""
+    out = tmp_path / "uav" / "airframe.toml"
+    out.parent.mkdir()
+    assert main(["airframe", "measure", f"{AEROSONDE_DIR}/aerosonde", "--out", str(out)]) == 0
+    card = parse_card(out.read_text(), out, "uav")
+    assert card.endurance is not None and card.endurance.kind == "battery"
+    assert card.endurance.alts_m == (1000.0,)
+    assert card.endurance.speeds_mps[0] == card.min_speed_mps
+    shipped = get_airframe("aerosonde").endurance  # the same model, card and altitude
+    assert shipped is not None
+    assert card.endurance.usable == shipped.usable
+    assert card.endurance.level[0] == pytest.approx(shipped.level[0], rel=1e-3)
