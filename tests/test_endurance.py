@@ -245,6 +245,17 @@ def test_the_rendezvous_slows_a_jet_its_fuel_would_not_carry_and_says_so() -> No
     assert plan_from_dict(json.loads(json.dumps(doc))) == plan
 
 
+@pytest.mark.slow
+def test_the_jet_field_its_fuel_allows_is_flown_with_every_check_passing() -> None:
+    """The f16s' 717 km field at the speed the rendezvous chose for their fuel: both arrive
+    (before, at 294.7 m/s, they landed with 4 % of their fuel; the issue's ran dry)."""
+    from flightcheck.run import run_scenario
+
+    result = run_scenario(f16_field(28.0))
+    assert [tr.end.reason.value for tr in result.traces] == ["arrived", "arrived"]
+    assert result.verdict.passed, [c for c in result.verdict.checks if not c.passed]
+
+
 def test_a_jet_field_beyond_its_fuel_at_any_speed_is_refused_naming_fuel() -> None:
     with pytest.raises(InfeasibleError) as exc:
         plan_mission(f16_field(36.0))
