@@ -18,6 +18,7 @@ from flightcheck.airframe import (
     get_airframe,
     known_airframes,
     parse_card,
+    shipped_aircraft,
 )
 from flightcheck.cli import main
 from flightcheck.endurance import Endurance, parse_endurance
@@ -111,7 +112,7 @@ def test_a_bad_endurance_table_is_one_line_naming_the_card_and_key(
     change: dict[str, object], key: str
 ) -> None:
     lines = [f"{k} = {json.dumps(v)}" for k, v in {**TABLE, **change}.items()]
-    text = (REPO / "aircraft" / "c172x" / "airframe.toml").read_text()
+    text = (shipped_aircraft() / "c172x" / "airframe.toml").read_text()
     text = text.split("[endurance]")[0] + "[endurance]\n" + "\n".join(lines) + "\n"
     with pytest.raises(AirframeError) as exc:
         parse_card(text, Path("x/airframe.toml"), "x")
@@ -296,13 +297,13 @@ def dry_card(tmp_path: Path, base: str, name: str, properties: str) -> None:
     battery) than its [endurance] says: the planner passes it, the flight runs out."""
     folder = tmp_path / name
     folder.mkdir()
-    text = (REPO / "aircraft" / base / "airframe.toml").read_text()
+    text = (shipped_aircraft() / base / "airframe.toml").read_text()
     if "[startup.properties]" in text:
         text = text.replace("[startup.properties]\n", f"[startup.properties]\n{properties}\n")
     else:
         text += f"\n[startup.properties]\n{properties}\n"
-    if (REPO / "aircraft" / base / base).is_dir():  # the model kept beside the card
-        text = text.replace('dir = "."', f'dir = "{REPO / "aircraft" / base}"')
+    if (shipped_aircraft() / base / base).is_dir():  # the model kept beside the card
+        text = text.replace('dir = "."', f'dir = "{shipped_aircraft() / base}"')
     (folder / "airframe.toml").write_text(text)
 
 

@@ -276,7 +276,7 @@ def test_measure_endurance_rewrites_only_the_cards_table(
 ) -> None:
     """``measure --endurance`` of the shipped c172x card gives back its table (the figures are
     measured: the same model, the same numbers) and leaves every other line as it was."""
-    shipped = (REPO / "aircraft" / "c172x" / "airframe.toml").read_text()
+    shipped = (shipped_aircraft() / "c172x" / "airframe.toml").read_text()
     mine = tmp_path / "c172x" / "airframe.toml"
     mine.parent.mkdir()
     without = shipped.split("[endurance]")[0].rstrip("\n") + "\n"  # the table removed
