@@ -9,10 +9,9 @@ steps (20 Hz by default). Pop-up SAM sites trigger ``mission.replan_vehicle`` fr
 state. The run ends ``arrived``, ``timeout`` (1.5 × ETA + 60 s), ``crashed``, ``diverged``,
 ``stalled``, ``fuel_exhausted`` (an engine starved or the battery spent, ``fuel.Store``, looked at
 every trace sample; also a ``fuel_exhausted`` event), ``trim_failed`` or ``error`` — never an
-exception out of the loop. A start turn that
-would not trim is flown from a level trim (a ``trim`` event says why). The trace is handed on in
-chunks as it is flown (``fly_vehicle_blocks``: (columns × samples) blocks, what ``fleet`` streams
-from its workers).
+exception out of the loop. A start turn that would not trim is flown from a level trim (a
+``trim`` event says why). The trace is handed on in chunks as it is flown
+(``fly_vehicle_blocks``: (columns × samples) blocks, what ``fleet`` streams from its workers).
 """
 
 from __future__ import annotations
