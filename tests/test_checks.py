@@ -282,6 +282,12 @@ def test_arrival_and_envelope() -> None:
     crashed = make_trace("uav1", duration_s=100.0, end=End(EndReason.CRASHED, 100.0, "ground"))
     v = check_run(sc, plan_for(sc), [crashed])
     assert result(v, "arrival").passed and v.failing == ("envelope",) and not v.passed
+    assert v.not_applicable == ("arrival_time",)
+
+    starved = End(EndReason.FUEL_EXHAUSTED, 60.0, "fuel exhausted at t=60.0 s: engine 0 starved")
+    v = check_run(sc, plan_for(sc), [make_trace("uav1", duration_s=60.0, end=starved)])
+    env = result(v, "envelope")
+    assert not env.passed and env.detail.startswith("fuel_exhausted: fuel exhausted at t=60.0 s")
 
     tr = make_trace("uav1", duration_s=100.0)
     tr.alt_m[10] = math.nan
@@ -308,6 +314,22 @@ def test_tracking_excludes_capture_and_replan_transients() -> None:
     x[t >= 70.0] = 30.0  # 30 m on a leg before any re-plan fails the leg limit
     tr = make_trace("uav1", duration_s=100.0, xtrack_m=x)
     assert not result(check_run(sc, plan_for(sc), [tr]), "tracking").passed
+
+
+def test_tracking_never_carries_nan() -> None:
+    """A sample without a cross-track error is not counted (the ground-contact sample of a crashed
+    run recorded NaN, and argmax took it: ``tracking: RMS nan m``); none counted: not judged."""
+    sc = scenario_for()
+    n = int(100 * HZ) + 1
+    x = np.full(n, 5.0)
+    x[-1] = math.nan
+    crashed = End(EndReason.CRASHED, 100.0, "ground contact")
+    tr = make_trace("uav1", duration_s=100.0, xtrack_m=x, end=crashed)
+    r = result(check_run(sc, plan_for(sc), [tr]), "tracking")
+    assert r.passed and r.value == pytest.approx(5.0) and "RMS 5.0 m" in r.detail
+    tr = make_trace("uav1", duration_s=100.0, xtrack_m=np.full(n, math.nan), end=crashed)
+    r = result(check_run(sc, plan_for(sc), [tr]), "tracking")
+    assert not r.applicable and r.detail.startswith("not judged")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -7,6 +7,9 @@
   mission's ``arrival_tolerance_s`` (every vehicle flies to its ETA, rendezvous or not).
 - ``rendezvous`` (rendezvous missions of more than one vehicle, ``vehicle=None``): the spread of
   the arrival times against the same tolerance.
+
+A vehicle that did not arrive fails ``arrival`` and ``envelope``; its arrival time, and a
+rendezvous it is missing from, are not judged (``verdict.not_applicable``: no row with no value).
 """
 
 from __future__ import annotations

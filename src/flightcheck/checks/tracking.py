@@ -4,7 +4,9 @@
 counted once the vehicle has captured the path (in waypoint mode the legs of the turning
 polygon stand for arcs: the arc limit throughout): from the start and after every re-plan a
 transient runs until |xtrack| first falls below half the leg limit (at most
-``CAPTURE_TIMEOUT_S``, after which every sample counts).
+``CAPTURE_TIMEOUT_S``, after which every sample counts). A sample with no cross-track error
+(NaN: a foreign log's gap) is not counted; a trace with no counted sample is not judged
+(``verdict.not_applicable``), never a pass with no value.
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ def check_tracking(
     e = np.abs(tr.xtrack_m)
     replans = sorted(ev.t_s for ev in tr.events if ev.kind == "replan")
     lim = xtrack_limits_m(tr, plan, af, follow_arcs=follow_arcs)
-    counted = np.ones(t.shape, dtype=bool)
+    counted = np.isfinite(e)  # a sample without a cross-track error (a crash's last) is none
     for t0 in [float(t[0]) if t.size else 0.0, *replans]:
         k0 = int(np.searchsorted(t, t0))
         cap = np.nonzero((e[k0:] <= 0.5 * leg_lim) | (t[k0:] >= t0 + CAPTURE_TIMEOUT_S))[0]
