@@ -329,7 +329,7 @@ def test_tracking_never_carries_nan() -> None:
     assert r.passed and r.value == pytest.approx(5.0) and "RMS 5.0 m" in r.detail
     tr = make_trace("uav1", duration_s=100.0, xtrack_m=np.full(n, math.nan), end=crashed)
     r = result(check_run(sc, plan_for(sc), [tr]), "tracking")
-    assert not r.applicable and r.detail.startswith("not judged")
+    assert not r.applicable and "ends before the path was captured" in r.detail
 
 
 # ---------------------------------------------------------------------------------------------
