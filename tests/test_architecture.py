@@ -51,9 +51,6 @@ MAX_FUNCTION_LINES = 80
 BEING_SPLIT = {
     ("flight/autopilot.py", "step"),  # by the autopilot/flight-loop engineer
     ("flight/vehicle.py", "_loop"),  # by the autopilot/flight-loop engineer
-    ("cli/review.py", "run"),  # by the foreign-log engineer
-    ("log/foreign/dataflash.py", "read_dataflash"),  # by the foreign-log engineer
-    ("log/foreign/tlog.py", "read_tlog"),  # by the foreign-log engineer
 }
 
 
