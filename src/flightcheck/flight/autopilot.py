@@ -1,17 +1,13 @@
 """The autopilot: L1 guidance, inner loops and time-of-arrival control (no JSBSim).
 
-Structure (docs/flight.md): a ``PathTracker`` (flight/tracker.py) gives where the vehicle is on
-its plan; nonlinear L1 guidance (Park, Deyst & How 2004) turns cross-track error and course
-error into a lateral acceleration, to which an arc adds its centripetal feed-forward V²/R; the
-bank command atan(a/g) is clipped to the airframe's bank and turn-rate limits and slewed at the
-roll-rate limit; a PID roll loop drives the ailerons, a sideslip-zeroing loop the rudder, their
-integrators starting at the trimmed surfaces, every surface gain scheduled with the dynamic
-pressure from the card's ``qbar_ref_pa`` (``schedule_factor``). Altitude is held through pitch
-(altitude → climb rate → pitch → elevator), airspeed through throttle, and the airspeed command
-comes from the time-of-arrival law (with the plan's forecast wind, when given, for the legs
-still ahead; a schedule error made up within ``toa_catch_up_s``); at full power and short of
-airspeed, or at idle and above it, height gives way to speed. Everything is SI and scalar
-``math``: it runs once per control step inside the flight loop.
+``Autopilot.step`` runs once per control step, a sequence of phases each a method of its own
+(docs/flight.md): lateral guidance (L1 + arc feed-forward → a bank command clipped to the bank
+and turn-rate limits and slewed at the roll-rate limit), the gain schedule (q̄_ref/q̄), roll and
+yaw (aileron and rudder), the speed estimate (gusts filtered out), the time of arrival
+(``ArrivalTimeControl``: the airspeed command), pitch (altitude → climb rate, speed before
+height → elevator) and throttle; a fly-by-wire card's aileron and elevator come from
+``fbw_aileron``/``fbw_elevator``. Each law is one function below, the one that flies and the
+one the tests check. Everything is SI and scalar ``math``.
 """
 
 from __future__ import annotations
@@ -23,7 +19,7 @@ from typing import NamedTuple
 from ..airframe import G_MPS2, Airframe
 from ..geometry import Arc
 from ..planning.timing import CALM, PathTimer, SteadyWind, arc_time_left_s, groundspeed_mps
-from .tracker import PathTracker, TrackPoint
+from .tracker import PathTracker, TrackPoint, wrap_pi
 
 
 def clip(x: float, lo: float, hi: float) -> float:
@@ -34,13 +30,12 @@ def clip(x: float, lo: float, hi: float) -> float:
 # Guidance laws (pure functions)
 
 
-def l1_distance_m(groundspeed_mps: float, *, period_s: float, damping: float) -> float:
+def l1_distance_m(groundspeed_mps: float, period_s: float, damping: float) -> float:
     """L1 look-ahead distance ζ·T·V/π: the loop's period ``T`` and damping ``ζ`` set it."""
     return max(damping * period_s * groundspeed_mps / math.pi, 1.0)
 
 
 def l1_lateral_accel(
-    *,
     xtrack_m: float,
     course_error_rad: float,
     groundspeed_mps: float,
@@ -54,12 +49,12 @@ def l1_lateral_accel(
     as in ArduPilot's implementation); η is the angle from the velocity to it and
     a = K·V²/L1·sin η with K = 4ζ² (K = 2 is Park's ζ = 1/√2).
     """
-    ratio = clip(xtrack_m / l1_m, -math.sqrt(0.5), math.sqrt(0.5))
-    eta = clip(-math.asin(ratio) - course_error_rad, -math.pi / 2, math.pi / 2)
+    ratio = clip(xtrack_m / l1_m, -_SQRT_HALF, _SQRT_HALF)
+    eta = clip(-math.asin(ratio) - course_error_rad, -_HALF_PI, _HALF_PI)
     return 4.0 * damping * damping * groundspeed_mps**2 / l1_m * math.sin(eta)
 
 
-def bank_limit_rad(airframe: Airframe, airspeed_mps: float, *, limit_turn_rate: bool) -> float:
+def bank_limit_rad(airframe: Airframe, airspeed_mps: float, limit_turn_rate: bool) -> float:
     """min(max bank, bank that gives the turn-rate limit at this airspeed)."""
     return airframe.max_bank_rad(max(airspeed_mps, 1.0), limit_turn_rate=limit_turn_rate)
 
@@ -73,6 +68,8 @@ POWER_TAU_S = 2.0  # low-pass of the throttle and airspeed shortfall the energy 
 # this over V (the time-of-arrival law counts the gust's share of the time to go, gust_share)
 GUST_LENGTH_M = 533.4
 GUST_FILTER_S = 5.0  # the time-of-arrival law's estimate of the gust now: low-passed this long
+CALM_TAILWIND_FILTER_S = 20.0  # … and without a forecast, of the measured tailwind
+TOA_SLEW_MPS2 = 0.5  # the time-of-arrival law's airspeed command moves at most this fast
 FULL_POWER = 0.95  # low-passed throttle at or above which the aircraft has no power left
 IDLE_POWER = 0.05  # low-passed throttle at or below which it has no power left to take off
 UNDERSPEED_DEADBAND_MPS = 0.5  # shortfall at full power (excess at idle) left to the throttle
@@ -80,10 +77,14 @@ UNDERSPEED_DEADBAND_MPS = 0.5  # shortfall at full power (excess at idle) left t
 # 0.5 rad·s × roll_ki 0.5, 0.2 rad·s × yaw_kibeta 2.0)
 AILERON_INT_MAX = 0.25
 RUDDER_INT_MAX = 0.4
+ROLL_INT_BAND_RAD = 0.05  # the roll loop integrates only this near its command (no wind-up)
+CLIMB_INT_MAX = 10.0  # m: the climb-rate loop's integral bound
+PITCH_INT_MAX = 0.3  # rad·s: the pitch loop's integral bound
 SCHEDULE_MIN = 0.25  # bounds of the gain schedule's factor q̄_ref/q̄
 SCHEDULE_MAX = 4.0
 QBAR_TAU_S = 0.5  # low-pass of the dynamic pressure the gain schedule reads
 LOAD_INT_MAX = 0.5  # g: the fly-by-wire flight-path integrator's bound
+FBW_MIN_COS_BANK = 0.2  # fbw: the load factor of the bank, 1/cosφ, is taken at most 1/this
 ENERGY_SINK_FACTOR = 2.0  # the energy priority may sink at up to this × the climb-rate limit
 
 
@@ -105,6 +106,23 @@ def slew(current: float, target: float, max_step: float) -> float:
     return current + clip(target - current, -max_step, max_step)
 
 
+def feed_forward_curvature_1pm(
+    tp: TrackPoint, groundspeed_mps: float, roll_rate_rps: float, roll_lag_s: float
+) -> float:
+    """The path curvature the arc feed-forward flies: this segment's, switched to the next
+    segment's half a roll-in (plus the roll loop's lag) early, so that the bank is halfway
+    through its change when the path's curvature changes."""
+    kappa = tp.curvature_1pm
+    nxt = tp.next_curvature_1pm
+    if tp.segment_left_m < math.inf and nxt != kappa:
+        vg = groundspeed_mps
+        dphi = abs(math.atan(nxt * vg * vg / G_MPS2) - math.atan(kappa * vg * vg / G_MPS2))
+        lead = vg * (0.5 * dphi / roll_rate_rps + roll_lag_s)
+        if tp.segment_left_m < lead:
+            return nxt
+    return kappa
+
+
 def gust_share(time_to_go_s: float, gust_time_s: float) -> float:
     """Share of a gust's along-track speed that lasts, on average, over the time to go.
 
@@ -120,7 +138,6 @@ def gust_share(time_to_go_s: float, gust_time_s: float) -> float:
 
 
 def toa_airspeed_mps(
-    *,
     remaining_m: float,
     time_to_go_s: float,
     tailwind_mps: float,
@@ -148,8 +165,32 @@ def toa_airspeed_mps(
     return clip(v, min_mps, max_mps)
 
 
+def schedule_factor(qbar_ref_pa: float, qbar_pa: float) -> float:
+    """The surface gains' factor q̄_ref/q̄, within [SCHEDULE_MIN, SCHEDULE_MAX]; 1 when either
+    is not known (≤ 0 or NaN).
+
+    A surface's moment is q̄·S·c·C_δ·δ: its power grows with the dynamic pressure. Gains derived
+    at q̄_ref keep their closed-loop dynamics at another q̄ when multiplied by q̄_ref/q̄. Bounded
+    (a factor 4 either way): beyond it the linear model the gains came from no longer holds,
+    and near the stall an unbounded factor would saturate every surface on noise.
+    """
+    if not (qbar_ref_pa > 0.0 and qbar_pa > 0.0):
+        return 1.0
+    return clip(qbar_ref_pa / qbar_pa, SCHEDULE_MIN, SCHEDULE_MAX)
+
+
+def speed_integrator(integral: float, proportional: float, increment: float) -> float:
+    """The throttle loop's integral term after ``increment``, clamped so that with the
+    ``proportional`` part (trim included) it takes the throttle to idle or full and no further
+    (clamping anti-wind-up: nothing to unwind when the airspeed comes back, as it does when a
+    long gust reverses; an updraft held at height can need idle)."""
+    p = proportional
+    lo, hi = -p if p > 0.0 else 0.0, 1.0 - p if p < 1.0 else 0.0
+    return clip(integral + increment, lo, hi)
+
+
 # ---------------------------------------------------------------------------------------------
-# The autopilot
+# The autopilot's records
 
 
 @dataclass(slots=True)
@@ -186,24 +227,9 @@ class Trim:
     rudder: float = 0.0
 
 
-def schedule_factor(qbar_ref_pa: float, qbar_pa: float) -> float:
-    """The surface gains' factor q̄_ref/q̄, within [SCHEDULE_MIN, SCHEDULE_MAX]; 1 when either
-    is not known (≤ 0 or NaN).
-
-    A surface's moment is q̄·S·c·C_δ·δ: its power grows with the dynamic pressure. Gains derived
-    at q̄_ref keep their closed-loop dynamics at another q̄ when multiplied by q̄_ref/q̄. Bounded
-    (a factor 4 either way): beyond it the linear model the gains came from no longer holds,
-    and near the stall an unbounded factor would saturate every surface on noise.
-    """
-    if not (qbar_ref_pa > 0.0 and qbar_pa > 0.0):
-        return 1.0
-    k = qbar_ref_pa / qbar_pa
-    return SCHEDULE_MIN if k < SCHEDULE_MIN else SCHEDULE_MAX if k > SCHEDULE_MAX else k
-
-
 @dataclass(slots=True)
 class LoopState:
-    """Integrators and slewed commands (mutable controller memory)."""
+    """The inner loops' memory: integrators, filters and the commands they slew."""
 
     bank_cmd_rad: float = 0.0
     aileron_int: float = 0.0  # the roll loop's integral term, in aileron (starts at the trim's)
@@ -213,15 +239,13 @@ class LoopState:
     speed_int: float = 0.0  # throttle
     speed_est_mps: float = 0.0  # the airspeed with the gusts filtered out (the speed loop's)
     through_air_mps: float = 0.0  # |v − forecast wind| of the last step (0: not yet read)
-    airspeed_cmd_mps: float = 0.0
-    tailwind_mps: float = 0.0  # measured along-track wind minus the forecast's, low-passed
+    airspeed_cmd_mps: float = 0.0  # what the speed loop holds (the time of arrival's command)
     load_factor: float = 1.0  # n_z, low-passed (LOAD_FACTOR_TAU_S)
     underspeed_mps: float = 0.0  # airspeed command − airspeed, low-passed (POWER_TAU_S)
     throttle_lp: float = 0.0  # the throttle command, low-passed (POWER_TAU_S)
     climb_cmd_mps: float = 0.0  # the climb-rate command of the last step
     qbar_pa: float = math.nan  # the measured dynamic pressure, low-passed (QBAR_TAU_S)
     load_int: float = 0.0  # fbw: the flight-path loop's integral term, in g
-    toa_started: bool = False
 
 
 class Command(NamedTuple):
@@ -235,6 +259,136 @@ class Command(NamedTuple):
     airspeed_cmd_mps: float
     alt_cmd_m: float
     track: TrackPoint
+
+
+# ---------------------------------------------------------------------------------------------
+# Time of arrival
+
+
+class ArrivalTimeControl:
+    """The time-of-arrival law: the airspeed command that makes the planned arrival.
+
+    Its inputs each step are the time, the ground velocity and sideslip (``Sensors``), where the
+    vehicle is on its path (``TrackPoint``), the airspeed the speed loop holds and the current
+    command; its state is the measured tailwind's excess over the forecast (``tailwind_mps``,
+    low-passed) and the forecast itself: the time of each of the tracker's segments at the plan
+    speed in the plan's steady ``wind``. Without a wind above the plan speed's reach (or in calm
+    air) the forecast is length / speed, its tailwind zero and the law the measured-wind one.
+    """
+
+    def __init__(
+        self, tracker: PathTracker, *, plan_speed_mps: float, eta_s: float, wind: SteadyWind
+    ) -> None:
+        self.wind = wind  # the plan's forecast
+        self.tailwind_mps = 0.0  # measured along-track wind minus the forecast's, low-passed
+        self.started = False  # the tailwind filter has its first measurement
+        self.replan(tracker, plan_speed_mps=plan_speed_mps, eta_s=eta_s)
+
+    def replan(self, tracker: PathTracker, *, plan_speed_mps: float, eta_s: float) -> None:
+        """A new path to the (new) arrival time; the tailwind estimate is kept."""
+        self.tracker, self.plan_speed_mps, self.eta_s = tracker, plan_speed_mps, eta_s
+        v, segs = max(plan_speed_mps, 1.0), tracker.segments
+        wind = self.wind if v > self.wind.speed_mps else CALM
+        self._seg_len = [g.length_m for g in segs]
+        self._seg_time = [PathTimer.of((g,), wind).time_s(v) for g in segs]
+        # on an arc in wind the ground speed changes along it: the time left is tabulated
+        self._arc_left: list[list[float] | None] = [
+            arc_time_left_s(g, airspeed_mps=v, wind=wind).tolist()
+            if isinstance(g, Arc) and not wind.calm
+            else None
+            for g in segs
+        ]
+        # forecast time and length from the start of segment i to the end
+        self._time_from = [0.0] * (len(segs) + 1)
+        self._len_from = [0.0] * (len(segs) + 1)
+        for i in range(len(segs) - 1, -1, -1):
+            self._time_from[i] = self._time_from[i + 1] + self._seg_time[i]
+            self._len_from[i] = self._len_from[i + 1] + self._seg_len[i]
+        self._fc_wind = wind
+        self._fc_calm = wind.calm
+
+    def forecast_tailwind_mps(self, remaining_m: float) -> float:
+        """Average effective tailwind (ground speed − plan airspeed) over the rest of the path.
+
+        The forecast time to go at the plan speed is the active segment's share plus the time
+        of the segments after it; remaining / that − plan speed is the tailwind that makes the
+        ToA law's ``remaining / time_to_go − tailwind`` exact when on schedule. Zero in calm air.
+        """
+        if self._fc_calm:
+            return 0.0
+        i = self.tracker.index
+        frac = clip((remaining_m - self._len_from[i + 1]) / self._seg_len[i], 0.0, 1.0)
+        left = self._arc_left[i]
+        if left is None:  # a line: the time left is the length's share
+            here = frac * self._seg_time[i]
+        else:  # an arc: interpolated in its time profile (points from the start)
+            x = (1.0 - frac) * (len(left) - 1)
+            k = min(int(x), len(left) - 2)
+            here = left[k] + (x - k) * (left[k + 1] - left[k])
+        tau = self._time_from[i + 1] + here
+        return remaining_m / tau - self.plan_speed_mps if tau > 0.0 else 0.0
+
+    def measured_tailwind(self, s: Sensors, tp: TrackPoint, v_held: float, va: float) -> float:
+        """The along-track wind measured here less the forecast's here (ground speed along the
+        track − the held airspeed's share along it)."""
+        course = tp.course_rad
+        along = s.v_north_mps * math.cos(course) + s.v_east_mps * math.sin(course)
+        measured = along - v_held * math.cos(s.beta_rad)
+        fc = self._fc_wind
+        if self._fc_calm or not va > fc.speed_mps:
+            return measured - 0.0
+        here = groundspeed_mps(airspeed_mps=va, course_rad=course, wind=fc)
+        return measured - (here - va)
+
+    def airspeed_cmd_mps(
+        self,
+        af: Airframe,
+        s: Sensors,
+        tp: TrackPoint,
+        v_held: float,
+        va: float,
+        cmd_mps: float,
+        dt: float,
+    ) -> float:
+        """The airspeed command after this step (``cmd_mps`` the last one): the plan speed
+        without an arrival time, held in the last ``toa_min_time_s``, else slewed towards the
+        law's airspeed for the forecast tailwind ahead plus the measured excess.
+
+        The excess over the forecast is low-passed and added to the forecast for the rest of the
+        path, whose legs may meet the wind at other angles than this one. Without a forecast the
+        filter (20 s) starts from the first measurement and the excess is taken to last; with
+        one it starts from the forecast (excess 0), and the excess is gusts (GUST_FILTER_S),
+        which last only about GUST_LENGTH_M / V: only their share of the time to go counts.
+        """
+        time_to_go = self.eta_s - s.t_s
+        if not math.isfinite(time_to_go):
+            return self.plan_speed_mps
+        if not time_to_go > af.toa_min_time_s:
+            return cmd_mps
+        excess_share = 1.0
+        if self._fc_calm:
+            k = dt / CALM_TAILWIND_FILTER_S if self.started else 1.0
+        else:
+            k = dt / GUST_FILTER_S
+            excess_share = gust_share(time_to_go, GUST_LENGTH_M / va)
+        self.started = True
+        excess = self.measured_tailwind(s, tp, v_held, va)
+        self.tailwind_mps += k * (excess - self.tailwind_mps)
+        ahead = self.forecast_tailwind_mps(tp.remaining_m)
+        target = toa_airspeed_mps(
+            tp.remaining_m,
+            time_to_go,
+            ahead + excess_share * self.tailwind_mps,
+            af.min_speed_mps,
+            af.max_speed_mps,
+            self.plan_speed_mps,
+            af.toa_catch_up_s,
+        )
+        return slew(cmd_mps, target, TOA_SLEW_MPS2 * dt)
+
+
+# ---------------------------------------------------------------------------------------------
+# The autopilot
 
 
 @dataclass
@@ -254,336 +408,38 @@ class Autopilot:
     # vehicle has on its altitude layer; +inf where it passes near no other vehicle)
     energy_band_m: float = math.inf
     state: LoopState = field(default_factory=LoopState)
-    _limits_cache: tuple[Airframe, tuple[float, float | None, float, float, float]] | None = field(
-        default=None, init=False, repr=False, compare=False
-    )
+    arrival: ArrivalTimeControl = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        self.state.airspeed_cmd_mps = self.plan_speed_mps
-        self.state.throttle_lp = self.trim.throttle
-        self.state.bank_cmd_rad = self.trim.bank_rad
-        self.state.aileron_int = clip(self.trim.aileron, -AILERON_INT_MAX, AILERON_INT_MAX)
-        self.state.rudder_int = clip(self.trim.rudder, -RUDDER_INT_MAX, RUDDER_INT_MAX)
-        self._forecast()
-
-    def _fbw_elevator(self, s: Sensors, va: float, climb_cmd_mps: float, kq: float) -> float:
-        """The elevator (+ nose down) of a fly-by-wire loop: the load factor that holds the
-        flight path, n = cosγ/cosφ, plus the one that turns it towards the commanded climb,
-        (V/g)·(k_p·Δγ + k_i·∫Δγ), over the FCS's g per unit elevator (× the schedule's q̄_ref/q̄:
-        the FCS's g per unit grows with q̄)."""
-        af, st = self.airframe, self.state
-        x = climb_cmd_mps / va
-        gamma_cmd = math.asin(-1.0 if x < -1.0 else 1.0 if x > 1.0 else x)
-        x = -s.v_down_mps / va
-        gamma = math.asin(-1.0 if x < -1.0 else 1.0 if x > 1.0 else x)
-        e_gamma = gamma_cmd - gamma
-        v_over_g = va / G_MPS2
-        x = st.load_int + v_over_g * af.gamma_ki * e_gamma * self.dt_s
-        st.load_int = -LOAD_INT_MAX if x < -LOAD_INT_MAX else min(x, LOAD_INT_MAX)
-        cos_phi = math.cos(s.bank_rad)
-        n_cmd = (
-            math.cos(gamma) / (cos_phi if cos_phi > 0.2 else 0.2)
-            + v_over_g * af.gamma_kp * e_gamma
-            + st.load_int
+        st = self.state
+        st.airspeed_cmd_mps = self.plan_speed_mps
+        st.throttle_lp = self.trim.throttle
+        st.bank_cmd_rad = self.trim.bank_rad
+        st.aileron_int = clip(self.trim.aileron, -AILERON_INT_MAX, AILERON_INT_MAX)
+        st.rudder_int = clip(self.trim.rudder, -RUDDER_INT_MAX, RUDDER_INT_MAX)
+        self.arrival = ArrivalTimeControl(
+            self.tracker, plan_speed_mps=self.plan_speed_mps, eta_s=self.eta_s, wind=self.wind
         )
-        return -kq * (n_cmd - 1.0) / af.fbw_g_per_unit
 
     def replace_path(self, tracker: PathTracker, *, eta_s: float, speed_mps: float) -> None:
         """Fly a new plan (a re-plan) from the current state."""
         self.tracker, self.eta_s, self.plan_speed_mps = tracker, eta_s, speed_mps
-        self._forecast()
-
-    def _forecast(self) -> None:
-        """Forecast time of each tracker segment at the plan speed in ``wind``, and the suffixes.
-
-        Without a wind above the plan speed's reach (or in calm air) it is length / speed, which
-        makes the forecast tailwind zero and the law the measured-wind one.
-        """
-        v, segs = max(self.plan_speed_mps, 1.0), self.tracker.segments
-        wind = self.wind if v > self.wind.speed_mps else CALM
-        self._seg_len = [g.length_m for g in segs]
-        self._seg_time = [PathTimer.of((g,), wind).time_s(v) for g in segs]
-        # on an arc in wind the ground speed changes along it: the time left is tabulated
-        self._arc_left: list[list[float] | None] = [
-            arc_time_left_s(g, airspeed_mps=v, wind=wind).tolist()
-            if isinstance(g, Arc) and not wind.calm
-            else None
-            for g in segs
-        ]
-        # forecast time and length from the start of segment i to the end
-        self._time_from = [0.0] * (len(segs) + 1)
-        self._len_from = [0.0] * (len(segs) + 1)
-        for i in range(len(segs) - 1, -1, -1):
-            self._time_from[i] = self._time_from[i + 1] + self._seg_time[i]
-            self._len_from[i] = self._len_from[i + 1] + self._seg_len[i]
-        self._fc_wind = wind
-
-    def forecast_tailwind_mps(self, remaining_m: float) -> float:
-        """Average effective tailwind (ground speed − plan airspeed) over the rest of the path.
-
-        The forecast time to go at the plan speed is the active segment's share plus the time
-        of the segments after it; remaining / that − plan speed is the tailwind that makes the
-        ToA law's ``remaining / time_to_go − tailwind`` exact when on schedule.
-        """
-        if self._fc_wind.calm:
-            return 0.0
-        i = self.tracker.index
-        frac = clip((remaining_m - self._len_from[i + 1]) / self._seg_len[i], 0.0, 1.0)
-        left = self._arc_left[i]
-        if left is None:  # a line: the time left is the length's share
-            here = frac * self._seg_time[i]
-        else:  # an arc: interpolated in its time profile (points from the start)
-            x = (1.0 - frac) * (len(left) - 1)
-            k = min(int(x), len(left) - 2)
-            here = left[k] + (x - k) * (left[k + 1] - left[k])
-        tau = self._time_from[i + 1] + here
-        return remaining_m / tau - self.plan_speed_mps if tau > 0.0 else 0.0
-
-    def _limits(self, af: Airframe) -> tuple[float, float | None, float, float, float]:
-        """Per-airframe constants of ``step`` (computed as the airframe's methods do)."""
-        c = self._limits_cache
-        if c is None or c[0] is not af:
-            phi0 = math.radians(af.max_bank_deg)
-            given = af.turn_rate_limit_dps_given
-            omega_given = None if given is None else math.radians(given)
-            g_tan = G_MPS2 * math.tan(math.radians(af.max_bank_deg))
-            roll_rate = math.radians(af.roll_rate_limit_dps)
-            theta_max = math.radians(af.max_pitch_deg)
-            c = (af, (phi0, omega_given, g_tan, roll_rate, theta_max))
-            self._limits_cache = c
-        return c[1]
+        self.arrival.replan(tracker, plan_speed_mps=speed_mps, eta_s=eta_s)
 
     def step(self, s: Sensors) -> Command:
-        af, st, dt = self.airframe, self.state, self.dt_s
-        phi0, omega_given, g_tan, roll_rate, theta_max = self._limits(af)
-        vn, ve = s.v_north_mps, s.v_east_mps
-        vg = math.hypot(vn, ve)
+        """One control step: the phases in order, each reading what the ones before it set."""
+        st = self.state
         va = max(s.airspeed_mps, 1.0)
-        course = math.atan2(ve, vn)
-
-        # --- lateral guidance ---
-        # bank_limit_rad and turn_rate_bank_rad, with the turn-rate limit computed once
-        limit_turn_rate = self.limit_turn_rate
-        phi_max = phi0
-        omega = 0.0
-        if limit_turn_rate:
-            omega = (
-                omega_given if omega_given is not None else math.radians(math.degrees(g_tan / va))
-            )
-            phi_max = min(phi_max, math.atan(omega * va / G_MPS2))
-        st.load_factor += (s.load_factor - st.load_factor) * min(dt / LOAD_FACTOR_TAU_S, 1.0)
-        if limit_turn_rate:
-            lf = st.load_factor
-            ts = omega * va / ((1.0 if lf < 1.0 else lf) * G_MPS2)
-            phi_max = min(phi_max, math.asin(min(ts, 1.0)))
-        tracker = self.tracker
-        anticip = 0.0
-        if tracker.fly_by:
-            # the turn is flown inside the planning share of the bank, as an arc would be
-            radius = va * va / (G_MPS2 * math.tan(phi_max) * (1.0 - af.turn_reserve))
-            anticip = radius * math.tan(0.5 * tracker.turn_angle_rad())
-        tp = tracker.update(s.east_m, s.north_m, anticipation_m=anticip)
-        damping = af.l1_damping
-        l1 = max(damping * af.l1_period_s * vg / math.pi, 1.0)
-        # feed-forward: the arc's centripetal acceleration, switched to the next segment's half a
-        # roll-in (plus the roll loop's lag) early, so the bank is halfway there at the tangent
-        kappa = tp.curvature_1pm
-        if tp.segment_left_m < math.inf and tp.next_curvature_1pm != kappa:
-            dphi = abs(
-                math.atan(tp.next_curvature_1pm * vg * vg / G_MPS2)
-                - math.atan(kappa * vg * vg / G_MPS2)
-            )
-            lead = vg * (0.5 * dphi / roll_rate + af.roll_lag_s)
-            if tp.segment_left_m < lead:
-                kappa = tp.next_curvature_1pm
-        # l1_lateral_accel, inline
-        ratio = tp.xtrack_m / l1
-        lim = _SQRT_HALF
-        ratio = -lim if ratio < -lim else lim if ratio > lim else ratio
-        eta = -math.asin(ratio) - ((course - tp.course_rad + math.pi) % math.tau - math.pi)
-        eta = -_HALF_PI if eta < -_HALF_PI else _HALF_PI if eta > _HALF_PI else eta
-        accel = kappa * vg * vg + 4.0 * damping * damping * vg**2 / l1 * math.sin(eta)
-        neg_phi_max = -phi_max
-        x = math.atan(accel / G_MPS2)
-        bank_target = neg_phi_max if x < neg_phi_max else phi_max if x > phi_max else x
-        bank = bank_before = st.bank_cmd_rad
-        max_step = roll_rate * dt
-        x = bank_target - bank
-        bank = bank + (-max_step if x < -max_step else max_step if x > max_step else x)
-        bank = neg_phi_max if bank < neg_phi_max else phi_max if bank > phi_max else bank
-        st.bank_cmd_rad = bank
-
-        # the gain schedule: every surface gain × q̄_ref/q̄ (q̄ low-passed: a gust changes q̄
-        # and the surfaces' power together, but the gains should not chatter with it); the
-        # integrators hold surface units, so a new factor changes how fast they move, never the
-        # surface they hold
-        q = st.qbar_pa
-        if q > 0.0:
-            q += (s.qbar_pa - q) * min(dt / QBAR_TAU_S, 1.0)
-        elif s.qbar_pa > 0.0:
-            q = s.qbar_pa
-        st.qbar_pa = q
-        kq = schedule_factor(af.qbar_ref_pa, q)
-
-        # roll loop → aileron (+ rolls right)
-        e_phi = bank - s.bank_rad
-        if abs(e_phi) < 0.05:  # integrate near the command only: no wind-up while rolling in
-            x = st.aileron_int + kq * af.roll_ki * e_phi * dt
-            st.aileron_int = -AILERON_INT_MAX if x < -AILERON_INT_MAX else min(x, AILERON_INT_MAX)
-        fbw = af.loop == "fbw"  # (the card's, read each step: a card may be swapped in flight)
-        if fbw:  # the FCS flies a roll rate: the bank error's, plus the command's own slew
-            rate_cmd = af.bank_kp * e_phi + (bank - bank_before) / dt
-            x = st.aileron_int + rate_cmd / math.radians(af.fbw_roll_rate_dps)
-        else:
-            x = st.aileron_int + kq * (af.roll_kp * e_phi - af.roll_kd * s.roll_rate_rps)
-        aileron = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
-        # sideslip loop → rudder (+ rudder gives + β, so oppose β); yaw damper on the yaw rate
-        # beyond that of a coordinated turn, r = g·sinφ/V; and a roll-rate feed-forward against
-        # the adverse yaw of rolling (the yaw moment due to roll rate). Without it β builds to
-        # ~1° through every roll-in and the β loop's late correction swings the nose faster than
-        # the turn (a fly-by turn's heading rate 20 % above the bank's g·tanφ/V).
-        beta = s.beta_rad
-        x = st.rudder_int - kq * af.yaw_kibeta * beta * dt
-        st.rudder_int = -RUDDER_INT_MAX if x < -RUDDER_INT_MAX else min(x, RUDDER_INT_MAX)
-        sin_phi = math.sin(s.bank_rad)
-        r_turn = G_MPS2 * sin_phi / va
-        x = st.rudder_int + kq * (
-            -af.yaw_kbeta * beta
-            + af.yaw_kr * (s.yaw_rate_rps - r_turn)
-            - af.yaw_kroll * s.roll_rate_rps
+        bank_before = st.bank_cmd_rad
+        tp = self.lateral_guidance(s, va)
+        kq = self.gain_schedule(s)
+        aileron, rudder = self.roll_and_yaw(s, va, bank_before, kq)
+        v_held = self.speed_estimate(s, va)
+        st.airspeed_cmd_mps = self.arrival.airspeed_cmd_mps(
+            self.airframe, s, tp, v_held, va, st.airspeed_cmd_mps, self.dt_s
         )
-        rudder = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
-
-        # --- the airspeed the speed loop holds: gusts rejected (a complementary filter) ---
-        # the speed through the forecast air mass |v − w| carries the fast part, the measured
-        # airspeed the slow part: a gust shorter than the along-track gust's correlation time
-        # (GUST_LENGTH_M / V) is flown through at the aircraft's inertial speed instead of being
-        # fought with the throttle (which costs the time of arrival a gust's worth of distance,
-        # the gust's energy thrown away), while the air mass's mean airspeed is held. Below the
-        # band's minimum the measured airspeed rules, so a gust never takes the stall margin.
-        wind = self.wind
-        un = vn - wind.speed_mps * math.cos(wind.to_course_rad)
-        ue = ve - wind.speed_mps * math.sin(wind.to_course_rad)
-        through_air = math.sqrt(un * un + ue * ue + s.v_down_mps * s.v_down_mps)
-        if st.through_air_mps == 0.0:
-            st.speed_est_mps = va
-        else:
-            k = dt * va / GUST_LENGTH_M
-            st.speed_est_mps += (through_air - st.through_air_mps) + (va - st.speed_est_mps) * k
-        st.through_air_mps = through_air
-        v_held = st.speed_est_mps if va >= af.min_speed_mps else min(st.speed_est_mps, va)
-
-        # --- time of arrival → airspeed command ---
-        time_to_go = self.eta_s - s.t_s
-        if math.isfinite(time_to_go) and time_to_go > af.toa_min_time_s:
-            along = vn * math.cos(tp.course_rad) + ve * math.sin(tp.course_rad)
-            measured = along - v_held * math.cos(s.beta_rad)
-            # the forecast's tailwind here; the measured excess over it is low-passed and added
-            # to the forecast for the rest of the path, whose legs may meet the wind at other
-            # angles than this one. Without a forecast the filter (20 s) starts from the first
-            # measurement and the excess is taken to last; with one it starts from the forecast
-            # (excess 0), and the excess is gusts (GUST_FILTER_S), which last only about
-            # GUST_LENGTH_M / V: only their share of the time to go counts (``gust_share``).
-            here, fc = 0.0, self._fc_wind
-            excess_share = 1.0
-            if fc.calm:
-                k = dt / 20.0 if st.toa_started else 1.0
-            else:
-                k = dt / GUST_FILTER_S
-                excess_share = gust_share(time_to_go, GUST_LENGTH_M / va)
-                if va > fc.speed_mps:
-                    here = groundspeed_mps(airspeed_mps=va, course_rad=tp.course_rad, wind=fc)
-                    here -= va
-            st.toa_started = True
-            st.tailwind_mps += k * ((measured - here) - st.tailwind_mps)
-            ahead = self.forecast_tailwind_mps(tp.remaining_m)
-            target = toa_airspeed_mps(
-                remaining_m=tp.remaining_m,
-                time_to_go_s=time_to_go,
-                tailwind_mps=ahead + excess_share * st.tailwind_mps,
-                min_mps=af.min_speed_mps,
-                max_mps=af.max_speed_mps,
-                plan_mps=self.plan_speed_mps,
-                catch_up_s=af.toa_catch_up_s,
-            )
-            st.airspeed_cmd_mps = slew(st.airspeed_cmd_mps, target, 0.5 * dt)
-        elif not math.isfinite(time_to_go):
-            st.airspeed_cmd_mps = self.plan_speed_mps
-
-        # --- longitudinal: altitude → climb rate → pitch → elevator (+ nose down) ---
-        climb = -s.v_down_mps
-        max_climb = af.max_climb_mps
-        x = af.alt_kp * (self.alt_cmd_m - s.alt_m)
-        # speed before height at full throttle (TECS's underspeed priority): with no power left,
-        # holding height in a downdraft (or climbing back) costs airspeed the time of arrival
-        # needs; so the climb-rate command is held at or below −k·(shortfall − deadband) and
-        # the aircraft sinks with the air until the airspeed comes back — down to
-        # ``energy_band_m`` below the command at most: below that, height comes first again (a
-        # vehicle on an altitude layer keeps the vertical separation)
-        k = dt / POWER_TAU_S
-        # (judged on the airspeed the speed loop holds: a gust is no energy to trade height for)
-        short = st.underspeed_mps + (st.airspeed_cmd_mps - v_held - st.underspeed_mps) * k
-        st.underspeed_mps = short
-        sink = max_climb
-        shortfall = 0.0  # of airspeed, that height gives way to
-        if s.alt_m > self.alt_cmd_m - self.energy_band_m:
-            if st.throttle_lp >= FULL_POWER and short > UNDERSPEED_DEADBAND_MPS:
-                shortfall = short - UNDERSPEED_DEADBAND_MPS
-            if va < af.min_speed_mps:
-                # below the band (a gust reversing, faster than the throttle): the stall margin
-                # before height at once, without waiting for the throttle's low-pass to say full
-                shortfall = max(shortfall, af.min_speed_mps - va)
-        if shortfall > 0.0:
-            cap = -af.energy_kv * shortfall
-            x = cap if x > cap else x
-            sink = ENERGY_SINK_FACTOR * max_climb
-        elif (
-            st.throttle_lp <= IDLE_POWER
-            and short < -UNDERSPEED_DEADBAND_MPS
-            and s.alt_m < self.alt_cmd_m + self.energy_band_m
-        ):
-            # and the mirror at idle (TECS's overspeed): an updraft held at height, or a gust,
-            # feeds the aircraft more energy than its drag takes with the motor off; it climbs
-            # with the air at ≥ k·(excess − deadband) until the airspeed is back
-            floor = af.energy_kv * (-short - UNDERSPEED_DEADBAND_MPS)
-            x = floor if x < floor else x
-        climb_cmd = -sink if x < -sink else max_climb if x > max_climb else x
-        st.climb_cmd_mps = climb_cmd
-        trim = self.trim
-        if fbw:  # the FCS flies a load factor: the one that turns the flight path
-            x = self._fbw_elevator(s, va, climb_cmd, kq)
-        else:
-            e_climb = climb_cmd - climb
-            x = st.climb_int + e_climb * dt
-            st.climb_int = -10.0 if x < -10.0 else 10.0 if x > 10.0 else x
-            x = trim.pitch_rad + af.climb_kp * e_climb + af.climb_ki * st.climb_int
-            theta_cmd = -theta_max if x < -theta_max else theta_max if x > theta_max else x
-            e_theta = theta_cmd - s.pitch_rad
-            x = st.pitch_int + kq * e_theta * dt  # rad·s at the reference q̄ (× pitch_ki: elevator)
-            st.pitch_int = -0.3 if x < -0.3 else 0.3 if x > 0.3 else x
-            # damp the pitch rate beyond that of a level coordinated turn, q = g·sinφ·tanφ/V: the
-            # turn's own q is not a pitch oscillation, and damping it sags the nose through every
-            # roll-in, which the loop then over-corrects with more g than the turn needs (and more
-            # g at the same bank turns faster: n·g·sinφ/V)
-            q_turn = G_MPS2 * sin_phi * math.tan(s.bank_rad) / va
-            x = -(
-                kq * (af.pitch_kp * e_theta - af.pitch_kd * (s.pitch_rate_rps - q_turn))
-                + af.pitch_ki * st.pitch_int
-            )
-        elevator = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
-        # airspeed → throttle (PI around the trimmed throttle, integrator clamped)
-        e_v = st.airspeed_cmd_mps - v_held
-        # the integrator in throttle units, bounded to what the throttle has left beyond the
-        # proportional term (clamping anti-wind-up: it may take the throttle to idle or full —
-        # an updraft held at height can need idle — and no further, so it has nothing to unwind
-        # when the airspeed comes back, as it does when a long gust reverses)
-        p = trim.throttle + af.speed_kp * e_v
-        x = st.speed_int + af.speed_ki * e_v * dt
-        lo, hi = -p if p > 0.0 else 0.0, 1.0 - p if p < 1.0 else 0.0
-        st.speed_int = lo if x < lo else hi if x > hi else x
-        x = p + st.speed_int
-        throttle = 0.0 if x < 0.0 else 1.0 if x > 1.0 else x
-        st.throttle_lp += (throttle - st.throttle_lp) * k
+        elevator = self.pitch(s, va, v_held, kq)
+        throttle = self.throttle(v_held)
         return Command(
             aileron,
             elevator,
@@ -594,3 +450,218 @@ class Autopilot:
             self.alt_cmd_m,
             tp,
         )
+
+    # --- the phases ---------------------------------------------------------------------------
+
+    def bank_limit(self, s: Sensors, va: float) -> float:
+        """The bank the guidance may command now: the card's bank limit, and with the turn-rate
+        limit on, the bank that turns the path at the limit at the measured (low-passed) n_z."""
+        af, st = self.airframe, self.state
+        st.load_factor += (s.load_factor - st.load_factor) * min(self.dt_s / LOAD_FACTOR_TAU_S, 1.0)
+        limit = self.limit_turn_rate
+        phi_max = bank_limit_rad(af, va, limit)
+        if limit:
+            phi_max = min(phi_max, turn_rate_bank_rad(af, va, st.load_factor))
+        return phi_max
+
+    def lateral_guidance(self, s: Sensors, va: float) -> TrackPoint:
+        """Where the vehicle is on its path, and the bank command (``state.bank_cmd_rad``):
+        L1 guidance plus the arc feed-forward, atan(a/g) clipped to ``bank_limit`` and slewed
+        at the roll-rate limit."""
+        af, st = self.airframe, self.state
+        phi_max = self.bank_limit(s, va)
+        tracker = self.tracker
+        anticipation = 0.0
+        if tracker.fly_by:
+            # the turn is flown inside the planning share of the bank, as an arc would be
+            radius = va * va / (G_MPS2 * math.tan(phi_max) * (1.0 - af.turn_reserve))
+            anticipation = radius * math.tan(0.5 * tracker.turn_angle_rad())
+        tp = tracker.update(s.east_m, s.north_m, anticipation_m=anticipation)
+        vn, ve = s.v_north_mps, s.v_east_mps
+        vg = math.hypot(vn, ve)
+        damping = af.l1_damping
+        l1 = l1_distance_m(vg, af.l1_period_s, damping)
+        roll_rate = math.radians(af.roll_rate_limit_dps)
+        kappa = feed_forward_curvature_1pm(tp, vg, roll_rate, af.roll_lag_s)
+        course_error = wrap_pi(math.atan2(ve, vn) - tp.course_rad)
+        accel = kappa * vg * vg + l1_lateral_accel(tp.xtrack_m, course_error, vg, l1, damping)
+        bank_target = clip(math.atan(accel / G_MPS2), -phi_max, phi_max)
+        bank = slew(st.bank_cmd_rad, bank_target, roll_rate * self.dt_s)
+        st.bank_cmd_rad = clip(bank, -phi_max, phi_max)
+        return tp
+
+    def gain_schedule(self, s: Sensors) -> float:
+        """Every surface gain's factor q̄_ref/q̄ (``schedule_factor``) on the low-passed q̄: a gust
+        changes q̄ and the surfaces' power together, but the gains should not chatter with it.
+        The integrators hold surface units: a new factor changes how fast they move, never the
+        surface they hold."""
+        st = self.state
+        q = st.qbar_pa
+        if q > 0.0:
+            q += (s.qbar_pa - q) * min(self.dt_s / QBAR_TAU_S, 1.0)
+        elif s.qbar_pa > 0.0:
+            q = s.qbar_pa
+        st.qbar_pa = q
+        return schedule_factor(self.airframe.qbar_ref_pa, q)
+
+    def roll_and_yaw(
+        self, s: Sensors, va: float, bank_before: float, kq: float
+    ) -> tuple[float, float]:
+        """(aileron + rolls right, rudder): a PID roll loop on the bank command, and a sideslip
+        loop with a yaw damper and a roll-rate feed-forward.
+
+        The rudder opposes β (+ rudder gives + β), damps the yaw rate beyond that of a
+        coordinated turn, r = g·sinφ/V, and leads the adverse yaw of rolling (the yaw moment due
+        to roll rate). Without the lead β builds to ~1° through every roll-in and the β loop's
+        late correction swings the nose faster than the turn (a fly-by turn's heading rate 20 %
+        above the bank's g·tanφ/V).
+        """
+        af, st, dt = self.airframe, self.state, self.dt_s
+        bank = st.bank_cmd_rad
+        e_phi = bank - s.bank_rad
+        if abs(e_phi) < ROLL_INT_BAND_RAD:  # integrate near the command: no wind-up rolling in
+            x = st.aileron_int + kq * af.roll_ki * e_phi * dt
+            st.aileron_int = clip(x, -AILERON_INT_MAX, AILERON_INT_MAX)
+        if af.loop == "fbw":  # (the card's, read each step: a card may be swapped in flight)
+            aileron = self.fbw_aileron(e_phi, (bank - bank_before) / dt)
+        else:
+            x = st.aileron_int + kq * (af.roll_kp * e_phi - af.roll_kd * s.roll_rate_rps)
+            aileron = clip(x, -1.0, 1.0)
+        beta = s.beta_rad
+        x = st.rudder_int - kq * af.yaw_kibeta * beta * dt
+        st.rudder_int = clip(x, -RUDDER_INT_MAX, RUDDER_INT_MAX)
+        r_turn = G_MPS2 * math.sin(s.bank_rad) / va
+        x = st.rudder_int + kq * (
+            -af.yaw_kbeta * beta
+            + af.yaw_kr * (s.yaw_rate_rps - r_turn)
+            - af.yaw_kroll * s.roll_rate_rps
+        )
+        return aileron, clip(x, -1.0, 1.0)
+
+    def speed_estimate(self, s: Sensors, va: float) -> float:
+        """The airspeed the speed loop holds: the measured one with the gusts filtered out.
+
+        A complementary filter: the speed through the forecast air mass |v − w| carries the fast
+        part, the measured airspeed the slow part. A gust shorter than the along-track gust's
+        correlation time (GUST_LENGTH_M / V) is flown through at the aircraft's inertial speed
+        instead of being fought with the throttle (which costs the time of arrival a gust's
+        worth of distance), while the air mass's mean airspeed is held. Below the band's
+        minimum the measured airspeed rules, so a gust never takes the stall margin.
+        """
+        st, wind = self.state, self.wind
+        un = s.v_north_mps - wind.speed_mps * math.cos(wind.to_course_rad)
+        ue = s.v_east_mps - wind.speed_mps * math.sin(wind.to_course_rad)
+        through_air = math.sqrt(un * un + ue * ue + s.v_down_mps * s.v_down_mps)
+        if st.through_air_mps == 0.0:
+            st.speed_est_mps = va
+        else:
+            k = self.dt_s * va / GUST_LENGTH_M
+            st.speed_est_mps += (through_air - st.through_air_mps) + (va - st.speed_est_mps) * k
+        st.through_air_mps = through_air
+        est = st.speed_est_mps
+        return est if va >= self.airframe.min_speed_mps else min(est, va)
+
+    def climb_rate_command(self, s: Sensors, va: float, v_held: float) -> float:
+        """Altitude → climb rate, with speed before height (TECS's under- and overspeed).
+
+        At full throttle and short of airspeed, holding height in a downdraft (or climbing back)
+        costs airspeed the time of arrival needs: the command is held at or below
+        −k·(shortfall − deadband) and the aircraft sinks with the air until the airspeed comes
+        back — down to ``energy_band_m`` below the command at most (a vehicle on an altitude
+        layer keeps the vertical separation). Below the card's minimum speed (a gust reversing,
+        faster than the throttle) the stall margin comes before height at once. The mirror at
+        idle: an updraft held at height feeds the aircraft more energy than its drag takes with
+        the motor off; it climbs with the air at ≥ k·(excess − deadband). Both judge the
+        airspeed the speed loop holds: a gust is no energy to trade height for.
+        """
+        af, st = self.airframe, self.state
+        max_climb = af.max_climb_mps
+        x = af.alt_kp * (self.alt_cmd_m - s.alt_m)
+        k = self.dt_s / POWER_TAU_S
+        short = st.underspeed_mps + (st.airspeed_cmd_mps - v_held - st.underspeed_mps) * k
+        st.underspeed_mps = short
+        sink = max_climb
+        shortfall = 0.0  # of airspeed, that height gives way to
+        if s.alt_m > self.alt_cmd_m - self.energy_band_m:
+            if st.throttle_lp >= FULL_POWER and short > UNDERSPEED_DEADBAND_MPS:
+                shortfall = short - UNDERSPEED_DEADBAND_MPS
+            if va < af.min_speed_mps:
+                shortfall = max(shortfall, af.min_speed_mps - va)
+        if shortfall > 0.0:
+            x = min(x, -af.energy_kv * shortfall)
+            sink = ENERGY_SINK_FACTOR * max_climb
+        elif (
+            st.throttle_lp <= IDLE_POWER
+            and short < -UNDERSPEED_DEADBAND_MPS
+            and s.alt_m < self.alt_cmd_m + self.energy_band_m
+        ):
+            x = max(x, af.energy_kv * (-short - UNDERSPEED_DEADBAND_MPS))
+        climb_cmd = clip(x, -sink, max_climb)
+        st.climb_cmd_mps = climb_cmd
+        return climb_cmd
+
+    def pitch(self, s: Sensors, va: float, v_held: float, kq: float) -> float:
+        """The elevator (+ nose down): climb rate → pitch (PI around the trimmed pitch) → a PID
+        pitch loop; or, for a fly-by-wire card, ``fbw_elevator``."""
+        af, st, dt = self.airframe, self.state, self.dt_s
+        climb_cmd = self.climb_rate_command(s, va, v_held)
+        if af.loop == "fbw":  # the FCS flies a load factor: the one that turns the flight path
+            return clip(self.fbw_elevator(s, va, climb_cmd, kq), -1.0, 1.0)
+        e_climb = climb_cmd - -s.v_down_mps
+        st.climb_int = clip(st.climb_int + e_climb * dt, -CLIMB_INT_MAX, CLIMB_INT_MAX)
+        theta_max = math.radians(af.max_pitch_deg)
+        x = self.trim.pitch_rad + af.climb_kp * e_climb + af.climb_ki * st.climb_int
+        e_theta = clip(x, -theta_max, theta_max) - s.pitch_rad
+        # rad·s at the reference q̄ (× pitch_ki: elevator)
+        st.pitch_int = clip(st.pitch_int + kq * e_theta * dt, -PITCH_INT_MAX, PITCH_INT_MAX)
+        # damp the pitch rate beyond that of a level coordinated turn, q = g·sinφ·tanφ/V: the
+        # turn's own q is not a pitch oscillation, and damping it sags the nose through every
+        # roll-in, which the loop then over-corrects with more g than the turn needs (and more
+        # g at the same bank turns faster: n·g·sinφ/V)
+        q_turn = G_MPS2 * math.sin(s.bank_rad) * math.tan(s.bank_rad) / va
+        x = -(
+            kq * (af.pitch_kp * e_theta - af.pitch_kd * (s.pitch_rate_rps - q_turn))
+            + af.pitch_ki * st.pitch_int
+        )
+        return clip(x, -1.0, 1.0)
+
+    def throttle(self, v_held: float) -> float:
+        """Airspeed → throttle: PI around the trimmed throttle (``speed_integrator``), and the
+        throttle's low-pass the energy priority reads."""
+        af, st, dt = self.airframe, self.state, self.dt_s
+        e_v = st.airspeed_cmd_mps - v_held
+        p = self.trim.throttle + af.speed_kp * e_v
+        st.speed_int = speed_integrator(st.speed_int, p, af.speed_ki * e_v * dt)
+        throttle = clip(p + st.speed_int, 0.0, 1.0)
+        st.throttle_lp += (throttle - st.throttle_lp) * (dt / POWER_TAU_S)
+        return throttle
+
+    # --- fly-by-wire --------------------------------------------------------------------------
+
+    def fbw_aileron(self, e_phi: float, bank_rate_cmd: float) -> float:
+        """The aileron of a fly-by-wire card: the FCS flies a roll rate, the bank error's
+        (``bank_kp``) plus the command's own slew, over its roll rate per unit aileron."""
+        af = self.airframe
+        rate_cmd = af.bank_kp * e_phi + bank_rate_cmd
+        x = self.state.aileron_int + rate_cmd / math.radians(af.fbw_roll_rate_dps)
+        return clip(x, -1.0, 1.0)
+
+    def fbw_elevator(self, s: Sensors, va: float, climb_cmd_mps: float, kq: float) -> float:
+        """The elevator (+ nose down) of a fly-by-wire loop: the load factor that holds the
+        flight path, n = cosγ/cosφ, plus the one that turns it towards the commanded climb,
+        (V/g)·(k_p·Δγ + k_i·∫Δγ), over the FCS's g per unit elevator (× the schedule's q̄_ref/q̄:
+        the FCS's g per unit grows with q̄)."""
+        af, st = self.airframe, self.state
+        gamma_cmd = math.asin(clip(climb_cmd_mps / va, -1.0, 1.0))
+        gamma = math.asin(clip(-s.v_down_mps / va, -1.0, 1.0))
+        e_gamma = gamma_cmd - gamma
+        v_over_g = va / G_MPS2
+        x = st.load_int + v_over_g * af.gamma_ki * e_gamma * self.dt_s
+        st.load_int = clip(x, -LOAD_INT_MAX, LOAD_INT_MAX)
+        cos_phi = math.cos(s.bank_rad)
+        n_cmd = (
+            math.cos(gamma) / (cos_phi if cos_phi > FBW_MIN_COS_BANK else FBW_MIN_COS_BANK)
+            + v_over_g * af.gamma_kp * e_gamma
+            + st.load_int
+        )
+        return -kq * (n_cmd - 1.0) / af.fbw_g_per_unit

@@ -19,12 +19,13 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import math
 import os
 import re
 import sys
 import tempfile
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -481,6 +482,13 @@ class Properties:
         """The property's raw reader and its ``to_si`` factor (SI = raw() · to_si), for a loop
         that applies the factor itself."""
         return self._node(prop).get_double_value, prop.to_si
+
+    def raw_reader(self, props: Sequence[Prop]) -> Callable[[], Iterator[float]]:
+        """A reader of several properties' raw values at once (SI = raw · ``to_si``, applied by
+        the caller), for the flight loop: the nodes' own reader mapped over them, no Python
+        frame per property."""
+        nodes = [self._node(p) for p in props]
+        return functools.partial(map, type(nodes[0]).get_double_value, nodes)
 
     def writer(self, prop: Prop) -> Callable[[float], None]:
         """A fast writer of one property (SI), for the flight loop."""

@@ -20,6 +20,7 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -39,7 +40,8 @@ from . import jsbsim_props as jp
 from .autopilot import Autopilot, Command, Sensors, Trim
 from .fdm import InitialCondition, TrimError, Trimmed, set_wind, trim, wind_ned_mps
 from .fuel import open_store
-from .tracker import PathTracker, curvature_1pm, wrap_pi
+from .jsbsim_props import FT_M, PSF_PA
+from .tracker import PathTracker, TrackPoint, curvature_1pm, wrap_pi
 
 ChunkCallback = Callable[[str, Trace], None]
 # a chunk as the flight loop hands it on: (columns × samples) block, its events, the End if last
@@ -50,11 +52,14 @@ BlockSink = Callable[[np.ndarray, tuple[Event, ...], End | None], None]
 ENERGY_SHARE_OF_HOLD = 2.0 / 3.0
 STALL_HOLD_S = 1.0  # alpha must stay past the stall this long to count as a stall
 STALL_SPEED_FRACTION = 0.6  # or the airspeed below this fraction of the card's minimum speed
-# what the flight loop reads each control step, in this order
-STATE_PROPS: tuple[jp.Prop, ...] = (jp.LAT_DEG, jp.LON_DEG, jp.ALT_M, jp.AGL_M, jp.HEADING_RAD)
-STATE_PROPS += (jp.BANK_RAD, jp.PITCH_RAD, jp.ROLL_RATE_RPS, jp.PITCH_RATE_RPS, jp.YAW_RATE_RPS)
+# what the flight loop reads each control step, in this order (feet for h and the speeds)
+STATE_PROPS: tuple[jp.Prop, ...] = (jp.LAT_DEG, jp.LON_DEG, jp.ALT_M, jp.HEADING_RAD, jp.BANK_RAD)
+STATE_PROPS += (jp.PITCH_RAD, jp.ROLL_RATE_RPS, jp.PITCH_RATE_RPS, jp.YAW_RATE_RPS)
 STATE_PROPS += (jp.HEADING_RATE_RPS, jp.TAS_MPS, jp.V_NORTH_MPS, jp.V_EAST_MPS, jp.V_DOWN_MPS)
-STATE_PROPS += (jp.ALPHA_RAD, jp.BETA_RAD, jp.NZ_PILOT, jp.WOW, jp.QBAR_PA)
+STATE_PROPS += (jp.ALPHA_RAD, jp.BETA_RAD, jp.NZ_PILOT)
+_STATE_UNITS = [1.0, 1.0, jp.FT_M] + [1.0] * 7 + [jp.FT_M] * 4 + [1.0] * 3
+# below this height the loop also reads AGL and weight on wheels (the ground query), each step
+GROUND_QUERY_BELOW_M = 100.0
 
 
 def make_tracker(scenario: Scenario, vp: VehiclePlan) -> PathTracker:
@@ -230,8 +235,26 @@ def _not_started(vehicle_id: str, end: End, sink: BlockSink | None) -> Trace:
     return empty_trace(vehicle_id, end, events)
 
 
+@dataclass(slots=True)
+class _Reading(Sensors):
+    """The state read each control step: the autopilot's ``Sensors`` and what only the loop's
+    end conditions and trace read (SI)."""
+
+    lat_deg: float = 0.0
+    lon_deg: float = 0.0
+    heading_rad: float = 0.0
+    heading_rate_rps: float = 0.0
+    alpha_rad: float = 0.0
+    course_rad: float = 0.0  # of the ground track
+    turn_rate_rps: float = 0.0  # of the ground track since the last control step (0 on the first)
+
+
+# what a sample records where the autopilot has commanded nothing (a crash read before its step)
+_NO_TRACK = TrackPoint(-1, math.nan, math.nan, math.nan, 0.0, math.nan)
+
+
 class _FlightLoop:
-    """The stepping loop of one vehicle (state kept on the instance for speed and clarity)."""
+    """The stepping loop of one vehicle: per control step, its phases in order (``_loop``)."""
 
     def __init__(
         self,
@@ -256,8 +279,6 @@ class _FlightLoop:
         self.target = scenario.target(vp.target_id).position_m
         self.sams: list[Sam] = list(scenario.sams)
         self.extra_sams: list[Sam] = []
-        self._circles: list[tuple[float, float, float, float]] = []
-        self._circles_key: tuple[int, float] = (-1, math.nan)
         self.popups = sorted(scenario.popups, key=lambda p: p.t_s)
         self.timeout_s = _timeout_s(vp.eta_s)
         self.events: list[Event] = []
@@ -284,9 +305,48 @@ class _FlightLoop:
             wind=steady_wind(scenario),  # the plan's timing wind, for the ToA law's forecast
             energy_band_m=ENERGY_SHARE_OF_HOLD * self.altitude.hold_at_m(0.0),
         )
+        self._open_io()
+        self._open_phases()
 
     def _tracker(self, vp: VehiclePlan) -> PathTracker:
         return make_tracker(self.scenario, vp)
+
+    def _open_io(self) -> None:
+        """The cached property nodes the loop reads and writes, through their cheapest path."""
+        p = self.props
+        assert [k for k in (prop.to_si for prop in STATE_PROPS)] == _STATE_UNITS
+        self._read_raw = p.raw_reader(STATE_PROPS)
+        self._get_agl, self._get_wow = p.raw_getter(jp.AGL_M)[0], p.raw_getter(jp.WOW)[0]
+        # an unscheduled card's gains ignore q̄: not read (NaN, "not measured")
+        scheduled = self.airframe.qbar_ref_pa > 0.0
+        self._get_qbar = p.raw_getter(jp.QBAR_PA)[0] if scheduled else None
+        self._sim_time = self.fdm.get_sim_time
+        self._set_ail, self._set_elev = p.writer(jp.AILERON_CMD), p.writer(jp.ELEVATOR_CMD)
+        self._set_rud, self._set_thr = p.writer(jp.RUDDER_CMD), self.throttles.writer()
+        self._to_enu, self._height_m = self.frame.enu_function(), self.frame.height_m
+
+    def _open_phases(self) -> None:
+        """Each phase's per-flight constants and memory."""
+        af, scenario = self.airframe, self.scenario
+        self.now = _Reading()
+        self._prev_course = math.nan  # the ground track's course at the last control step
+        self._stall_alpha = math.radians(af.stall_alpha_deg)
+        self._stall_v = STALL_SPEED_FRACTION * af.min_speed_mps
+        self._stall_time = 0.0
+        self._next_popup_s = self.popups[0].t_s if self.popups else math.inf
+        # the altitude command ramps until reach_s; the room on the layer changes into and out
+        # of each hold window, in order; _altitude_due_s is when either next needs a look
+        self._ramp_until_s = self.altitude.reach_s
+        self._hold_edges = [t for window in self.altitude.holds_s for t in window]
+        self._altitude_due_s = self._altitude_next_s()
+        self._segment = -1
+        self._margin = scenario.planner.safety_margin
+        self._circles = _sam_circles(self.sams, self._margin)
+        self._chunk_every = max(1, round(1.0 / (self.ctrl_dt * self.trace_every)))
+        self._capture = scenario.mission.capture_radius_m
+        self._best_d, self._best_t = math.inf, 0.0
+        self._store_empty = self.store.empty if self.store is not None else None
+        self._last_cmd: Command | None = None  # the last step's (a ground contact's row keeps it)
 
     def run(self) -> Trace:
         rows = int((self.timeout_s + 10.0) / (self.ctrl_dt * self.trace_every)) + 2
@@ -306,229 +366,192 @@ class _FlightLoop:
         return float(self.fdm.get_sim_time())
 
     def _loop(self) -> End:
-        p = self.props
-        getters = [p.raw_getter(prop) for prop in STATE_PROPS]
-        (g_lat, g_lon, g_h, g_agl, g_psi, g_phi, g_theta, g_pr, g_qr, g_rr, g_psidot) = (
-            g for g, _ in getters[:11]
-        )
-        (g_va, g_vn, g_ve, g_vd, g_alpha, g_beta, g_nz, g_wow, g_qbar) = (
-            g for g, _ in getters[11:]
-        )
-        # the unit factors as the loop applies them: feet for six, psf for q̄, 1 for the rest
-        ft, psf = jp.FT_M, jp.PSF_PA
-        units = [1.0, 1.0, ft, ft] + [1.0] * 7 + [ft] * 4 + [1.0] * 4 + [psf]
-        assert [k for _, k in getters] == units
-        set_ail, set_elev = p.writer(jp.AILERON_CMD), p.writer(jp.ELEVATOR_CMD)
-        set_rud, set_thr = p.writer(jp.RUDDER_CMD), self.throttles.writer()
-        set_wind(p, self.scenario.wind)  # as trimmed in (fdm.trim), and turbulence from the start
-        run = self.fdm.run
-        sim_time = self.fdm.get_sim_time
-        to_enu, height_m = self.frame.enu_function(), self.frame.height_m
-        steps = range(self.steps_per_ctrl)
-        ctrl_dt, trace_every = self.ctrl_dt, self.trace_every
-        isfinite, atan2, hypot = math.isfinite, math.atan2, math.hypot
-        events = self.events
-        ap = self.autopilot
-        sens = Sensors()
-        af = self.airframe
-        capture = self.scenario.mission.capture_radius_m
-        margin = self.scenario.planner.safety_margin
-        stall_alpha = math.radians(af.stall_alpha_deg)
-        stall_v = STALL_SPEED_FRACTION * af.min_speed_mps
-        store_empty = self.store.empty if self.store is not None else None
-        chunk_every = max(1, round(1.0 / (self.ctrl_dt * self.trace_every)))
-        tx, ty = self.target
-        alt_ramp_until = self.altitude.reach_s  # the altitude command ramps until then
-        alt_command = self.altitude.command_m
-        # where the room on the layer changes (into and out of each hold window), in order
-        hold_edges = [t for window in self.altitude.holds_s for t in window]
-        hold_at = self.altitude.hold_at_m
-        prev_course = math.nan
-        stall_time = 0.0
-        best_d = math.inf
-        best_t = 0.0
-        segment = -1
-        cmd: Command | None = None  # the last control step's (a ground contact's row keeps it)
+        """Step JSBSim to the next control step, then: read the state, the end conditions,
+        pop-ups, the altitude command, the autopilot, the command write, events, the trace
+        record, the arrival."""
+        set_wind(self.props, self.scenario.wind)  # as trimmed in (fdm.trim), turbulence from t=0
+        s, ap, run, steps = self.now, self.autopilot, self.fdm.run, range(self.steps_per_ctrl)
+        read, ended, write, arrived = self._read_state, self._ended, self._write, self._arrival
+        record, trace_every = self._record, self.trace_every
         k = 0
-        t = self._t()
         while True:
             if k > 0:
                 for _ in steps:
                     run()
-            t = float(sim_time())
-            lat, lon, h, agl = g_lat(), g_lon(), g_h() * ft, g_agl() * ft
-            psi, phi, theta, pr, qr, rr = g_psi(), g_phi(), g_theta(), g_pr(), g_qr(), g_rr()
-            psidot, va, vn, ve = g_psidot(), g_va() * ft, g_vn() * ft, g_ve() * ft
-            vd, alpha, beta, nz, wow = g_vd() * ft, g_alpha(), g_beta(), g_nz(), g_wow()
-            if not isfinite(lat + lon + h + psi + phi + theta + va + vn + ve + vd + alpha):
-                return End(EndReason.DIVERGED, t, "non-finite state")
-            east, north, _ = to_enu(lat, lon, h)
-            height = height_m(h)  # above the origin's height, not the tangent plane's up
-            if agl <= 0.0 or wow > 0.5:
-                self._record(
-                    t,
-                    east,
-                    north,
-                    height,
-                    lat,
-                    lon,
-                    psi,
-                    phi,
-                    rr,
-                    psidot,
-                    0.0,
-                    va,
-                    vn,
-                    ve,
-                    beta,
-                    nz,
-                    ap.state.bank_cmd_rad,
-                    margin,
-                    # the last step's commands and tracked point (not NaN: the path it was on)
-                    airspeed_cmd=math.nan if cmd is None else cmd.airspeed_cmd_mps,
-                    alt_cmd=math.nan if cmd is None else cmd.alt_cmd_m,
-                    segment=segment,
-                    xtrack=math.nan if cmd is None else cmd.track.xtrack_m,
-                )
-                return End(EndReason.CRASHED, t, f"ground contact at {east:.0f}, {north:.0f} m")
-            course = atan2(ve, vn)
-            turn_rate = 0.0 if k == 0 else wrap_pi(course - prev_course) / ctrl_dt
-            prev_course = course
-            stall_time = stall_time + ctrl_dt if alpha > stall_alpha else 0.0
-            if stall_time >= STALL_HOLD_S or va < stall_v:
-                return End(
-                    EndReason.STALLED, t, f"alpha {math.degrees(alpha):.1f}°, airspeed {va:.1f} m/s"
-                )
-            if store_empty is not None and k % trace_every == 0 and (why := store_empty()):
-                events.append(Event(t, "fuel_exhausted", why))
-                return End(EndReason.FUEL_EXHAUSTED, t, f"fuel exhausted at t={t:.1f} s: {why}")
-            if self.popups and t >= self.popups[0].t_s:
-                self._popup(t, east, north, course)
-            sens.t_s, sens.east_m, sens.north_m, sens.alt_m = t, east, north, height
-            sens.v_north_mps, sens.v_east_mps, sens.v_down_mps = vn, ve, vd
-            sens.airspeed_mps, sens.bank_rad, sens.pitch_rad = va, phi, theta
-            sens.roll_rate_rps, sens.pitch_rate_rps, sens.yaw_rate_rps = pr, qr, rr
-            sens.beta_rad, sens.load_factor = beta, -nz  # JSBSim's n_z is −1 g in level flight
-            sens.qbar_pa = g_qbar() * psf
-            if alt_ramp_until > 0.0:
-                ap.alt_cmd_m = alt_command(t)
-                if t >= alt_ramp_until:
-                    alt_ramp_until = 0.0
-            if hold_edges and t >= hold_edges[0]:
-                while hold_edges and t >= hold_edges[0]:
-                    hold_edges.pop(0)
-                ap.energy_band_m = ENERGY_SHARE_OF_HOLD * hold_at(t)
-            cmd = ap.step(sens)
-            set_ail(cmd.aileron)
-            set_elev(cmd.elevator)
-            set_rud(cmd.rudder)
-            set_thr(cmd.throttle)
-            tp = cmd.track
-            if tp.segment != segment:
-                segment = tp.segment
-                seg = ap.tracker.segments[ap.tracker.index]
-                events.append(Event(t, "segment", f"{segment} {seg.kind}"))
-            if k % trace_every == 0:
-                self._record(
-                    t,
-                    east,
-                    north,
-                    height,
-                    lat,
-                    lon,
-                    psi,
-                    phi,
-                    rr,
-                    psidot,
-                    turn_rate,
-                    va,
-                    vn,
-                    ve,
-                    beta,
-                    nz,
-                    cmd.bank_cmd_rad,
-                    margin,
-                    cmd.airspeed_cmd_mps,
-                    cmd.alt_cmd_m,
-                    segment,
-                    tp.xtrack_m,
-                )
-                if (
-                    self.sink is not None
-                    and self.n - self.sent >= chunk_every
-                    and (not self.chunk_wall_s or time.perf_counter() >= self.next_emit_wall)
-                ):
-                    self._emit(None)
-            d = hypot(east - tx, north - ty)
-            # arrival is judged near the end of the path only: a loiter turn may pass the target
-            if d <= capture and tp.remaining_m <= 2.0 * capture:
-                if d < best_d:
-                    best_d, best_t = d, t
-                if d > best_d or ap.tracker.finished:
-                    detail = f"{best_d:.0f} m from target {self.vp.target_id}"
-                    self.events.append(Event(best_t, "arrived", detail))
-                    return End(EndReason.ARRIVED, best_t, detail)
-            if t >= self.timeout_s:
-                return End(EndReason.TIMEOUT, t, f"not arrived after {t:.0f} s")
+            if not read():
+                return End(EndReason.DIVERGED, s.t_s, "non-finite state")
+            sample = k % trace_every == 0  # a trace sample (and a look at the fuel) this step
+            end = ended(sample)
+            if end is not None:
+                return end
+            t = s.t_s
+            if t >= self._next_popup_s:
+                self._popup(t, s.east_m, s.north_m, s.course_rad)
+            if t >= self._altitude_due_s:
+                self._altitude_command(t)
+            cmd = ap.step(s)
+            write(cmd)
+            if cmd.track.segment != self._segment:
+                self._segment_event(t, cmd.track.segment)
+            if sample:
+                record(cmd)
+            end = arrived(cmd.track)
+            if end is not None:
+                return end
             k += 1
 
-    def _record(
-        self,
-        t: float,
-        east: float,
-        north: float,
-        height: float,
-        lat: float,
-        lon: float,
-        psi: float,
-        phi: float,
-        r: float,
-        psidot: float,
-        turn_rate: float,
-        va: float,
-        vn: float,
-        ve: float,
-        beta: float,
-        nz: float,
-        bank_cmd: float,
-        margin: float,
-        airspeed_cmd: float = math.nan,
-        alt_cmd: float = math.nan,
-        segment: int = -1,
-        xtrack: float = math.nan,
-    ) -> None:
+    # --- the phases ---------------------------------------------------------------------------
+
+    def _read_state(self) -> bool:
+        """The state in SI into ``now`` (the autopilot's sensors and the loop's own); False
+        when it is not finite (nothing but the time read then)."""
+        s = self.now
+        (lat, lon, h, psi, phi, theta, pr, qr, rr, psidot, va, vn, ve, vd, alpha, beta, nz) = (
+            self._read_raw()
+        )
+        h, va, vn, ve, vd = h * FT_M, va * FT_M, vn * FT_M, ve * FT_M, vd * FT_M
+        s.t_s = float(self._sim_time())
+        if not math.isfinite(lat + lon + h + psi + phi + theta + va + vn + ve + vd + alpha):
+            return False
+        s.east_m, s.north_m, _ = self._to_enu(lat, lon, h)
+        s.alt_m = self._height_m(h)  # above the origin's height, not the tangent plane's up
+        s.lat_deg, s.lon_deg, s.heading_rad, s.heading_rate_rps = lat, lon, psi, psidot
+        s.v_north_mps, s.v_east_mps, s.v_down_mps, s.airspeed_mps = vn, ve, vd, va
+        s.bank_rad, s.pitch_rad, s.alpha_rad, s.beta_rad = phi, theta, alpha, beta
+        s.roll_rate_rps, s.pitch_rate_rps, s.yaw_rate_rps = pr, qr, rr
+        s.load_factor = -nz  # JSBSim's n_z is −1 g in level flight
+        get_qbar = self._get_qbar
+        s.qbar_pa = math.nan if get_qbar is None else get_qbar() * PSF_PA
+        course = math.atan2(ve, vn)
+        prev, self._prev_course = self._prev_course, course
+        s.turn_rate_rps = 0.0 if prev != prev else wrap_pi(course - prev) / self.ctrl_dt
+        s.course_rad = course
+        return True
+
+    def _ended(self, sample: bool) -> End | None:
+        """Ground contact (recorded: the sample the crash is seen in), a stall, or (looked at on
+        a trace sample's step) the fuel or battery spent."""
+        s = self.now
+        # the terrain is flat at the origin's height (initial_condition): well above it the
+        # ground cannot be in contact, and its query (the dearest property read) is skipped
+        if s.alt_m < GROUND_QUERY_BELOW_M and (
+            self._get_agl() * FT_M <= 0.0 or self._get_wow() > 0.5
+        ):
+            s.turn_rate_rps = 0.0
+            self._record(self._crash_command())
+            return End(
+                EndReason.CRASHED, s.t_s, f"ground contact at {s.east_m:.0f}, {s.north_m:.0f} m"
+            )
+        self._stall_time = (
+            self._stall_time + self.ctrl_dt if s.alpha_rad > self._stall_alpha else 0.0
+        )
+        if self._stall_time >= STALL_HOLD_S or s.airspeed_mps < self._stall_v:
+            detail = f"alpha {math.degrees(s.alpha_rad):.1f}°, airspeed {s.airspeed_mps:.1f} m/s"
+            return End(EndReason.STALLED, s.t_s, detail)
+        if sample and self._store_empty is not None and (why := self._store_empty()):
+            self.events.append(Event(s.t_s, "fuel_exhausted", why))
+            return End(EndReason.FUEL_EXHAUSTED, s.t_s, f"fuel exhausted at t={s.t_s:.1f} s: {why}")
+        return None
+
+    def _crash_command(self) -> Command:
+        """What a sample records of the commands when the crash is read before the step: the
+        bank command, and the last step's airspeed and altitude commands and tracked point (the
+        path it was on; NaN before the first step)."""
+        nan, last = math.nan, self._last_cmd
+        bank_cmd = self.autopilot.state.bank_cmd_rad
+        if last is None:
+            track = _NO_TRACK._replace(segment=self._segment)
+            return Command(nan, nan, nan, nan, bank_cmd, nan, nan, track)
+        track = _NO_TRACK._replace(segment=self._segment, xtrack_m=last.track.xtrack_m)
+        return Command(nan, nan, nan, nan, bank_cmd, last.airspeed_cmd_mps, last.alt_cmd_m, track)
+
+    def _altitude_next_s(self) -> float:
+        if self._ramp_until_s > 0.0:
+            return 0.0  # every step while it ramps
+        return self._hold_edges[0] if self._hold_edges else math.inf
+
+    def _altitude_command(self, t: float) -> None:
+        """The altitude command along the plan's profile, and the energy priority's room."""
+        ap = self.autopilot
+        if self._ramp_until_s > 0.0:
+            ap.alt_cmd_m = self.altitude.command_m(t)
+            if t >= self._ramp_until_s:
+                self._ramp_until_s = 0.0
+        edges = self._hold_edges
+        if edges and t >= edges[0]:
+            while edges and t >= edges[0]:
+                edges.pop(0)
+            ap.energy_band_m = ENERGY_SHARE_OF_HOLD * self.altitude.hold_at_m(t)
+        self._altitude_due_s = self._altitude_next_s()
+
+    def _write(self, cmd: Command) -> None:
+        self._last_cmd = cmd
+        self._set_ail(cmd.aileron)
+        self._set_elev(cmd.elevator)
+        self._set_rud(cmd.rudder)
+        self._set_thr(cmd.throttle)
+
+    def _segment_event(self, t: float, segment: int) -> None:
+        self._segment = segment
+        tracker = self.autopilot.tracker
+        self.events.append(Event(t, "segment", f"{segment} {tracker.segments[tracker.index].kind}"))
+
+    def _record(self, cmd: Command) -> None:
+        """One trace sample of ``now`` and the step's command (and its chunk, when due)."""
+        s, tp = self.now, cmd.track
         if self.n >= self.buf.shape[0]:
             self.buf = np.concatenate([self.buf, np.full_like(self.buf, np.nan)])
-        if self._circles_key != (len(self.sams), margin):
-            self._circles = _sam_circles(self.sams, margin)
-            self._circles_key = (len(self.sams), margin)
-        safe, true = _clearances_of(east, north, self._circles)
+        safe, true = _clearances_of(s.east_m, s.north_m, self._circles)
         self.buf[self.n] = (
-            t,
-            east,
-            north,
-            height,
-            lat,
-            lon,
-            psi % math.tau,
-            math.atan2(ve, vn) % math.tau,
-            phi,
-            r,
-            psidot,
-            turn_rate,
-            va,
-            math.hypot(vn, ve),
-            beta,
-            -nz,
-            bank_cmd,
-            airspeed_cmd,
-            alt_cmd,
-            float(segment),
-            xtrack,
+            s.t_s,
+            s.east_m,
+            s.north_m,
+            s.alt_m,
+            s.lat_deg,
+            s.lon_deg,
+            s.heading_rad % math.tau,
+            s.course_rad % math.tau,
+            s.bank_rad,
+            s.yaw_rate_rps,
+            s.heading_rate_rps,
+            s.turn_rate_rps,
+            s.airspeed_mps,
+            math.hypot(s.v_north_mps, s.v_east_mps),
+            s.beta_rad,
+            s.load_factor,
+            cmd.bank_cmd_rad,
+            cmd.airspeed_cmd_mps,
+            cmd.alt_cmd_m,
+            float(tp.segment),
+            tp.xtrack_m,
             safe,
             true,
         )
         self.n += 1
+        if (
+            self.sink is not None
+            and self.n - self.sent >= self._chunk_every
+            and (not self.chunk_wall_s or time.perf_counter() >= self.next_emit_wall)
+        ):
+            self._emit(None)
+
+    def _arrival(self, tp: TrackPoint) -> End | None:
+        """Arrived (at the closest approach to the target), or timed out."""
+        s = self.now
+        tx, ty = self.target
+        d = math.hypot(s.east_m - tx, s.north_m - ty)
+        capture = self._capture
+        # arrival is judged near the end of the path only: a loiter turn may pass the target
+        if d <= capture and tp.remaining_m <= 2.0 * capture:
+            if d < self._best_d:
+                self._best_d, self._best_t = d, s.t_s
+            if d > self._best_d or self.autopilot.tracker.finished:
+                detail = f"{self._best_d:.0f} m from target {self.vp.target_id}"
+                self.events.append(Event(self._best_t, "arrived", detail))
+                return End(EndReason.ARRIVED, self._best_t, detail)
+        if s.t_s >= self.timeout_s:
+            return End(EndReason.TIMEOUT, s.t_s, f"not arrived after {s.t_s:.0f} s")
+        return None
 
     def _popup(self, t: float, east: float, north: float, course: float) -> None:
         while self.popups and t >= self.popups[0].t_s:
@@ -536,6 +559,8 @@ class _FlightLoop:
             self.sams.append(popup.sam)
             self.extra_sams.append(popup.sam)
             self.events.append(Event(t, "popup", f"SAM {popup.id} range {popup.range_m:.0f} m"))
+        self._next_popup_s = self.popups[0].t_s if self.popups else math.inf
+        self._circles = _sam_circles(self.sams, self._margin)  # it counts in the clearance now
         # the new path starts a roll-in ahead (``replan_lead_m``): on a straight lead-in along the
         # present course, so that its first turn is rolled into as a planned arc is, not begun
         # wings level on the arc (which cost a recapture at the limit, in calm air too)
