@@ -248,6 +248,9 @@ class LoopState:
     load_int: float = 0.0  # fbw: the flight-path loop's integral term, in g
 
 
+_new_tuple = tuple.__new__  # a NamedTuple built without its Python-level __new__ (40 Hz)
+
+
 class Command(NamedTuple):
     """One control step's surface commands and the guidance values behind them."""
 
@@ -328,18 +331,6 @@ class ArrivalTimeControl:
         tau = self._time_from[i + 1] + here
         return remaining_m / tau - self.plan_speed_mps if tau > 0.0 else 0.0
 
-    def measured_tailwind(self, s: Sensors, tp: TrackPoint, v_held: float, va: float) -> float:
-        """The along-track wind measured here less the forecast's here (ground speed along the
-        track − the held airspeed's share along it)."""
-        course = tp.course_rad
-        along = s.v_north_mps * math.cos(course) + s.v_east_mps * math.sin(course)
-        measured = along - v_held * math.cos(s.beta_rad)
-        fc = self._fc_wind
-        if self._fc_calm or not va > fc.speed_mps:
-            return measured - 0.0
-        here = groundspeed_mps(airspeed_mps=va, course_rad=course, wind=fc)
-        return measured - (here - va)
-
     def airspeed_cmd_mps(
         self,
         af: Airframe,
@@ -365,15 +356,22 @@ class ArrivalTimeControl:
             return self.plan_speed_mps
         if not time_to_go > af.toa_min_time_s:
             return cmd_mps
+        # the along-track wind measured here (ground speed along the track − the held airspeed's
+        # share along it) less the forecast's here
+        course = tp.course_rad
+        along = s.v_north_mps * math.cos(course) + s.v_east_mps * math.sin(course)
+        measured = along - v_held * math.cos(s.beta_rad)
+        here, fc = 0.0, self._fc_wind
         excess_share = 1.0
         if self._fc_calm:
             k = dt / CALM_TAILWIND_FILTER_S if self.started else 1.0
         else:
             k = dt / GUST_FILTER_S
             excess_share = gust_share(time_to_go, GUST_LENGTH_M / va)
+            if va > fc.speed_mps:
+                here = groundspeed_mps(airspeed_mps=va, course_rad=course, wind=fc) - va
         self.started = True
-        excess = self.measured_tailwind(s, tp, v_held, va)
-        self.tailwind_mps += k * (excess - self.tailwind_mps)
+        self.tailwind_mps += k * ((measured - here) - self.tailwind_mps)
         ahead = self.forecast_tailwind_mps(tp.remaining_m)
         target = toa_airspeed_mps(
             tp.remaining_m,
@@ -417,6 +415,12 @@ class Autopilot:
         st.bank_cmd_rad = self.trim.bank_rad
         st.aileron_int = clip(self.trim.aileron, -AILERON_INT_MAX, AILERON_INT_MAX)
         st.rudder_int = clip(self.trim.rudder, -RUDDER_INT_MAX, RUDDER_INT_MAX)
+        # the filters' gains per control step
+        dt = self.dt_s
+        self._k_load = min(dt / LOAD_FACTOR_TAU_S, 1.0)
+        self._k_qbar = min(dt / QBAR_TAU_S, 1.0)
+        self._k_power = dt / POWER_TAU_S
+        self._wind_north_mps, self._wind_east_mps = self.wind.north_mps, self.wind.east_mps
         self.arrival = ArrivalTimeControl(
             self.tracker, plan_speed_mps=self.plan_speed_mps, eta_s=self.eta_s, wind=self.wind
         )
@@ -440,15 +444,18 @@ class Autopilot:
         )
         elevator = self.pitch(s, va, v_held, kq)
         throttle = self.throttle(v_held)
-        return Command(
-            aileron,
-            elevator,
-            rudder,
-            throttle,
-            st.bank_cmd_rad,
-            st.airspeed_cmd_mps,
-            self.alt_cmd_m,
-            tp,
+        return _new_tuple(
+            Command,
+            (
+                aileron,
+                elevator,
+                rudder,
+                throttle,
+                st.bank_cmd_rad,
+                st.airspeed_cmd_mps,
+                self.alt_cmd_m,
+                tp,
+            ),
         )
 
     # --- the phases ---------------------------------------------------------------------------
@@ -457,7 +464,7 @@ class Autopilot:
         """The bank the guidance may command now: the card's bank limit, and with the turn-rate
         limit on, the bank that turns the path at the limit at the measured (low-passed) n_z."""
         af, st = self.airframe, self.state
-        st.load_factor += (s.load_factor - st.load_factor) * min(self.dt_s / LOAD_FACTOR_TAU_S, 1.0)
+        st.load_factor += (s.load_factor - st.load_factor) * self._k_load
         limit = self.limit_turn_rate
         phi_max = bank_limit_rad(af, va, limit)
         if limit:
@@ -498,7 +505,7 @@ class Autopilot:
         st = self.state
         q = st.qbar_pa
         if q > 0.0:
-            q += (s.qbar_pa - q) * min(self.dt_s / QBAR_TAU_S, 1.0)
+            q += (s.qbar_pa - q) * self._k_qbar
         elif s.qbar_pa > 0.0:
             q = s.qbar_pa
         st.qbar_pa = q
@@ -548,9 +555,9 @@ class Autopilot:
         worth of distance), while the air mass's mean airspeed is held. Below the band's
         minimum the measured airspeed rules, so a gust never takes the stall margin.
         """
-        st, wind = self.state, self.wind
-        un = s.v_north_mps - wind.speed_mps * math.cos(wind.to_course_rad)
-        ue = s.v_east_mps - wind.speed_mps * math.sin(wind.to_course_rad)
+        st = self.state
+        un = s.v_north_mps - self._wind_north_mps
+        ue = s.v_east_mps - self._wind_east_mps
         through_air = math.sqrt(un * un + ue * ue + s.v_down_mps * s.v_down_mps)
         if st.through_air_mps == 0.0:
             st.speed_est_mps = va
@@ -577,7 +584,7 @@ class Autopilot:
         af, st = self.airframe, self.state
         max_climb = af.max_climb_mps
         x = af.alt_kp * (self.alt_cmd_m - s.alt_m)
-        k = self.dt_s / POWER_TAU_S
+        k = self._k_power
         short = st.underspeed_mps + (st.airspeed_cmd_mps - v_held - st.underspeed_mps) * k
         st.underspeed_mps = short
         sink = max_climb
@@ -633,7 +640,7 @@ class Autopilot:
         p = self.trim.throttle + af.speed_kp * e_v
         st.speed_int = speed_integrator(st.speed_int, p, af.speed_ki * e_v * dt)
         throttle = clip(p + st.speed_int, 0.0, 1.0)
-        st.throttle_lp += (throttle - st.throttle_lp) * (dt / POWER_TAU_S)
+        st.throttle_lp += (throttle - st.throttle_lp) * self._k_power
         return throttle
 
     # --- fly-by-wire --------------------------------------------------------------------------

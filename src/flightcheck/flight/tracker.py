@@ -26,6 +26,9 @@ def curvature_1pm(seg: Segment) -> float:
     return -seg.sign / seg.radius_m if isinstance(seg, Arc) else 0.0
 
 
+_new_tuple = tuple.__new__  # a TrackPoint built without its Python-level __new__ (40 Hz)
+
+
 class TrackPoint(NamedTuple):
     """Where the vehicle is relative to the plan (a named tuple: built 40 times a second)."""
 
@@ -142,15 +145,18 @@ class PathTracker:
             course = self.segments[i].course_at(sc)
         left = max(length - s, 0.0)
         has_next = i < last
-        return TrackPoint(
-            self.plan_index[i],
-            s,
-            xt,
-            course,
-            self._curv[i],
-            left + self._suffix[i + 1],
-            left if has_next else math.inf,
-            self._curv[i + 1] if has_next else 0.0,
+        return _new_tuple(
+            TrackPoint,
+            (
+                self.plan_index[i],
+                s,
+                xt,
+                course,
+                self._curv[i],
+                left + self._suffix[i + 1],
+                left if has_next else math.inf,
+                self._curv[i + 1] if has_next else 0.0,
+            ),
         )
 
     def turn_angle_rad(self) -> float:
