@@ -1,4 +1,5 @@
-"""The autopilot's pure parts: L1 geometry, path tracking, bank clipping, roll-rate limit, ToA."""
+"""The autopilot: its laws (L1 geometry, bank clipping, roll-rate limit, ToA), path tracking, and
+each phase of ``Autopilot.step`` called directly."""
 
 from __future__ import annotations
 
@@ -11,17 +12,20 @@ from flightcheck.airframe import G_MPS2, get_airframe
 from flightcheck.flight.autopilot import (
     SCHEDULE_MAX,
     SCHEDULE_MIN,
+    ArrivalTimeControl,
     Autopilot,
     Sensors,
     Trim,
     bank_limit_rad,
+    feed_forward_curvature_1pm,
     l1_distance_m,
     l1_lateral_accel,
     schedule_factor,
     slew,
+    speed_integrator,
     toa_airspeed_mps,
 )
-from flightcheck.flight.tracker import PathTracker, wrap_pi
+from flightcheck.flight.tracker import PathTracker, TrackPoint, wrap_pi
 from flightcheck.geometry import Arc, Line
 from flightcheck.planning.timing import CALM, SteadyWind, path_time_s
 
@@ -418,3 +422,171 @@ def test_a_fly_by_wire_loop_commands_a_roll_rate_and_a_load_factor() -> None:
     want = 2.0 * 0.01 / math.radians(150.0) + ap.state.aileron_int
     assert cmd.aileron == pytest.approx(want, rel=1e-6)
     assert cmd.elevator == pytest.approx(0.0, abs=1e-3)  # level, 1 g: nothing to ask
+
+
+# ---------------------------------------------------------------------------------------------
+# Each phase of Autopilot.step, called directly (the same methods step runs, in its order)
+
+
+def test_the_lateral_phase_banks_at_the_turn_rate_limit() -> None:
+    """Far off track the lateral phase holds the bank at which the level turn runs at the card's
+    turn-rate limit, atan(ω·V/g), below the card's bank limit."""
+    ap = _autopilot()
+    ap.airframe = dataclasses.replace(ap.airframe, turn_rate_limit_dps_given=3.0)
+    s = Sensors(east_m=3000.0, alt_m=1000.0, v_north_mps=55.0, airspeed_mps=55.0)
+    for _ in range(400):
+        ap.lateral_guidance(s, 55.0)
+    want = math.atan(math.radians(3.0) * 55.0 / G_MPS2)
+    assert want < math.radians(ap.airframe.max_bank_deg)
+    assert ap.state.bank_cmd_rad == pytest.approx(-want, rel=1e-12)  # right of track: left
+
+
+def test_the_lateral_phase_slews_the_bank_at_most_roll_rate_times_dt() -> None:
+    """Every step moves the bank command by at most roll_rate·dt, exactly that while the
+    guidance asks for more, and never beyond the bank limit."""
+    ap = _autopilot()
+    step = math.radians(ap.airframe.roll_rate_limit_dps) * ap.dt_s
+    s = Sensors(east_m=-3000.0, alt_m=1000.0, v_north_mps=55.0, airspeed_mps=55.0)
+    before, moves = ap.state.bank_cmd_rad, []
+    for _ in range(200):
+        ap.lateral_guidance(s, 55.0)
+        moves.append(ap.state.bank_cmd_rad - before)
+        before = ap.state.bank_cmd_rad
+    assert max(abs(m) for m in moves) <= step * (1 + 1e-12)
+    assert moves[0] == pytest.approx(step, rel=1e-12)  # left of track: roll right
+    assert ap.state.bank_cmd_rad == pytest.approx(bank_limit_rad(ap.airframe, 55.0, True))
+
+
+def test_the_bank_limit_judges_the_turn_rate_by_the_measured_load_factor() -> None:
+    """Pulling n = 1.25 g, the bank that turns at ω is asin(ω·V/(n·g)) (n low-passed over
+    0.2 s: after 10 s it is the measured one); without the turn-rate limit the card's bank."""
+    ap = _autopilot()
+    s = Sensors(alt_m=1000.0, v_north_mps=50.0, airspeed_mps=50.0, load_factor=1.25)
+    for _ in range(400):
+        phi = ap.bank_limit(s, 50.0)
+    omega = math.radians(ap.airframe.turn_rate_limit_dps(50.0))
+    assert phi == pytest.approx(math.asin(omega * 50.0 / (1.25 * G_MPS2)), rel=1e-9)
+    assert _autopilot(limit_turn_rate=False).bank_limit(s, 50.0) == math.radians(
+        ap.airframe.max_bank_deg
+    )
+
+
+def test_the_feed_forward_switches_to_the_next_curvature_half_a_roll_in_early() -> None:
+    """The feed-forward flies the next segment's curvature once the segment left is shorter
+    than V·(½·Δφ/roll rate + lag), Δφ the change of the turn's bank atan(κ·V²/g)."""
+    kappa, v, roll_rate, lag = 1 / 800.0, 50.0, math.radians(15.0), 0.5
+    lead = v * (0.5 * math.atan(kappa * v * v / G_MPS2) / roll_rate + lag)
+    far = TrackPoint(0, 0.0, 0.0, 0.0, 0.0, 1e4, lead + 1.0, kappa)
+    near = far._replace(segment_left_m=lead - 1.0)
+    assert feed_forward_curvature_1pm(far, v, roll_rate, lag) == 0.0
+    assert feed_forward_curvature_1pm(near, v, roll_rate, lag) == kappa
+
+
+def test_the_gain_schedule_phase_is_the_reference_over_the_low_passed_dynamic_pressure() -> None:
+    """The first measurement is taken as it is; later ones are low-passed at dt/0.5 s; the
+    factor is q̄_ref/q̄ within [¼, 4]."""
+    ap = _autopilot()
+    ap.airframe = dataclasses.replace(ap.airframe, qbar_ref_pa=1000.0)
+    assert ap.gain_schedule(Sensors(qbar_pa=2000.0)) == pytest.approx(0.5, rel=1e-15)
+    k = ap.gain_schedule(Sensors(qbar_pa=1000.0))
+    q = 2000.0 + (1000.0 - 2000.0) * (ap.dt_s / 0.5)
+    assert k == pytest.approx(1000.0 / q, rel=1e-15)
+    for _ in range(2000):
+        k = ap.gain_schedule(Sensors(qbar_pa=10.0))
+    assert k == SCHEDULE_MAX
+
+
+def test_the_roll_and_yaw_phase_holds_the_trim_in_a_coordinated_turn() -> None:
+    """On the bank command, without sideslip and at the coordinated yaw rate g·sinφ/V, the
+    aileron and rudder are the integrators' (the trimmed surfaces): nothing to correct."""
+    ap = _autopilot()
+    ap.trim = Trim(pitch_rad=0.02, throttle=0.7, bank_rad=0.3, aileron=0.02, rudder=-0.05)
+    ap.__post_init__()
+    s = Sensors(bank_rad=0.3, yaw_rate_rps=G_MPS2 * math.sin(0.3) / 55.0)
+    aileron, rudder = ap.roll_and_yaw(s, 55.0, 0.3, 1.0)
+    assert aileron == pytest.approx(0.02, abs=1e-15)
+    assert rudder == pytest.approx(-0.05, abs=1e-15)
+    # a bank error e: aileron = int + kp·e (the integrator moves by ki·e·dt first)
+    e, af = 0.01, ap.airframe
+    aileron, _ = ap.roll_and_yaw(dataclasses.replace(s, bank_rad=0.3 - e), 55.0, 0.3, 1.0)
+    assert aileron == pytest.approx(0.02 + af.roll_ki * e * ap.dt_s + af.roll_kp * e, rel=1e-9)
+
+
+def test_the_speed_estimate_starts_at_the_airspeed_and_never_exceeds_it_below_the_band() -> None:
+    ap = _autopilot()
+    v0 = ap.airframe.min_speed_mps - 2.0
+    s = Sensors(v_north_mps=v0, airspeed_mps=v0)
+    assert ap.speed_estimate(s, v0) == v0
+    # the ground speed up by 3 m/s (the aircraft's own speed): the filter's fast part follows
+    faster = dataclasses.replace(s, v_north_mps=v0 + 3.0)
+    assert ap.state.speed_est_mps < ap.speed_estimate(faster, v0) + 1e-12 <= v0 + 1e-12
+    assert ap.state.speed_est_mps == pytest.approx(v0 + 3.0, rel=1e-12)
+
+
+def _arrival(eta_s: float, remaining_m: float = 10000.0) -> tuple[ArrivalTimeControl, TrackPoint]:
+    tracker = PathTracker([Line((0.0, 0.0), (0.0, remaining_m))])
+    toa = ArrivalTimeControl(tracker, plan_speed_mps=50.0, eta_s=eta_s, wind=CALM)
+    return toa, tracker.update(0.0, 0.0)
+
+
+def test_the_arrival_unit_holds_the_plan_speed_on_schedule_and_slews_towards_the_law() -> None:
+    """On schedule (10 km in 200 s at 50 m/s, no wind) the command stays at the plan speed;
+    10 s late it moves towards v_p + v_p·L/T_c by at most 0.5 m/s² × dt."""
+    af, dt = get_airframe("c172x"), 0.025
+    s = Sensors(v_north_mps=50.0, airspeed_mps=50.0)
+    toa, tp = _arrival(200.0)
+    assert toa.airspeed_cmd_mps(af, s, tp, 50.0, 50.0, 50.0, dt) == pytest.approx(50.0)
+    late, tp = _arrival(190.0)
+    cmd = late.airspeed_cmd_mps(af, s, tp, 50.0, 50.0, 50.0, dt)
+    assert cmd == pytest.approx(50.0 + 0.5 * dt, rel=1e-15)
+    want = min(50.0 + 50.0 * (10000.0 / 50.0 - 190.0) / af.toa_catch_up_s, af.max_speed_mps)
+    for _ in range(2000):
+        cmd = late.airspeed_cmd_mps(af, s, tp, 50.0, 50.0, cmd, dt)
+    assert cmd == pytest.approx(want, rel=1e-9)
+
+
+def test_the_arrival_unit_holds_near_the_end_and_flies_the_plan_speed_without_an_eta() -> None:
+    af, s = get_airframe("c172x"), Sensors(t_s=100.0, v_north_mps=50.0, airspeed_mps=50.0)
+    near, tp = _arrival(100.0 + 0.5 * af.toa_min_time_s)
+    assert near.airspeed_cmd_mps(af, s, tp, 50.0, 50.0, 47.3, 0.025) == 47.3
+    free, tp = _arrival(math.inf)
+    assert free.airspeed_cmd_mps(af, s, tp, 50.0, 50.0, 47.3, 0.025) == 50.0
+
+
+def test_the_pitch_phase_climbs_at_the_altitude_gain_up_to_the_climb_limit() -> None:
+    """10 m low: climb rate command = alt_kp·10 m; 100 m low: the card's climb-rate limit."""
+    ap = _autopilot()
+    af = ap.airframe
+    s = Sensors(alt_m=990.0, v_north_mps=55.0, airspeed_mps=55.0)
+    assert ap.climb_rate_command(s, 55.0, 55.0) == pytest.approx(af.alt_kp * 10.0, rel=1e-15)
+    low = dataclasses.replace(s, alt_m=900.0)
+    assert ap.climb_rate_command(low, 55.0, 55.0) == af.max_climb_mps
+    assert -1.0 <= ap.pitch(low, 55.0, 55.0, 1.0) < 0.0  # + is nose down: it pulls
+
+
+def test_the_throttle_integrator_is_clamped_to_what_the_throttle_has_left() -> None:
+    """The integral term stops where proportional + integral reaches full (or idle): the
+    throttle saturates at 1 with the integrator at exactly 1 − p, nothing to unwind."""
+    assert speed_integrator(0.0, 0.6, 0.05) == pytest.approx(0.05)
+    assert speed_integrator(0.35, 0.6, 0.2) == pytest.approx(0.4)  # 1 − p
+    assert speed_integrator(-0.5, 0.6, -0.2) == pytest.approx(-0.6)  # −p: idle
+    assert speed_integrator(0.1, 1.3, 0.1) == 0.0  # p alone beyond full: nothing to add
+    ap = _autopilot()
+    ap.state.airspeed_cmd_mps = 57.0  # 2 m/s short
+    for _ in range(4000):
+        throttle = ap.throttle(55.0)
+    p = ap.trim.throttle + ap.airframe.speed_kp * 2.0
+    assert throttle == 1.0
+    assert ap.state.speed_int == pytest.approx(1.0 - p, rel=1e-12)
+
+
+def test_the_fly_by_wire_phase_commands_a_roll_rate_and_a_load_factor() -> None:
+    """fbw_aileron: (bank_kp·Δφ + the command's slew) over the FCS's roll rate per unit;
+    fbw_elevator: −(cosγ/cosφ − 1)/(g per unit) on the commanded path angle (level here)."""
+    ap = _fbw_autopilot()
+    af = ap.airframe
+    want = ap.state.aileron_int + (af.bank_kp * 0.01 + 0.2) / math.radians(af.fbw_roll_rate_dps)
+    assert ap.fbw_aileron(0.01, 0.2) == pytest.approx(want, rel=1e-15)
+    s = Sensors(v_north_mps=200.0, airspeed_mps=200.0, bank_rad=math.radians(40.0))
+    elevator = ap.fbw_elevator(s, 200.0, 0.0, 1.0)
+    assert elevator == pytest.approx(-(1.0 / math.cos(math.radians(40.0)) - 1.0) / 8.0)
