@@ -32,7 +32,8 @@ def clip(x: float, lo: float, hi: float) -> float:
 
 def l1_distance_m(groundspeed_mps: float, period_s: float, damping: float) -> float:
     """L1 look-ahead distance ζ·T·V/π: the loop's period ``T`` and damping ``ζ`` set it."""
-    return max(damping * period_s * groundspeed_mps / math.pi, 1.0)
+    l1 = damping * period_s * groundspeed_mps / math.pi
+    return 1.0 if l1 < 1.0 else l1
 
 
 def l1_lateral_accel(
@@ -56,7 +57,8 @@ def l1_lateral_accel(
 
 def bank_limit_rad(airframe: Airframe, airspeed_mps: float, limit_turn_rate: bool) -> float:
     """min(max bank, bank that gives the turn-rate limit at this airspeed)."""
-    return airframe.max_bank_rad(max(airspeed_mps, 1.0), limit_turn_rate=limit_turn_rate)
+    v = 1.0 if airspeed_mps < 1.0 else airspeed_mps
+    return airframe.max_bank_rad(v, limit_turn_rate=limit_turn_rate)
 
 
 _SQRT_HALF = math.sqrt(0.5)
@@ -96,9 +98,10 @@ def turn_rate_bank_rad(airframe: Airframe, airspeed_mps: float, load_factor: flo
     the same bank turns faster, so the limiter judges the bank by the measured ``n``. Below
     ``1/cosφ`` the level-turn bound (``bank_limit_rad``) is the tighter one.
     """
-    omega = math.radians(airframe.turn_rate_limit_dps(max(airspeed_mps, 1.0)))
-    s = omega * max(airspeed_mps, 1.0) / (max(load_factor, 1.0) * G_MPS2)
-    return math.asin(min(s, 1.0))
+    v = 1.0 if airspeed_mps < 1.0 else airspeed_mps
+    omega = math.radians(airframe.turn_rate_limit_dps(v))
+    s = omega * v / ((1.0 if load_factor < 1.0 else load_factor) * G_MPS2)
+    return math.asin(1.0 if s > 1.0 else s)
 
 
 def slew(current: float, target: float, max_step: float) -> float:
@@ -433,7 +436,7 @@ class Autopilot:
     def step(self, s: Sensors) -> Command:
         """One control step: the phases in order, each reading what the ones before it set."""
         st = self.state
-        va = max(s.airspeed_mps, 1.0)
+        va = 1.0 if s.airspeed_mps < 1.0 else s.airspeed_mps
         bank_before = st.bank_cmd_rad
         tp = self.lateral_guidance(s, va)
         kq = self.gain_schedule(s)
@@ -468,7 +471,8 @@ class Autopilot:
         limit = self.limit_turn_rate
         phi_max = bank_limit_rad(af, va, limit)
         if limit:
-            phi_max = min(phi_max, turn_rate_bank_rad(af, va, st.load_factor))
+            phi_n = turn_rate_bank_rad(af, va, st.load_factor)
+            phi_max = phi_n if phi_n < phi_max else phi_max
         return phi_max
 
     def lateral_guidance(self, s: Sensors, va: float) -> TrackPoint:
