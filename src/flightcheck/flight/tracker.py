@@ -69,6 +69,18 @@ class PathTracker:
         # per-segment constants of the projection (the same values the segments compute)
         self._len = [g.length_m for g in segs]
         self._curv = [curvature_1pm(g) for g in segs]
+        # what a TrackPoint takes of segment i: its plan index and curvature, the path after it,
+        # whether a segment follows and that one's curvature (0 after the last)
+        self._tail = [
+            (
+                keep[i],
+                self._curv[i],
+                self._suffix[i + 1],
+                i < n - 1,
+                self._curv[i + 1] if i < n - 1 else 0.0,
+            )
+            for i in range(n)
+        ]
         self._line: list[tuple[float, float, float, float] | None] = []
         self._course: list[float | None] = []
         for g in segs:
@@ -143,19 +155,21 @@ class PathTracker:
         course = self._course[i]
         if course is None:
             course = self.segments[i].course_at(sc)
-        left = max(length - s, 0.0)
-        has_next = i < last
+        plan_i, curvature, after, has_next, next_curvature = self._tail[i]
+        left = length - s
+        if left < 0.0:
+            left = 0.0
         return _new_tuple(
             TrackPoint,
             (
-                self.plan_index[i],
+                plan_i,
                 s,
                 xt,
                 course,
-                self._curv[i],
-                left + self._suffix[i + 1],
+                curvature,
+                left + after,
                 left if has_next else math.inf,
-                self._curv[i + 1] if has_next else 0.0,
+                next_curvature,
             ),
         )
 
