@@ -410,7 +410,7 @@ class _FlightLoop:
             self._read_raw()
         )
         h, va, vn, ve, vd = h * FT_M, va * FT_M, vn * FT_M, ve * FT_M, vd * FT_M
-        s.t_s = float(self._sim_time())
+        s.t_s = self._sim_time()  # a float already
         if not math.isfinite(lat + lon + h + psi + phi + theta + va + vn + ve + vd + alpha):
             return False
         s.east_m, s.north_m, _ = self._to_enu(lat, lon, h)
