@@ -120,11 +120,21 @@ class Airframe:
     # what it flies on and how fast it uses it (the card's [endurance]); None: not measured
     endurance: Endurance | None = None
 
+    @functools.cached_property
+    def _g_tan_max_bank(self) -> float:
+        """g·tan(φmax), the derived turn-rate limit's ω·V (computed once: the autopilot asks for
+        the limit twice a control step)."""
+        return G_MPS2 * math.tan(math.radians(self.max_bank_deg))
+
+    @functools.cached_property
+    def _max_bank_rad(self) -> float:
+        return math.radians(self.max_bank_deg)
+
     def turn_rate_limit_dps(self, speed_mps: float) -> float:
         """Turn-rate limit at ``speed_mps``: the card's value, else g·tan(φmax)/V."""
         if self.turn_rate_limit_dps_given is not None:
             return self.turn_rate_limit_dps_given
-        return math.degrees(G_MPS2 * math.tan(math.radians(self.max_bank_deg)) / speed_mps)
+        return math.degrees(self._g_tan_max_bank / speed_mps)
 
     def min_turn_radius_m(self, speed_mps: float) -> float:
         """Smallest radius the planner may use at ``speed_mps``.
@@ -139,7 +149,7 @@ class Airframe:
 
     def max_bank_rad(self, speed_mps: float, *, limit_turn_rate: bool = True) -> float:
         """The bank the autopilot may command: min(max bank, bank giving the turn-rate limit)."""
-        phi = math.radians(self.max_bank_deg)
+        phi = self._max_bank_rad
         if limit_turn_rate and speed_mps > 0.0:
             omega = math.radians(self.turn_rate_limit_dps(speed_mps))
             phi = min(phi, math.atan(omega * speed_mps / G_MPS2))
