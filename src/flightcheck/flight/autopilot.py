@@ -274,12 +274,10 @@ class Command(NamedTuple):
 class ArrivalTimeControl:
     """The time-of-arrival law: the airspeed command that makes the planned arrival.
 
-    Its inputs each step are the time, the ground velocity and sideslip (``Sensors``), where the
-    vehicle is on its path (``TrackPoint``), the airspeed the speed loop holds and the current
-    command; its state is the measured tailwind's excess over the forecast (``tailwind_mps``,
-    low-passed) and the forecast itself: the time of each of the tracker's segments at the plan
-    speed in the plan's steady ``wind``. Without a wind above the plan speed's reach (or in calm
-    air) the forecast is length / speed, its tailwind zero and the law the measured-wind one.
+    Inputs each step: the time, ground velocity and sideslip (``Sensors``), the ``TrackPoint``,
+    the airspeed the speed loop holds and the last command. State: the measured tailwind's
+    excess over the forecast (``tailwind_mps``, low-passed) and the forecast, each segment's time
+    at the plan speed in the plan's steady ``wind`` (calm, or beyond the plan speed: length/speed).
     """
 
     def __init__(
@@ -346,14 +344,9 @@ class ArrivalTimeControl:
     ) -> float:
         """The airspeed command after this step (``cmd_mps`` the last one): the plan speed
         without an arrival time, held in the last ``toa_min_time_s``, else slewed towards the
-        law's airspeed for the forecast tailwind ahead plus the measured excess.
-
-        The excess over the forecast is low-passed and added to the forecast for the rest of the
-        path, whose legs may meet the wind at other angles than this one. Without a forecast the
-        filter (20 s) starts from the first measurement and the excess is taken to last; with
-        one it starts from the forecast (excess 0), and the excess is gusts (GUST_FILTER_S),
-        which last only about GUST_LENGTH_M / V: only their share of the time to go counts.
-        """
+        law's airspeed for the forecast tailwind ahead plus the measured excess over the
+        forecast, low-passed (20 s without a forecast; else gusts, GUST_FILTER_S, counted by
+        ``gust_share``; docs/flight.md)."""
         time_to_go = self.eta_s - s.t_s
         if not math.isfinite(time_to_go):
             return self.plan_speed_mps
@@ -518,15 +511,9 @@ class Autopilot:
     def roll_and_yaw(
         self, s: Sensors, va: float, bank_before: float, kq: float
     ) -> tuple[float, float]:
-        """(aileron + rolls right, rudder): a PID roll loop on the bank command, and a sideslip
-        loop with a yaw damper and a roll-rate feed-forward.
-
-        The rudder opposes β (+ rudder gives + β), damps the yaw rate beyond that of a
-        coordinated turn, r = g·sinφ/V, and leads the adverse yaw of rolling (the yaw moment due
-        to roll rate). Without the lead β builds to ~1° through every roll-in and the β loop's
-        late correction swings the nose faster than the turn (a fly-by turn's heading rate 20 %
-        above the bank's g·tanφ/V).
-        """
+        """(aileron + rolls right, rudder): a PID roll loop on the bank command; a sideslip loop
+        (+ rudder gives + β) with a yaw damper on the yaw rate beyond a coordinated turn's
+        g·sinφ/V and a feed-forward against the adverse yaw of rolling (docs/flight.md)."""
         af, st, dt = self.airframe, self.state, self.dt_s
         bank = st.bank_cmd_rad
         e_phi = bank - s.bank_rad
@@ -550,15 +537,10 @@ class Autopilot:
         return aileron, clip(x, -1.0, 1.0)
 
     def speed_estimate(self, s: Sensors, va: float) -> float:
-        """The airspeed the speed loop holds: the measured one with the gusts filtered out.
-
-        A complementary filter: the speed through the forecast air mass |v − w| carries the fast
-        part, the measured airspeed the slow part. A gust shorter than the along-track gust's
-        correlation time (GUST_LENGTH_M / V) is flown through at the aircraft's inertial speed
-        instead of being fought with the throttle (which costs the time of arrival a gust's
-        worth of distance), while the air mass's mean airspeed is held. Below the band's
-        minimum the measured airspeed rules, so a gust never takes the stall margin.
-        """
+        """The airspeed the speed loop holds, gusts filtered out: a complementary filter, the
+        speed through the forecast air mass |v − w| the fast part, the measured airspeed the slow
+        one (k = dt·V/GUST_LENGTH_M); below the card's minimum speed the lower of it and the
+        measured airspeed (the stall margin; docs/flight.md)."""
         st = self.state
         un = s.v_north_mps - self._wind_north_mps
         ue = s.v_east_mps - self._wind_east_mps
@@ -573,18 +555,10 @@ class Autopilot:
         return est if va >= self.airframe.min_speed_mps else min(est, va)
 
     def climb_rate_command(self, s: Sensors, va: float, v_held: float) -> float:
-        """Altitude → climb rate, with speed before height (TECS's under- and overspeed).
-
-        At full throttle and short of airspeed, holding height in a downdraft (or climbing back)
-        costs airspeed the time of arrival needs: the command is held at or below
-        −k·(shortfall − deadband) and the aircraft sinks with the air until the airspeed comes
-        back — down to ``energy_band_m`` below the command at most (a vehicle on an altitude
-        layer keeps the vertical separation). Below the card's minimum speed (a gust reversing,
-        faster than the throttle) the stall margin comes before height at once. The mirror at
-        idle: an updraft held at height feeds the aircraft more energy than its drag takes with
-        the motor off; it climbs with the air at ≥ k·(excess − deadband). Both judge the
-        airspeed the speed loop holds: a gust is no energy to trade height for.
-        """
+        """Altitude → climb rate, speed before height (TECS's under- and overspeed): at full
+        power and short of airspeed (or below the card's minimum speed) at most
+        −k·(shortfall − deadband), down to ``energy_band_m`` below the command; at idle and fast,
+        at least k·(excess − deadband) (docs/flight.md)."""
         af, st = self.airframe, self.state
         max_climb = af.max_climb_mps
         x = af.alt_kp * (self.alt_cmd_m - s.alt_m)
@@ -625,10 +599,8 @@ class Autopilot:
         e_theta = clip(x, -theta_max, theta_max) - s.pitch_rad
         # rad·s at the reference q̄ (× pitch_ki: elevator)
         st.pitch_int = clip(st.pitch_int + kq * e_theta * dt, -PITCH_INT_MAX, PITCH_INT_MAX)
-        # damp the pitch rate beyond that of a level coordinated turn, q = g·sinφ·tanφ/V: the
-        # turn's own q is not a pitch oscillation, and damping it sags the nose through every
-        # roll-in, which the loop then over-corrects with more g than the turn needs (and more
-        # g at the same bank turns faster: n·g·sinφ/V)
+        # damp the pitch rate beyond a level coordinated turn's, q = g·sinφ·tanφ/V: damping the
+        # turn's own q sags the nose through every roll-in (and more g turns faster)
         q_turn = G_MPS2 * math.sin(s.bank_rad) * math.tan(s.bank_rad) / va
         x = -(
             kq * (af.pitch_kp * e_theta - af.pitch_kd * (s.pitch_rate_rps - q_turn))
