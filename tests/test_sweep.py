@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 import math
-import socket
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -223,61 +219,6 @@ def test_sweep_cli_writes_table_plots_and_says_where_it_bites(
 
 # --------------------------------------------------------------------------------------------
 # a real scheduler and worker on 127.0.0.1
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
-
-
-@pytest.fixture
-def external_cluster(tmp_path: Path) -> Iterator[str]:
-    bindir = Path(sys.executable).parent
-    port = _free_port()
-    addr = f"tcp://127.0.0.1:{port}"
-    procs = []
-    logs = [open(tmp_path / f"{n}.log", "w") for n in ("scheduler", "worker")]  # noqa: SIM115 - closed below
-    try:
-        procs.append(
-            subprocess.Popen(
-                [str(bindir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                 "--no-dashboard"],
-                stdout=logs[0], stderr=subprocess.STDOUT,
-            )
-        )  # fmt: skip
-        procs.append(
-            subprocess.Popen(
-                [str(bindir / "dask"), "worker", addr, "--nthreads", "1", "--nworkers", "1",
-                 "--no-dashboard", "--host", "127.0.0.1"],
-                stdout=logs[1], stderr=subprocess.STDOUT,
-            )
-        )  # fmt: skip
-        from distributed import Client
-
-        deadline = time.monotonic() + 300.0  # a readiness wait (a loaded machine starts slowly)
-        while True:
-            try:
-                with Client(addr, timeout=5) as c:
-                    c.wait_for_workers(1, timeout=max(1.0, deadline - time.monotonic()))
-                break
-            except (OSError, TimeoutError):
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.5)
-        yield addr
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-        for f in logs:
-            f.close()
 
 
 @pytest.mark.slow

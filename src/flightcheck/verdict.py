@@ -183,3 +183,16 @@ def verdict_from_dict(d: Mapping[str, Any]) -> Verdict:
         truncated=bool(d.get("truncated", False)),
         checks=tuple(_check_from_dict(c) for c in d["checks"]),
     )
+
+
+# Checks that pass when the value exceeds the limit (clearances, separation); every other check
+# passes when the value is at most the limit.
+AT_LEAST_CHECKS = ("nfz_clearance", "separation")
+
+
+def margin(c: CheckResult) -> float:
+    """How far the value lies on the passing side of the limit, in the check's unit (< 0: on
+    the failing side); NaN for a not-applicable row or a value that is not a number."""
+    if not c.applicable:
+        return math.nan
+    return c.value - c.limit if c.check in AT_LEAST_CHECKS else c.limit - c.value

@@ -368,8 +368,7 @@ def run_tasks(
     ``client`` reuses an open client (``dask_client``); otherwise one is made from ``jobs`` /
     ``scheduler`` / ``bind`` and closed at the end. ``on_outcome`` is called in completion order.
     """
-    if timeout_s <= 0 or not math.isfinite(timeout_s):
-        raise UsageError(f"--timeout {timeout_s:g}: must be a positive number of seconds")
+    check_timeout(timeout_s)
     if not tasks:
         return []
     if client is None:
@@ -377,19 +376,13 @@ def run_tasks(
             return run_tasks(
                 tasks, timeout_s=timeout_s, progress=progress, on_outcome=on_outcome, client=own
             )
-    from distributed import as_completed
     from tqdm import tqdm
 
-    client.run(_warm, _modules_of(tasks))
-    batch_id = uuid.uuid4().hex[:8]
+    stream = TaskStream(client, timeout_s=timeout_s, warm_modules=_modules_of(tasks))
     # Longest first (LPT): a long run started last would leave the other workers idle.
     order = sorted(tasks, key=lambda t: (-t.cost, t.index))
-
-    def submit(task: Task, rank: int, attempt: int) -> Any:
-        key = f"flightcheck-{batch_id}-{task.index}" + (f"-retry{attempt}" if attempt else "")
-        return client.submit(execute, task, timeout_s, key=key, priority=len(order) - rank)
-
-    futures = {submit(task, rank, 0): (task, rank, 0) for rank, task in enumerate(order)}
+    for rank, task in enumerate(order):
+        stream.submit(task, priority=len(order) - rank)
     outcomes: dict[int, Outcome] = {}
     bar = tqdm(
         total=len(tasks),
@@ -398,29 +391,92 @@ def run_tasks(
         unit="run",
         leave=False,
     )
-    pending = as_completed(list(futures))
     try:
-        for fut in pending:
-            task, rank, attempt = futures.pop(fut)
-            outcome = _collect(fut, task)
-            if outcome.error.startswith(LOST) and attempt < LOST_RETRIES:
-                # Every task queued on a worker that died is charged with its death: give each
-                # one more go, alone, so only the one that takes its worker down is failed.
-                again = submit(task, rank, attempt + 1)
-                futures[again] = (task, rank, attempt + 1)
-                pending.add(again)
-                continue
-            outcomes[task.index] = outcome
+        while stream.pending:
+            _, outcome = stream.next()
+            outcomes[outcome.index] = outcome
             bar.update(1)
             if on_outcome is not None:
                 on_outcome(outcome)
     finally:
         bar.close()
+        stream.cancel()
     return [outcomes[t.index] for t in sorted(tasks, key=lambda t: t.index)]
+
+
+def check_timeout(timeout_s: float) -> None:
+    if timeout_s <= 0 or not math.isfinite(timeout_s):
+        raise UsageError(f"--timeout {timeout_s:g}: must be a positive number of seconds")
 
 
 LOST = "worker lost"
 LOST_RETRIES = 1  # resubmissions of a task whose worker died (after Dask's own retries)
+
+
+class TaskStream:
+    """Tasks submitted as one goes, outcomes taken as they complete (``next``): what
+    ``run_tasks`` and a campaign, which decides what to submit from what came back, share.
+
+    Each task carries a ``tag`` (anything) handed back with its outcome; a task whose worker
+    died is resubmitted once (``LOST_RETRIES``), alone, so only the one that takes its worker
+    down is failed.
+    """
+
+    def __init__(
+        self, client: Client, *, timeout_s: float, warm_modules: Sequence[str] = ()
+    ) -> None:
+        from distributed import as_completed
+
+        check_timeout(timeout_s)
+        self.client, self.timeout_s = client, timeout_s
+        client.run(_warm, list(warm_modules))
+        self._batch = uuid.uuid4().hex[:8]
+        self._count = 0
+        self._done = as_completed()
+        self._futures: dict[Any, tuple[Task, Any, int, int]] = {}  # (task, tag, priority, try)
+
+    @property
+    def pending(self) -> int:
+        """Tasks submitted and not yet handed back."""
+        return len(self._futures)
+
+    def tags(self) -> list[Any]:
+        """The tags of the pending tasks."""
+        return [tag for _, tag, _, _ in self._futures.values()]
+
+    def submit(self, task: Task, tag: Any = None, priority: int = 0) -> None:
+        """Submit ``task`` (higher ``priority`` first, among those queued)."""
+        self._submit(task, tag, priority, 0)
+
+    def _submit(self, task: Task, tag: Any, priority: int, attempt: int) -> None:
+        self._count += 1
+        key = f"flightcheck-{self._batch}-{self._count}"
+        fut = self.client.submit(execute, task, self.timeout_s, key=key, priority=priority)
+        self._futures[fut] = (task, tag, priority, attempt)
+        self._done.add(fut)
+
+    def next(self) -> tuple[Any, Outcome]:
+        """The next outcome to complete, with its task's tag (blocks; needs ``pending``)."""
+        while True:
+            fut = next(self._done)
+            if fut not in self._futures:  # cancelled meanwhile
+                continue
+            task, tag, priority, attempt = self._futures.pop(fut)
+            outcome = _collect(fut, task)
+            if outcome.error.startswith(LOST) and attempt < LOST_RETRIES:
+                # Every task queued on a worker that died is charged with its death: give each
+                # one more go, alone, so only the one that takes its worker down is failed.
+                self._submit(task, tag, priority, attempt + 1)
+                continue
+            return tag, outcome
+
+    def cancel(self, which: Callable[[Any], bool] = lambda tag: True) -> None:
+        """Forget the pending tasks whose tag ``which`` accepts (and cancel them on Dask)."""
+        gone = [fut for fut, (_, tag, _, _) in self._futures.items() if which(tag)]
+        for fut in gone:
+            del self._futures[fut]
+        if gone:
+            self.client.cancel(gone)
 
 
 def _collect(fut: Any, task: Task) -> Outcome:

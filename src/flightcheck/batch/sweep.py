@@ -43,7 +43,7 @@ _COLLECTIONS = {
     "target": "targets",
     "popup": "popups",
 }
-_SEED_KEYS = ("wind.seed", "sim.seed")
+SEED_KEYS = ("wind.seed", "sim.seed")
 _TRUE = ("true", "yes", "on", "1")
 _FALSE = ("false", "no", "off", "0")
 
@@ -74,39 +74,69 @@ def _hints(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls)
 
 
-def _field_type(scenario: Scenario, key: str) -> Any:
-    """The declared type of the field ``key`` names; UsageError (one line) for a bad key."""
+def field_type(scenario: Scenario, key: str, option: str = "--vary") -> Any:
+    """The declared type of the field ``key`` names; UsageError (one line, after ``option``) for
+    a bad key."""
     parts = key.split(".")
     head = parts[0]
     if head == "airframe" and len(parts) == 2:
         fields = _airframe_fields()
         if parts[1] not in fields:
-            raise _bad_key(key, f"not a numeric airframe field (one of: {', '.join(fields)})")
+            what = f"not a numeric airframe field (one of: {', '.join(fields)})"
+            raise _bad_key(key, what, option)
         return float
     if head in _TABLES and len(parts) == 2:
         cls = type(getattr(scenario, head))
-        return _scalar_field(cls, parts[1], key)
+        return _scalar_field(cls, parts[1], key, option)
     if head in _COLLECTIONS and len(parts) == 3:
         items = getattr(scenario, _COLLECTIONS[head])
         ids = [it.id for it in items]
         if parts[1] != "*" and parts[1] not in ids:
-            raise _bad_key(key, f'no {head} "{parts[1]}" (ids: {", ".join(ids) or "none"})')
+            what = f'no {head} "{parts[1]}" (ids: {", ".join(ids) or "none"})'
+            raise _bad_key(key, what, option)
         if not items:
-            raise _bad_key(key, f"the scenario has no {head}")
+            raise _bad_key(key, f"the scenario has no {head}", option)
         if parts[2] == "id":
-            raise _bad_key(key, "ids cannot be varied")
-        return _scalar_field(type(items[0]), parts[2], key)
+            raise _bad_key(key, "ids cannot be varied", option)
+        return _scalar_field(type(items[0]), parts[2], key, option)
     heads = ", ".join([*(f"{t}.FIELD" for t in _TABLES), "airframe.FIELD", "vehicle.ID.FIELD"])
-    raise _bad_key(key, f"not a scenario key (use {heads}, …)")
+    raise _bad_key(key, f"not a scenario key (use {heads}, …)", option)
 
 
-def _scalar_field(cls: type, name: str, key: str) -> Any:
+def expand_key(scenario: Scenario, key: str) -> tuple[str, ...]:
+    """``key`` with a ``*`` id replaced by each id of its collection, in file order."""
+    parts = key.split(".")
+    if parts[0] not in _COLLECTIONS or len(parts) != 3 or parts[1] != "*":
+        return (key,)
+    items = getattr(scenario, _COLLECTIONS[parts[0]])
+    return tuple(f"{parts[0]}.{it.id}.{parts[2]}" for it in items)
+
+
+def current_value(scenario: Scenario, key: str) -> Value:
+    """The value the field ``key`` (no ``*``) has in ``scenario``."""
+    parts = key.split(".")
+    if parts[0] == "airframe":
+        overrides = dict(scenario.airframe_overrides)
+        if parts[1] in overrides:
+            return overrides[parts[1]]
+        from ..airframe import vehicle_airframe
+
+        cards = {getattr(vehicle_airframe(scenario, v), parts[1]) for v in scenario.vehicles}
+        return cards.pop() if len(cards) == 1 else None  # vehicles' cards differ: no one value
+    if parts[0] in _TABLES:
+        return getattr(getattr(scenario, parts[0]), parts[1])
+    item = next(it for it in getattr(scenario, _COLLECTIONS[parts[0]]) if it.id == parts[1])
+    return getattr(item, parts[2])
+
+
+def _scalar_field(cls: type, name: str, key: str, option: str) -> Any:
     hints = _hints(cls)
     if name not in hints:
-        raise _bad_key(key, f"no such field (fields: {', '.join(hints)})")
+        raise _bad_key(key, f"no such field (fields: {', '.join(hints)})", option)
     tp = hints[name]
-    if _scalar_kind(tp) is None:
-        raise _bad_key(key, "not a scalar field (positions and lists cannot be varied)")
+    if scalar_kind(tp) is None:
+        what = "not a scalar field (positions and lists cannot be varied)"
+        raise _bad_key(key, what, option)
     return tp
 
 
@@ -114,11 +144,11 @@ def _airframe_fields() -> tuple[str, ...]:
     return tuple(
         name
         for name, tp in _hints(Airframe).items()
-        if _scalar_kind(tp) in ("float", "int", "float?", "int?")
+        if scalar_kind(tp) in ("float", "int", "float?", "int?")
     )
 
 
-def _scalar_kind(tp: Any) -> str | None:
+def scalar_kind(tp: Any) -> str | None:
     """'bool', 'int', 'float', 'str', 'literal' (with '?' when None is allowed), or None."""
     optional = ""
     if isinstance(tp, types.UnionType) or typing.get_origin(tp) is typing.Union:
@@ -134,8 +164,8 @@ def _scalar_kind(tp: Any) -> str | None:
     return None
 
 
-def _bad_key(key: str, what: str) -> UsageError:
-    return UsageError(f"--vary: {key}: {what}")
+def _bad_key(key: str, what: str, option: str) -> UsageError:
+    return UsageError(f"{option}: {key}: {what}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -148,18 +178,19 @@ def parse_vary(text: str, scenario: Scenario) -> Vary:
     key, spec = key.strip(), spec.strip()
     if not sep or not key or not spec:
         raise UsageError(f"--vary {text}: expected KEY=VALUES (e.g. planner.turn_step_deg=5:30:5)")
-    tp = _field_type(scenario, key)
+    tp = field_type(scenario, key)
     if ":" in spec:
         values = _parse_range(key, spec, tp)
     else:
-        values = tuple(_parse_value(key, item.strip(), tp) for item in spec.split(","))
+        values = tuple(parse_value(key, item.strip(), tp) for item in spec.split(","))
     if len(set(values)) != len(values):
         raise UsageError(f"--vary: {key}: a value is listed twice")
     return Vary(key, values)
 
 
-def _parse_value(key: str, text: str, tp: Any) -> Value:
-    kind = _scalar_kind(tp) or ""
+def parse_value(key: str, text: str, tp: Any, option: str = "--vary") -> Value:
+    """``text`` as a value of the field type ``tp`` (UsageError naming ``option`` and ``key``)."""
+    kind = scalar_kind(tp) or ""
     base = kind.rstrip("?")
     if kind.endswith("?") and text.lower() == "none":
         return None
@@ -168,20 +199,20 @@ def _parse_value(key: str, text: str, tp: Any) -> Value:
             return True
         if text.lower() in _FALSE:
             return False
-        raise UsageError(f'--vary: {key}: "{text}" is not true or false')
+        raise UsageError(f'{option}: {key}: "{text}" is not true or false')
     if base == "literal":
         options = [str(a) for a in typing.get_args(_strip(tp) if kind.endswith("?") else tp)]
         if text not in options:
-            raise UsageError(f'--vary: {key}: "{text}" is not one of {", ".join(options)}')
+            raise UsageError(f'{option}: {key}: "{text}" is not one of {", ".join(options)}')
         return text
     if base == "str":
         if not text:
-            raise UsageError(f"--vary: {key}: empty value")
+            raise UsageError(f"{option}: {key}: empty value")
         return text
-    number = _number(key, text)
+    number = _number(key, text, option)
     if base == "int":
         if number != number.to_integral_value():
-            raise UsageError(f'--vary: {key}: "{text}" is not an integer')
+            raise UsageError(f'{option}: {key}: "{text}" is not an integer')
         return int(number)
     return float(number)
 
@@ -190,18 +221,18 @@ def _strip(tp: Any) -> Any:
     return next(a for a in typing.get_args(tp) if a is not type(None))
 
 
-def _number(key: str, text: str) -> Decimal:
+def _number(key: str, text: str, option: str = "--vary") -> Decimal:
     try:
         d = Decimal(text)
     except InvalidOperation:
-        raise UsageError(f'--vary: {key}: "{text}" is not a number') from None
+        raise UsageError(f'{option}: {key}: "{text}" is not a number') from None
     if not d.is_finite():
-        raise UsageError(f'--vary: {key}: "{text}" is not a finite number')
+        raise UsageError(f'{option}: {key}: "{text}" is not a finite number')
     return d
 
 
 def _parse_range(key: str, spec: str, tp: Any) -> tuple[Value, ...]:
-    base = (_scalar_kind(tp) or "").rstrip("?")
+    base = (scalar_kind(tp) or "").rstrip("?")
     if base not in ("int", "float"):
         raise UsageError(f"--vary: {key}: a range START:STOP:STEP needs a numeric field")
     parts = spec.split(":")
@@ -264,7 +295,7 @@ def build_grid(base: Scenario, varies: Sequence[Vary], seeds: int | None = None)
     if seeds is not None:
         if seeds < 1:
             raise UsageError(f"--seeds {seeds}: must be at least 1")
-        clash = [k for k in keys if k in _SEED_KEYS]
+        clash = [k for k in keys if k in SEED_KEYS]
         if clash:
             raise UsageError(f"--vary: {clash[0]}: cannot be varied together with --seeds")
     n = math.prod(len(v.values) for v in varies) * (seeds or 1)
@@ -285,14 +316,19 @@ def build_grid(base: Scenario, varies: Sequence[Vary], seeds: int | None = None)
     return cases
 
 
-def _validated(scenario: Scenario, params: tuple[tuple[str, Value], ...]) -> Scenario:
-    """The varied scenario as the loader reads it back (so its values pass the loader's rules)."""
+def validated(scenario: Scenario, where: str, option: str = "--vary") -> Scenario:
+    """The varied scenario as the loader reads it back (so its values pass the loader's rules);
+    a value it refuses is a UsageError: ``{option} {where}: {key}: {message}``."""
     try:
         back = reparse(scenario, scenario.source_path or "<scenario>")
     except ScenarioError as exc:
-        where = " ".join(f"{k}={format_value(v)}" for k, v in params) or "the base scenario"
-        raise UsageError(f"--vary {where}: {exc.key or 'scenario'}: {exc.message}") from None
+        raise UsageError(f"{option} {where}: {exc.key or 'scenario'}: {exc.message}") from None
     return dataclasses.replace(back, source_path="")
+
+
+def _validated(scenario: Scenario, params: tuple[tuple[str, Value], ...]) -> Scenario:
+    where = " ".join(f"{k}={format_value(v)}" for k, v in params) or "the base scenario"
+    return validated(scenario, where)
 
 
 def write_case_files(cases: Sequence[Case], folder: str) -> list[Case]:

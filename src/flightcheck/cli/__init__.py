@@ -17,7 +17,18 @@ from ._common import EXIT_BAD_INPUT, report_error
 
 # Subcommand modules, in the order ``--help`` lists them. Each imports only argparse and the
 # standard library at module level: what a command needs it imports when it runs.
-_COMMANDS = ("plan", "export", "fly", "review", "view", "report", "regress", "sweep", "airframe")
+_COMMANDS = (
+    "plan",
+    "export",
+    "fly",
+    "review",
+    "view",
+    "report",
+    "regress",
+    "sweep",
+    "campaign",
+    "airframe",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
