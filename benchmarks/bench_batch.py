@@ -1,4 +1,4 @@
-"""Batch throughput on Dask: 1 worker against 2, and the scheduling overhead.
+"""Batch throughput on Dask: 1 worker against 2, the scheduling overhead, and a campaign's.
 
 Flies the same ≥ 8 runs (scenarios/paper-fig13-c172x.toml, one run per seed) on a local cluster
 of 1 and then 2 worker processes and prints, for each: wall time of the batch (cluster already
@@ -8,7 +8,14 @@ overhead 1 − Σ run time / (wall × workers); then the same runs on a plain pr
 1.7 × the throughput of 1, overhead ≤ 5 %. The machine must be otherwise idle for the figures to
 mean anything (the last line, run wall / run CPU, says how busy it was).
 
-    .venv/bin/python benchmarks/bench_batch.py [--runs 8] [--scenario PATH]
+``--campaign`` measures ``flightcheck campaign``'s per-run overhead instead: the runs of a
+campaign (``--runs``, the scenario's seeds dispersed as every campaign does) flown one after
+the other in this process, then by ``run_campaign`` on a local cluster of 1 worker (cluster up
+and its run process started; the table, counts and plots included) and of 2: overhead = the
+campaign's wall × workers / the in-process time − 1 (target ≤ 5 % with 1 worker; with 2 the
+cores' contention is in it too, so Σ run time in the workers is printed beside it).
+
+    .venv/bin/python benchmarks/bench_batch.py [--runs 8] [--scenario PATH] [--campaign]
 """
 
 from __future__ import annotations
@@ -20,7 +27,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from flightcheck.batch.engine import Task, dask_client, run_tasks
-from flightcheck.batch.flights import fly_job, fly_tasks
+from flightcheck.batch.flights import FlyJob, fly_job, fly_tasks
 from flightcheck.batch.sweep import with_seed
 from flightcheck.scenario.load import load_scenario
 
@@ -69,11 +76,45 @@ def bare(tasks: list[Task], jobs: int) -> float:
         return time.perf_counter() - t0
 
 
+def campaign_overhead(path: str, runs: int) -> None:
+    """A campaign's wall time against flying its runs in one process (see the docstring)."""
+    import tempfile
+
+    from flightcheck.batch.campaign import make_spec, run_campaign
+
+    spec = make_spec(load_scenario(path), runs=runs, source=path)
+    t0, c0 = time.perf_counter(), time.process_time()
+    for i in range(runs):
+        fly_job(FlyJob(spec.scenario(i)))
+    alone_s, alone_cpu = time.perf_counter() - t0, time.process_time() - c0
+    print(
+        f"{runs} runs of {spec.base.name}: in one process {alone_s:.1f} s ({alone_cpu:.1f} s CPU)"
+    )
+    for jobs in (1, 2):
+        with dask_client(jobs=jobs) as client, tempfile.TemporaryDirectory() as out:
+            client.wait_for_workers(jobs)
+            run_tasks([Task(i, "math:sqrt", 1.0) for i in range(jobs)], client=client)
+            t1 = time.perf_counter()
+            result = run_campaign(spec, out, client=client)
+            wall = time.perf_counter() - t1
+        print(
+            f"campaign, {jobs} worker(s): wall {wall:.1f} s, Σ run {result.run_s:.1f} s, Σ run CPU "
+            f"{result.cpu_s:.1f} s; per-run overhead vs one process "
+            f"{wall * jobs / alone_s - 1:+.1%}, scheduling 1 − Σ run / (wall × workers) "
+            f"{1 - result.run_s / (wall * jobs):.1%}"
+        )
+    print("target: per-run overhead vs one process <= 5 % (1 worker)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--scenario", default=str(REPO / "scenarios/paper-fig13-c172x.toml"))
+    ap.add_argument("--campaign", action="store_true", help="a campaign's per-run overhead")
     args = ap.parse_args()
+    if args.campaign:
+        campaign_overhead(args.scenario, args.runs)
+        return
     base = load_scenario(args.scenario)
     tasks = fly_tasks([with_seed(base, i) for i in range(args.runs)])
     print(f"{args.runs} runs of {base.name}")

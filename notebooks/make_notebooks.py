@@ -300,6 +300,119 @@ print(f"saved {RRD} ({os.path.getsize(RRD)} bytes): open it with `rerun {RRD}`")
     ),
 ]
 
+CAMPAIGN_STUDY = [
+    new_markdown_cell(
+        """\
+# Campaign study: how often does the turn-rate limit hold, against the wind?
+
+A sweep says *where* a check starts to fail on a grid; a campaign says *how often* it holds
+when the conditions are drawn at random, with a confidence interval. Here one vehicle flies a
+short mission past one SAM site on the plan's turning steps (waypoint mode, turn-rate limiter
+lifted, a vehicle turn-rate limit of 5 °/s), in a steady wind whose speed is drawn per run, with
+light turbulence whose seed is drawn per run. The campaign is flown once per airframe, and the
+`turn_rate` check's pass probability is plotted against the wind speed, binned, with
+Clopper–Pearson intervals.
+
+Inputs from the environment (the tests set a tiny campaign): `FLIGHTCHECK_NB_SCENARIO`,
+`FLIGHTCHECK_NB_RUNS` (runs per airframe), `FLIGHTCHECK_NB_AIRFRAMES`, `FLIGHTCHECK_NB_WIND`
+(the wind speed's distribution), `FLIGHTCHECK_NB_JOBS`."""
+    ),
+    new_code_cell(
+        FIND_REPO
+        + """\
+import tempfile
+
+SCENARIO = os.environ.get(
+    "FLIGHTCHECK_NB_SCENARIO", str(REPO / "tests" / "data" / "campaign-tiny.toml")
+)
+RUNS = int(os.environ.get("FLIGHTCHECK_NB_RUNS", "60"))
+AIRFRAMES = os.environ.get("FLIGHTCHECK_NB_AIRFRAMES", "aerosonde,c172x").split(",")
+WIND = os.environ.get("FLIGHTCHECK_NB_WIND", "uniform(0,12)")
+JOBS = int(os.environ.get("FLIGHTCHECK_NB_JOBS", "2"))
+WORK = Path(tempfile.mkdtemp(prefix="flightcheck-campaign-"))"""
+    ),
+    new_markdown_cell(
+        "## One campaign per airframe (`flightcheck campaign`'s library function, one cluster)"
+    ),
+    new_code_cell(
+        """\
+import pyarrow.parquet as pq
+
+from flightcheck.batch.campaign import check_draws, make_spec, run_campaign
+from flightcheck.batch.engine import dask_client
+from flightcheck.scenario.load import load_scenario
+
+base = load_scenario(SCENARIO)
+tables, summaries = {}, {}
+with dask_client(jobs=JOBS) as client:
+    for airframe in AIRFRAMES:
+        disperse = [f"vehicle.*.airframe={airframe}", "planner.turn_step_deg=20",
+                    f"wind.speed_mps={WIND}"]
+        spec = make_spec(base, disperse, ["turn_rate>=0.9"], runs=RUNS, seed=1)
+        check_draws(spec)
+        result = run_campaign(spec, str(WORK / airframe), client=client, plots=False)
+        summaries[airframe] = result.summary
+        tables[airframe] = pq.read_table(WORK / airframe / "campaign.parquet").to_pylist()
+for airframe, doc in summaries.items():
+    turn = next(c for c in doc["checks"] if c["check"] == "turn_rate")
+    (req,) = doc["requirements"]
+    print(f"{airframe}: turn_rate passes in {turn['passes']} of {turn['judged']} runs "
+          f"(95 % interval {turn['ci_low']:.2f}–{turn['ci_high']:.2f}); "
+          f"turn_rate>=0.9: {req['decision']}")"""
+    ),
+    new_markdown_cell("## The pass probability against the wind speed"),
+    new_code_cell(
+        """\
+%matplotlib inline
+import matplotlib.pyplot as plt
+import numpy as np
+
+from flightcheck.batch.stats import clopper_pearson
+
+speeds = [r["wind.speed_mps"] for rows in tables.values() for r in rows]
+edges = np.linspace(min(speeds), max(speeds) + 1e-9, 5)
+fig, ax = plt.subplots(figsize=(7, 3.8))
+for k, (airframe, rows) in enumerate(tables.items()):
+    x, y, lo, hi = [], [], [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        mine = [r["pass_turn_rate"] for r in rows if a <= r["wind.speed_mps"] < b]
+        judged = [p for p in mine if p is not None]
+        if not judged:
+            continue
+        passes = sum(judged)
+        low, high = clopper_pearson(passes, len(judged), 0.95)
+        x.append((a + b) / 2 + 0.1 * k)
+        y.append(passes / len(judged))
+        lo.append(passes / len(judged) - low)
+        hi.append(high - passes / len(judged))
+    ax.errorbar(x, y, yerr=[lo, hi], fmt="o-", capsize=3, label=airframe)
+ax.set_ylim(-0.03, 1.03)
+ax.set_xlabel("wind speed [m/s] (bins)")
+ax.set_ylabel("P(turn_rate passes)")
+ax.legend()
+fig.tight_layout()
+for airframe, rows in tables.items():
+    worst = min(rows, key=lambda r: r["margin_turn_rate"] if r["margin_turn_rate"] is not None
+                else -np.inf)
+    print(f"{airframe}: smallest turn_rate margin {worst['margin_turn_rate']:+.2f} deg/s "
+          f"at {worst['wind.speed_mps']:.1f} m/s of wind (run {worst['index']})")"""
+    ),
+    new_markdown_cell(
+        """\
+## What it says
+
+The planner enlarges every turn by (1 + w/V)² for a steady wind w, so that a minimum-radius arc
+flown downwind still needs no more than the turn capability. On the turning steps a fly-by turn
+cuts the corner on a radius the guidance sets, not the arc's; in calm air that turn exceeds the
+5 °/s limit, and the stronger the wind, the wider the polygon the planner lays and the gentler
+the fly-by turns. The slower Aerosonde (25 m/s) gains most from a given wind (w/V is larger):
+its pass probability rises with the wind sooner than the c172x's. Each point rests on the runs
+in its bin: the intervals say how little a handful of runs shows; `flightcheck campaign
+--until-decided --require "turn_rate>=0.9"` flies until the answer is known at the stated
+confidence (docs/batch.md)."""
+    ),
+]
+
 
 def write(name: str, cells: list[nbformat.NotebookNode]) -> Path:
     nb = new_notebook(cells=cells)
@@ -321,6 +434,7 @@ def main() -> None:
     for name, cells in (
         ("turn_rate_study.ipynb", TURN_RATE_STUDY),
         ("log_review.ipynb", LOG_REVIEW),
+        ("campaign_study.ipynb", CAMPAIGN_STUDY),
     ):
         print(write(name, cells))
 

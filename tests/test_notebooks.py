@@ -1,4 +1,4 @@
-"""Both notebooks run top to bottom (nbclient) on small inputs, and are stored without outputs."""
+"""The notebooks run top to bottom (nbclient) on small inputs, and are stored without outputs."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-from _batchkit import REPO_DIR, TURN_STEP
+from _batchkit import DATA_DIR, REPO_DIR, TURN_STEP
 
 NOTEBOOKS = REPO_DIR / "notebooks"
 
@@ -35,7 +35,9 @@ def _text(nb: nbformat.NotebookNode) -> str:
     return "\n".join(out)
 
 
-@pytest.mark.parametrize("name", ["turn_rate_study.ipynb", "log_review.ipynb"])
+@pytest.mark.parametrize(
+    "name", ["turn_rate_study.ipynb", "log_review.ipynb", "campaign_study.ipynb"]
+)
 def test_notebooks_are_stored_without_outputs(name: str) -> None:
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)
     nbformat.validate(nb)
@@ -77,3 +79,21 @@ def test_log_review_reads_a_log_recomputes_and_saves_an_rrd(tmp_path: Path) -> N
     if "not available" not in text:
         assert rrd.stat().st_size > 1000
     assert os.path.exists(rrd) or "not available" in text
+
+
+@pytest.mark.slow
+def test_campaign_study_runs_a_tiny_campaign_per_airframe(tmp_path: Path) -> None:
+    env = {
+        "FLIGHTCHECK_NB_SCENARIO": str(DATA_DIR / "campaign-tiny.toml"),
+        "FLIGHTCHECK_NB_RUNS": "4",
+        "FLIGHTCHECK_NB_AIRFRAMES": "aerosonde,c172x",
+        "FLIGHTCHECK_NB_JOBS": "2",
+    }
+    nb = _execute("campaign_study.ipynb", env, tmp_path)
+    text = _text(nb)
+    for name in ("aerosonde", "c172x"):
+        assert f"{name}: turn_rate passes in " in text and " of 4 runs (95 % interval " in text
+        assert f"{name}: smallest turn_rate margin " in text
+    assert "turn_rate>=0.9: " in text
+    images = [o for c in nb.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
+    assert images, "the plot cell drew nothing"

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..errors import UsageError
-from ..scenario.dump import scenario_to_toml
+from ..scenario.dump import reparse, scenario_to_toml
+from ..scenario.load import ScenarioError, load_scenario
 from ..scenario.model import Scenario
 from ..verdict import Verdict, verdict_to_dict
 from . import DEFAULT_TIMEOUT_S
@@ -125,14 +126,14 @@ def _draw_error(
     by_key = {d.key: d for d in spec.dispersions}
     for key, value in params:
         try:
-            validated(apply_value(spec.base, key, value), "", "")
-        except UsageError as alone:
+            reparse(apply_value(spec.base, key, value), "<scenario>")
+        except ScenarioError as alone:
             d = by_key[key]
-            hint = "" if d.bounds or d.form not in ("normal", "uniform") else " (or truncate it"
-            hint += f": {d.text}[lo,hi])" if hint else ""
-            what = str(alone).split(": ", 1)[1]
+            untruncated = d.form in ("normal", "uniform") and d.bounds is None
+            hint = f" (or truncate it: {d.text}[lo,hi])" if untruncated else ""
             return UsageError(
-                f"--disperse {key}={d.text}: run {index} drew {format_value(value)}: {what}{hint}"
+                f"--disperse {key}={d.text}: run {index} drew {format_value(value)}: "
+                f"{alone.key or 'scenario'}: {alone.message}{hint}"
             )
     return UsageError(f"--disperse: run {index} ({describe_draws(params)}): {exc}")
 
@@ -182,10 +183,13 @@ def fail_toml(spec: CampaignSpec, index: int) -> str:
 
 @dataclass(frozen=True)
 class CampaignResult:
-    """The campaign's ``summary`` (the summary.json document) and its final counts."""
+    """The campaign's ``summary`` (the summary.json document), its final counts, and the time
+    its flights took in the run processes (every one flown, logs of failing runs included)."""
 
     summary: dict[str, Any]
     tallies: Tallies
+    run_s: float = 0.0
+    cpu_s: float = 0.0
 
     @property
     def requirements_met(self) -> bool:
@@ -200,13 +204,16 @@ def run_campaign(
     timeout_s: float = DEFAULT_TIMEOUT_S,
     progress: bool = False,
     plots: bool = True,
+    fail_logs: bool = True,
     on_record: Callable[[int, Tallies], None] | None = None,
 ) -> CampaignResult:
     """Fly the campaign on ``client``, writing the table, the fail files, the plots and
     summary.json into ``out_dir`` (call ``check_draws`` first). ``progress``: a bar with the
-    current estimates on a terminal; ``on_record(index, tallies)`` after each recorded run."""
+    current estimates on a terminal; ``fail_logs=False``: a failing run's scenario file only,
+    not its log (a second flight); ``on_record(index, tallies)`` after each recorded run."""
     prepare_out(out_dir)
     run = _Campaign(spec, os.path.abspath(out_dir), client, timeout_s, on_record)
+    run.fail_logs = fail_logs
     with _progress_bar(spec, progress) as bar:
         run.fly(bar)
     files: list[str] = []
@@ -216,7 +223,7 @@ def run_campaign(
         files = plot_campaign(out_dir, spec.dispersions, spec.confidence, run.tallies.units)
     doc = run.summary(files)
     _write_json(os.path.join(out_dir, SUMMARY_JSON), doc)
-    return CampaignResult(doc, run.tallies)
+    return CampaignResult(doc, run.tallies, run.run_s, run.cpu_s)
 
 
 def _write_json(path: str, doc: Any) -> None:
@@ -266,6 +273,8 @@ class _Campaign:
         self._early: dict[int, Outcome] = {}
         self._next_submit = self._next_record = self._flying = 0
         self.stopped = False
+        self.run_s = self.cpu_s = 0.0
+        self.fail_logs = True
 
     def _window(self) -> int:
         info = self.client.scheduler_info()
@@ -287,6 +296,8 @@ class _Campaign:
                 if not stream.pending:
                     break
                 tag, outcome = stream.next()
+                self.run_s += outcome.run_s
+                self.cpu_s += outcome.cpu_s
                 if tag[0] == "log":
                     self._logged(tag[1], outcome)
                     continue
@@ -342,10 +353,8 @@ class _Campaign:
         entry |= {"log": None, "failing": list(verdict.failing) if verdict else []}
         entry["error"] = outcome.error
         self.failures[index] = entry
-        if verdict is None:  # a run that crashed or ran out of time is not flown again
+        if verdict is None or not self.fail_logs:  # a crash, a time limit: not flown again
             return
-        from ..scenario.load import load_scenario
-
         mcap = os.path.join(self.out_dir, fail_name(index, "mcap"))
         task = Task(index, task_ref(fly_job), FlyJob(load_scenario(toml), mcap))
         stream.submit(task, ("log", index), priority=_LOG_PRIORITY)
