@@ -60,6 +60,8 @@ bench: venv
 	$(BIN)/python benchmarks/bench_view.py
 	$(BIN)/python benchmarks/bench_report.py
 	$(BIN)/python benchmarks/bench_batch.py
+	$(BIN)/python benchmarks/bench_batch.py --campaign
+	$(BIN)/python benchmarks/bench_campaign.py --sequential --memory
 	$(BIN)/python benchmarks/bench_foreign.py
 	$(BIN)/python benchmarks/bench_separation.py
 	$(BIN)/python benchmarks/bench_startup.py

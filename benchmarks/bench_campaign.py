@@ -5,7 +5,11 @@ one-vehicle scenario written here (an Aerosonde flying 1.5 km past one SAM site 
 turbulence, the wind speed and direction dispersed, about 0.15 s a run), each in a fresh process
 on ``--jobs`` local workers; the peak resident memory (RSS) of the command's own process and of
 its whole process tree (scheduler, workers, run processes), sampled every 0.1 s, and the wall
-time. Target: 1000 runs need no more memory than 100 (the rows are streamed to disk).
+time; and the command's RSS when the table on disk first holds ≥ 100, ≥ 500 and ≥ 1000 rows (the
+flights under way, the start-up behind: the memory a run adds). Target: 1000 runs need no more
+memory than 100 (the rows are streamed to disk). Dask's own logs (bounded deques of 1000 to
+10 000 entries in the scheduler, which lives in the command's process) fill over the first
+thousand tasks.
 
 **Sequential** (``--sequential``): Bernoulli draws only, no flying. For requirements P = 0.5,
 0.9, 0.99 at 95 % confidence, ``--sims`` campaigns whose runs pass with probability p_true, each
@@ -75,8 +79,20 @@ def _tree_rss(root: int) -> tuple[int, int]:
         return 0, 0
 
 
-def fly_campaign(runs: int, jobs: int, folder: Path) -> tuple[float, int, int, int]:
-    """(wall s, exit code, peak own RSS, peak tree RSS) of one campaign in a fresh process."""
+MARKS = (100, 500, 1000)  # rows on disk at which the command's RSS is noted
+
+
+def _rows(csv: Path) -> int:
+    try:
+        with open(csv, "rb") as fh:
+            return max(0, sum(1 for _ in fh) - 1)
+    except FileNotFoundError:
+        return 0
+
+
+def fly_campaign(runs: int, jobs: int, folder: Path) -> tuple[float, int, int, int, dict[int, int]]:
+    """(wall s, exit code, peak own RSS, peak tree RSS, own RSS at MARKS rows) of one campaign
+    in a fresh process."""
     scenario = folder / "tiny.toml"
     scenario.write_text(TINY)
     cmd = [
@@ -86,29 +102,44 @@ def fly_campaign(runs: int, jobs: int, folder: Path) -> tuple[float, int, int, i
         "--require", "all>=0.9", "--jobs", str(jobs), "--out", str(folder / f"c{runs}"),
     ]  # fmt: skip
     peak = [0, 0]
+    at: dict[int, int] = {}
+    csv = folder / f"c{runs}" / "campaign.csv"
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
     def sample() -> None:
+        k = 0
         while proc.poll() is None:
             own, total = _tree_rss(proc.pid)
             peak[0], peak[1] = max(peak[0], own), max(peak[1], total)
+            k += 1
+            if k % 10 == 0:  # once a second: count the rows on disk
+                n = _rows(csv)
+                for mark in MARKS:
+                    if n >= mark and mark not in at and mark <= runs:
+                        at[mark] = own
             time.sleep(0.1)
 
     watcher = threading.Thread(target=sample, daemon=True)
     watcher.start()
     code = proc.wait()
     watcher.join()
-    return time.perf_counter() - t0, code, peak[0], peak[1]
+    return time.perf_counter() - t0, code, peak[0], peak[1], at
 
 
 def memory(runs: list[int], jobs: int) -> None:
     mb = 1 / 2**20
-    print(f"{'runs':>6}  {'wall s':>7}  {'exit':>4}  {'command RSS MB':>14}  {'tree RSS MB':>11}")
+    marks = "  ".join(f"at {m:>4} rows" for m in MARKS)
+    print(f"{'runs':>6}  {'wall s':>7}  {'exit':>4}  {'peak command MB':>15}  "
+          f"{'peak tree MB':>12}  command MB {marks}")  # fmt: skip
     for n in runs:
         with tempfile.TemporaryDirectory() as tmp:
-            wall, code, own, tree = fly_campaign(n, jobs, Path(tmp))
-        print(f"{n:>6}  {wall:>7.1f}  {code:>4}  {own * mb:>14.0f}  {tree * mb:>11.0f}")
+            wall, code, own, tree, at = fly_campaign(n, jobs, Path(tmp))
+        cells = "  ".join(f"{at[m] * mb:>12.0f}" if m in at else f"{'-':>12}" for m in MARKS)
+        print(
+            f"{n:>6}  {wall:>7.1f}  {code:>4}  {own * mb:>15.0f}  {tree * mb:>12.0f}  "
+            f"{'':>10} {cells}"
+        )
 
 
 def _first(passes: np.ndarray, p: float) -> tuple[np.ndarray, np.ndarray]:

@@ -113,6 +113,7 @@ def test_help_imports_nothing_heavy() -> None:
     assert _loaded_by("export", "--help") & set(HEAVY) == set()
     assert _loaded_by("review", "--help") & set(HEAVY) == set()
     assert _loaded_by("report", "--help") & set(HEAVY) == set()
+    assert _loaded_by("campaign", "--help") & set(HEAVY) == set()
     assert _loaded_by("airframe", "measure", "--help") & set(HEAVY) == set()
 
 

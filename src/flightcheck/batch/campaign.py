@@ -212,8 +212,7 @@ def run_campaign(
     current estimates on a terminal; ``fail_logs=False``: a failing run's scenario file only,
     not its log (a second flight); ``on_record(index, tallies)`` after each recorded run."""
     prepare_out(out_dir)
-    run = _Campaign(spec, os.path.abspath(out_dir), client, timeout_s, on_record)
-    run.fail_logs = fail_logs
+    run = _Campaign(spec, os.path.abspath(out_dir), client, timeout_s, on_record, fail_logs)
     with _progress_bar(spec, progress) as bar:
         run.fly(bar)
     files: list[str] = []
@@ -264,9 +263,10 @@ class _Campaign:
         client: Client,
         timeout_s: float,
         on_record: Callable[[int, Tallies], None] | None,
+        fail_logs: bool,
     ) -> None:
         self.spec, self.out_dir, self.client, self.timeout_s = spec, out_dir, client, timeout_s
-        self.on_record = on_record
+        self.on_record, self.fail_logs = on_record, fail_logs
         self.tallies = Tallies(spec.requirements, spec.confidence, spec.until_decided)
         self.failures: dict[int, dict[str, Any]] = {}
         self._log_expected: dict[int, Verdict] = {}
@@ -274,11 +274,9 @@ class _Campaign:
         self._next_submit = self._next_record = self._flying = 0
         self.stopped = False
         self.run_s = self.cpu_s = 0.0
-        self.fail_logs = True
 
     def _window(self) -> int:
-        info = self.client.scheduler_info()
-        threads = sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()) or 1
+        threads = sum(self.client.nthreads().values()) or 1
         return IN_FLIGHT_PER_WORKER * threads
 
     def fly(self, bar: Any) -> None:
