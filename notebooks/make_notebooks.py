@@ -406,7 +406,9 @@ flown downwind still needs no more than the turn capability. On the turning step
 cuts the corner on a radius the guidance sets, not the arc's; in calm air that turn exceeds the
 5 °/s limit, and the stronger the wind, the wider the polygon the planner lays and the gentler
 the fly-by turns. The slower Aerosonde (25 m/s) gains most from a given wind (w/V is larger):
-its pass probability rises with the wind sooner than the c172x's. Each point rests on the runs
+its pass probability rises with the wind sooner than the c172x's (with the defaults, 60 runs
+each at 0–12 m/s: the Aerosonde passes in 44 and fails only below 2.8 m/s; the c172x passes in
+17, none below 6.2 m/s, and fails up to 9.1 m/s). Each point rests on the runs
 in its bin: the intervals say how little a handful of runs shows; `flightcheck campaign
 --until-decided --require "turn_rate>=0.9"` flies until the answer is known at the stated
 confidence (docs/batch.md)."""

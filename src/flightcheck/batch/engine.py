@@ -326,9 +326,14 @@ def dask_client(
         raise UsageError(f"--jobs {n}: must be at least 1")
     # A task on a worker that dies fails at once (KilledWorker); run_tasks resubmits it once.
     # Saturation 1.0: a worker holds only the task it runs, so a death takes no queued task.
+    # Dask's diagnostic logs (no dashboard reads them here) kept short: at their defaults they
+    # grow by ~8 MB over the first 2000 tasks of a campaign before they are full.
     config = {
         "distributed.scheduler.allowed-failures": 0,
         "distributed.scheduler.worker-saturation": 1.0,
+        "distributed.admin.log-length": 100,
+        "distributed.admin.low-level-log-length": 100,
+        "distributed.diagnostics.computations.max-history": 5,
     }
     with dask.config.set(config):
         host = f"[{bind}]" if ":" in bind else bind
