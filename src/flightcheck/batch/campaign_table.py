@@ -22,7 +22,7 @@ from .flights import RunSummary
 from .sweep import METRICS, Value
 
 TABLE_CSV, TABLE_PARQUET = "campaign.csv", "campaign.parquet"
-ROWS_PER_GROUP = 64
+ROWS_PER_GROUP = 256  # a row group's metadata stays in memory until the file is closed
 
 
 def _number(x: float) -> float | None:
