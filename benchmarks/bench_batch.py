@@ -11,9 +11,10 @@ mean anything (the last line, run wall / run CPU, says how busy it was).
 ``--campaign`` measures ``flightcheck campaign``'s per-run overhead instead: the runs of a
 campaign (``--runs``, the scenario's seeds dispersed as every campaign does) flown one after
 the other in this process, then by ``run_campaign`` on a local cluster of 1 worker (cluster up
-and its run process started; the table, counts and plots included) and of 2: overhead = the
-campaign's wall × workers / the in-process time − 1 (target ≤ 5 % with 1 worker; with 2 the
-cores' contention is in it too, so Σ run time in the workers is printed beside it).
+and its run process started) and of 2. Per run: the time from the first recorded run to the
+last, × workers / (runs − 1), against the in-process time per run (target ≤ 5 % with 1
+worker; with 2 the cores' contention is in it too, so Σ run time in the workers and their CPU
+are printed beside it); and the whole campaign's wall (start-up, table, plots, summary).
 
     .venv/bin/python benchmarks/bench_batch.py [--runs 8] [--scenario PATH] [--campaign]
 """
@@ -76,34 +77,59 @@ def bare(tasks: list[Task], jobs: int) -> float:
         return time.perf_counter() - t0
 
 
-def campaign_overhead(path: str, runs: int) -> None:
-    """A campaign's wall time against flying its runs in one process (see the docstring)."""
+def _campaign_once(spec: object, client: object, jobs: int) -> tuple[float, float, object]:
+    """(per-run time × workers in the steady state, whole wall, result) of one campaign."""
     import tempfile
 
-    from flightcheck.batch.campaign import make_spec, run_campaign
+    from flightcheck.batch.campaign import run_campaign
+
+    marks: list[float] = []
+
+    def mark(index: int, tallies: object) -> None:
+        marks.append(time.perf_counter())
+
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        result = run_campaign(spec, out, client=client, on_record=mark)  # type: ignore[arg-type]
+        wall = time.perf_counter() - t0
+    return (marks[-1] - marks[0]) * jobs / (len(marks) - 1), wall, result
+
+
+def campaign_overhead(path: str, runs: int, repeat: int) -> None:
+    """A campaign's time per run against flying its runs in one process (see the docstring)."""
+    from flightcheck.batch.campaign import make_spec
 
     spec = make_spec(load_scenario(path), runs=runs, source=path)
-    t0, c0 = time.perf_counter(), time.process_time()
-    for i in range(runs):
-        fly_job(FlyJob(spec.scenario(i)))
-    alone_s, alone_cpu = time.perf_counter() - t0, time.process_time() - c0
+    alone, cycles, walls = [], [], []
+    with dask_client(jobs=1) as client:
+        client.wait_for_workers(1)
+        run_tasks([Task(0, "math:sqrt", 1.0)], client=client)
+        for _ in range(repeat):  # alternated, so that a neighbour's load falls on both alike
+            t0 = time.perf_counter()
+            for i in range(runs):
+                fly_job(FlyJob(spec.scenario(i)))
+            alone.append((time.perf_counter() - t0) / runs)
+            cycle, wall, _ = _campaign_once(spec, client, 1)
+            cycles.append(cycle)
+            walls.append(wall / runs)
+    best = min(alone)
+    print(f"{runs} runs of {spec.base.name}, best of {repeat}, alternated:")
+    print(f"  one process: {best:.3f} s a run (each pass: {', '.join(f'{a:.3f}' for a in alone)})")
     print(
-        f"{runs} runs of {spec.base.name}: in one process {alone_s:.1f} s ({alone_cpu:.1f} s CPU)"
+        f"  campaign, 1 worker: {min(cycles):.3f} s a run in the steady state "
+        f"({min(cycles) / best - 1:+.1%}; each pass: {', '.join(f'{c:.3f}' for c in cycles)}); "
+        f"{min(walls):.3f} s a run with start-up, table, plots and summary "
+        f"({min(walls) / best - 1:+.1%})"
     )
-    for jobs in (1, 2):
-        with dask_client(jobs=jobs) as client, tempfile.TemporaryDirectory() as out:
-            client.wait_for_workers(jobs)
-            run_tasks([Task(i, "math:sqrt", 1.0) for i in range(jobs)], client=client)
-            t1 = time.perf_counter()
-            result = run_campaign(spec, out, client=client)
-            wall = time.perf_counter() - t1
-        print(
-            f"campaign, {jobs} worker(s): wall {wall:.1f} s, Σ run {result.run_s:.1f} s, Σ run CPU "
-            f"{result.cpu_s:.1f} s; per-run overhead vs one process "
-            f"{wall * jobs / alone_s - 1:+.1%}, scheduling 1 − Σ run / (wall × workers) "
-            f"{1 - result.run_s / (wall * jobs):.1%}"
-        )
-    print("target: per-run overhead vs one process <= 5 % (1 worker)")
+    print("  target: per-run overhead vs one process <= 5 %")
+    with dask_client(jobs=2) as client:
+        client.wait_for_workers(2)
+        run_tasks([Task(i, "math:sqrt", 1.0) for i in range(2)], client=client)
+        cycle, wall, result = _campaign_once(spec, client, 2)
+    print(
+        f"  campaign, 2 workers: {cycle / 2:.3f} s a run ({best / (cycle / 2):.2f}x one process), "
+        f"Σ run {result.run_s:.1f} s for {result.cpu_s:.1f} s CPU"  # type: ignore[attr-defined]
+    )
 
 
 def main() -> None:
@@ -111,9 +137,10 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--scenario", default=str(REPO / "scenarios/paper-fig13-c172x.toml"))
     ap.add_argument("--campaign", action="store_true", help="a campaign's per-run overhead")
+    ap.add_argument("--repeat", type=int, default=3, help="--campaign: passes, alternated")
     args = ap.parse_args()
     if args.campaign:
-        campaign_overhead(args.scenario, args.runs)
+        campaign_overhead(args.scenario, args.runs, args.repeat)
         return
     base = load_scenario(args.scenario)
     tasks = fly_tasks([with_seed(base, i) for i in range(args.runs)])
