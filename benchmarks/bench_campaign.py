@@ -5,8 +5,9 @@ one-vehicle scenario written here (an Aerosonde flying 1.5 km past one SAM site 
 turbulence, the wind speed and direction dispersed, about 0.15 s a run), each in a fresh process
 on ``--jobs`` local workers; the peak resident memory (RSS) of the command's own process and of
 its whole process tree (scheduler, workers, run processes), sampled every 0.1 s, and the wall
-time; and the command's RSS when the table on disk first holds ≥ 100, ≥ 500 and ≥ 1000 rows (the
-flights under way, the start-up behind: the memory a run adds). Target: 1000 runs need no more
+time; and the command's RSS when the table on disk first holds ≥ 100, ≥ 500 and ≥ 1000 rows (it
+grows by row groups of 256: rows 256 and 512 are flights under way, the start-up behind; the
+last is the table closed, the plots about to be drawn). Target: 1000 runs need no more
 memory than 100 (the rows are streamed to disk). Dask's own logs (bounded deques of 1000 to
 10 000 entries in the scheduler, which lives in the command's process) fill over the first
 thousand tasks.
