@@ -367,3 +367,14 @@ def test_until_decided_stops_at_the_first_run_that_decides_everything(tmp_path: 
     assert pq.read_table(out / "campaign.parquet").num_rows == 8
     kept = sorted(p.name for p in (out / "fail").iterdir())
     assert kept == [f"{i:04d}.{ext}" for i in range(8) for ext in ("mcap", "toml")]
+
+
+def test_the_progress_line_gives_the_estimate_and_each_requirement() -> None:
+    from flightcheck.batch.campaign import progress_text
+
+    t = Tallies([parse_requirement("bank>=0.5", ("a",))], 0.95, sequential=True)
+    for _ in range(8):
+        t.add(Verdict("x", (_row("a", "bank", True),)))
+    assert progress_text(t) == "all 100.0% [63.1%, 100.0%]; bank>=0.5: met"
+    (d,) = t.decisions()
+    assert d.decided_at == 8 and d.method == "beta-binomial confidence sequence"
