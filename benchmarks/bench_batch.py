@@ -23,10 +23,13 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
+from flightcheck.batch.campaign import CampaignResult, CampaignSpec, make_spec, run_campaign
 from flightcheck.batch.engine import Task, dask_client, run_tasks
 from flightcheck.batch.flights import FlyJob, fly_job, fly_tasks
 from flightcheck.batch.sweep import with_seed
@@ -77,28 +80,24 @@ def bare(tasks: list[Task], jobs: int) -> float:
         return time.perf_counter() - t0
 
 
-def _campaign_once(spec: object, client: object, jobs: int) -> tuple[float, float, object]:
+def _campaign_once(
+    spec: CampaignSpec, client: Any, jobs: int
+) -> tuple[float, float, CampaignResult]:
     """(per-run time × workers in the steady state, whole wall, result) of one campaign."""
-    import tempfile
-
-    from flightcheck.batch.campaign import run_campaign
-
     marks: list[float] = []
 
-    def mark(index: int, tallies: object) -> None:
+    def mark(index: int, outcome: object, tallies: object) -> None:
         marks.append(time.perf_counter())
 
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        result = run_campaign(spec, out, client=client, on_record=mark)  # type: ignore[arg-type]
+        result = run_campaign(spec, out, client=client, on_record=mark)
         wall = time.perf_counter() - t0
     return (marks[-1] - marks[0]) * jobs / (len(marks) - 1), wall, result
 
 
 def campaign_overhead(path: str, runs: int, repeat: int) -> None:
     """A campaign's time per run against flying its runs in one process (see the docstring)."""
-    from flightcheck.batch.campaign import make_spec
-
     spec = make_spec(load_scenario(path), runs=runs, source=path)
     alone, cycles, walls = [], [], []
     with dask_client(jobs=1) as client:
@@ -128,7 +127,7 @@ def campaign_overhead(path: str, runs: int, repeat: int) -> None:
         cycle, wall, result = _campaign_once(spec, client, 2)
     print(
         f"  campaign, 2 workers: {cycle / 2:.3f} s a run ({best / (cycle / 2):.2f}x one process), "
-        f"Σ run {result.run_s:.1f} s for {result.cpu_s:.1f} s CPU"  # type: ignore[attr-defined]
+        f"Σ run {result.run_s:.1f} s for {result.cpu_s:.1f} s CPU"
     )
 
 

@@ -49,7 +49,7 @@ from flightcheck.batch.campaign import check_draws, make_spec, run_campaign
 from flightcheck.batch.engine import dask_client
 from flightcheck.batch.stats import clopper_pearson
 from flightcheck.scenario.load import load_scenario
-from flightcheck.verdict import CHECK_NAMES
+from flightcheck.verdict import CHECK_NAMES, rows_with_nan
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER = ("paper-fig13", "paper-fig14", "paper-fig15")  # the Aerosonde (the default airframe)
@@ -91,6 +91,7 @@ class Done:
     airframe: str
     expect: tuple[str, ...] = ()
     rendezvous: bool = False
+    nan_rows: tuple[str, ...] = ()  # verdict rows carrying NaN (none should)
 
 
 def false_alarm_studies(
@@ -133,8 +134,22 @@ def fly(studies: Sequence[Study], out: Path, jobs: int) -> tuple[list[Done], flo
             check_draws(spec)
             folder = out / study.name
             print(f"  {study.command(out)}", flush=True)
+            nan: list[str] = []
+
+            def look(index: int, outcome: Any, tallies: Any, nan: list[str] = nan) -> None:
+                if outcome.ok:
+                    nan.extend(
+                        f"{index}: {r.subject} {r.check}: {r.detail}"
+                        for r in rows_with_nan(outcome.value.verdict)
+                    )
+
             result = run_campaign(
-                spec, str(folder), client=client, plots=False, fail_logs=study.group != "catch"
+                spec,
+                str(folder),
+                client=client,
+                plots=False,
+                fail_logs=study.group != "catch",
+                on_record=look,
             )
             cpu += result.cpu_s
             rows = pq.read_table(folder / "campaign.parquet").to_pylist()
@@ -276,6 +291,8 @@ def report(done: Sequence[Done], out: Path) -> None:
         print("\nUnexpected outcomes:")
         for line in lines:
             print("  " + line)
+    nan_rows = [f"{d.study.name} run {row}" for d in done for row in d.nan_rows]
+    print(f"\nverdict rows carrying NaN: {len(nan_rows)}" + "".join(f"\n  {x}" for x in nan_rows))
 
 
 def main() -> None:

@@ -181,6 +181,8 @@ def test_the_forms_draw_what_they_say(tiny: Any) -> None:
     assert abs(rel.mean() - 300.0) < 0.5
     mul = values("vehicle.*.turn_rate_limit_dps=*uniform(0.9,1.1)").astype(float)
     assert mul.min() >= 4.5 and mul.max() <= 5.5
+    bank = values("airframe.max_bank_deg=*uniform(0.9,1.1)", 200).astype(float)  # the card's 30°
+    assert bank.min() >= 27.0 and bank.max() <= 33.0 and abs(bank.mean() - 30.0) < 0.3
     ints = values("wind.seed=uniform(1,3)", 300)
     assert set(ints) == {1, 2, 3} and all(isinstance(v, int) for v in ints)
     assert set(values("wind.turbulence=choice(none,light)", 100)) == {"none", "light"}

@@ -205,12 +205,13 @@ def run_campaign(
     progress: bool = False,
     plots: bool = True,
     fail_logs: bool = True,
-    on_record: Callable[[int, Tallies], None] | None = None,
+    on_record: Callable[[int, Outcome, Tallies], None] | None = None,
 ) -> CampaignResult:
     """Fly the campaign on ``client``, writing the table, the fail files, the plots and
     summary.json into ``out_dir`` (call ``check_draws`` first). ``progress``: a bar with the
     current estimates on a terminal; ``fail_logs=False``: a failing run's scenario file only,
-    not its log (a second flight); ``on_record(index, tallies)`` after each recorded run."""
+    not its log (a second flight); ``on_record(index, outcome, tallies)`` after each recorded run
+    (its ``Outcome``: the run's ``RunSummary`` or why there is none; not kept)."""
     prepare_out(out_dir)
     run = _Campaign(spec, os.path.abspath(out_dir), client, timeout_s, on_record, fail_logs)
     with _progress_bar(spec, progress) as bar:
@@ -262,7 +263,7 @@ class _Campaign:
         out_dir: str,
         client: Client,
         timeout_s: float,
-        on_record: Callable[[int, Tallies], None] | None,
+        on_record: Callable[[int, Outcome, Tallies], None] | None,
         fail_logs: bool,
     ) -> None:
         self.spec, self.out_dir, self.client, self.timeout_s = spec, out_dir, client, timeout_s
@@ -332,7 +333,7 @@ class _Campaign:
             if bar.n % 5 == 0 or self._next_record == self.spec.runs:
                 bar.set_postfix_str(progress_text(self.tallies), refresh=False)
             if self.on_record is not None:
-                self.on_record(index, self.tallies)
+                self.on_record(index, outcome, self.tallies)
             decided = self.spec.until_decided and self.tallies.all_decided
             self.stopped = decided or self._next_record == self.spec.runs
 

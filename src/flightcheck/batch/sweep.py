@@ -119,7 +119,7 @@ def current_value(scenario: Scenario, key: str) -> Value:
         overrides = dict(scenario.airframe_overrides)
         if parts[1] in overrides:
             return overrides[parts[1]]
-        from ..airframe import vehicle_airframe
+        from ..scenario.airframes import vehicle_airframe
 
         cards = {getattr(vehicle_airframe(scenario, v), parts[1]) for v in scenario.vehicles}
         return cards.pop() if len(cards) == 1 else None  # vehicles' cards differ: no one value
