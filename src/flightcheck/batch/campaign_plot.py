@@ -134,9 +134,14 @@ def _plot_margins(
         counts, lo, width = hists[check]
         edges = [lo + i * width for i in range(len(counts) + 1)]
         ax.stairs(counts, edges, fill=True, color="tab:blue", alpha=0.8)
-        ax.axvline(0.0, c="tab:red", ls="--", lw=1)
+        span = edges[-1] - lo
+        note = ""
+        if lo - span <= 0.0 <= edges[-1] + span:  # the limit, where it does not hide the runs
+            ax.axvline(0.0, c="tab:red", ls="--", lw=1)
+        else:
+            note = ", every run > 0" if lo > 0 else ", every run < 0"
         unit = units.get(check, "")
-        ax.set_title(f"{check}: margin{f' [{unit}]' if unit else ''}", fontsize=9)
+        ax.set_title(f"{check}: margin{f' [{unit}]' if unit else ''}{note}", fontsize=9)
         ax.tick_params(labelsize=8)
     for ax in list(axes.flat)[len(checks) :]:
         ax.set_visible(False)
